@@ -6,3 +6,5 @@
 
 pub mod geom;
 pub mod map;
+pub mod metrics;
+pub mod trace;

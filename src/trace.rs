@@ -1,0 +1,124 @@
+//! What a simulated run leaves behind: one record per controller tick, the plant's true pose at
+//! a finer rate, the carrot at the interpolator's rate and the section schedule. Produced by
+//! [`crate::sim`], read by [`crate::metrics`], [`crate::record`] and the CSV writer.
+
+use crate::geom::Pose2;
+
+/// One controller tick that computed a command (the CSV row). All terms are after their gains.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TickRecord {
+    /// Simulated time of the tick [s].
+    pub t_s: f64,
+    /// Interval the controller used (time since its previous update) [s].
+    pub dt_s: f64,
+    /// Pose the controller used (pose feedback, possibly stale or noisy) [m, m, rad].
+    pub pose: Pose2,
+    /// The plant's true pose at the tick [m, m, rad].
+    pub true_pose: Pose2,
+    /// The setpoint (carrot) the controller used [m, m, rad].
+    pub goal: Pose2,
+    /// The setpoint's speed along its section [m/s].
+    pub goal_v: f64,
+    /// The setpoint's yaw rate [rad/s].
+    pub goal_w: f64,
+    /// Longitudinal error of the control point [m].
+    pub e_long: f64,
+    /// Lateral error of the control point [m].
+    pub e_lat: f64,
+    /// Angular (bearing) error [rad].
+    pub e_ang: f64,
+    /// Proportional, integral and derivative terms of the longitudinal loop [m/s].
+    pub p_long: f64,
+    pub i_long: f64,
+    pub d_long: f64,
+    /// Proportional, integral and derivative terms of the lateral loop [m/s].
+    pub p_lat: f64,
+    pub i_lat: f64,
+    pub d_lat: f64,
+    /// Proportional, integral and derivative terms of the angular loop [rad/s].
+    pub p_ang: f64,
+    pub i_ang: f64,
+    pub d_ang: f64,
+    /// Angle-to-speed coupling scale on the longitudinal command, 0..=1.
+    pub scale_long: f64,
+    /// Commanded forward speed [m/s].
+    pub v_cmd: f64,
+    /// Commanded lateral speed (holonomic robots only) [m/s].
+    pub vy_cmd: f64,
+    /// Commanded yaw rate [rad/s].
+    pub w_cmd: f64,
+    /// The plant's forward speed at the tick [m/s].
+    pub v: f64,
+    /// The plant's yaw rate at the tick [rad/s].
+    pub w: f64,
+    /// The robot's control point, `l` ahead of base_link [m].
+    pub control_point: [f64; 2],
+    /// The goal point the control point is steered to (shifted by `l` with track_base_link) [m].
+    pub goal_point: [f64; 2],
+    /// Whether a longitudinal or angular output hit its +-10 clamp on this tick.
+    pub saturated: bool,
+}
+
+/// The plant's true state, sampled at the plant's integration rate.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlantSample {
+    /// Simulated time [s].
+    pub t_s: f64,
+    /// True pose [m, m, rad].
+    pub pose: Pose2,
+    /// True forward speed [m/s].
+    pub v: f64,
+    /// True lateral speed (holonomic robots) [m/s].
+    pub vy: f64,
+    /// True yaw rate [rad/s].
+    pub w: f64,
+}
+
+/// The carrot as the interpolator published it, one per interpolator tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CarrotSample {
+    /// Simulated time [s].
+    pub t_s: f64,
+    /// Carrot pose [m, m, rad].
+    pub pose: Pose2,
+    /// Speed along the section [m/s].
+    pub v: f64,
+    /// Yaw rate [rad/s].
+    pub w: f64,
+}
+
+/// One section of the interpolator's schedule as it actually ran.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SectionRecord {
+    /// Index of the section (pose pair) in the path.
+    pub index: usize,
+    /// Simulated time the section started [s].
+    pub start_s: f64,
+    /// Start pose [m, m, rad] (yaw as the interpolator read it).
+    pub from: Pose2,
+    /// End pose [m, m, rad].
+    pub to: Pose2,
+    /// Straight-line length [m].
+    pub length_m: f64,
+    /// Wrapped yaw change [rad].
+    pub yaw_change_rad: f64,
+    /// Planned duration [s], truncated to whole nanoseconds as upstream's `rospy.Duration`.
+    pub duration_s: f64,
+}
+
+/// Everything a run produced.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    /// One record per controller tick that produced a command.
+    pub ticks: Vec<TickRecord>,
+    /// The plant's true state at its integration rate.
+    pub plant: Vec<PlantSample>,
+    /// The carrot at every interpolator tick that published.
+    pub carrot: Vec<CarrotSample>,
+    /// Sections in the order they started.
+    pub sections: Vec<SectionRecord>,
+    /// Simulated time at which the run stopped [s].
+    pub end_s: f64,
+    /// Whether the path was finished and the robot settled before `max_time`.
+    pub completed: bool,
+}
