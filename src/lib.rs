@@ -8,3 +8,6 @@ pub mod geom;
 pub mod map;
 pub mod metrics;
 pub mod trace;
+pub mod control;
+pub mod interp;
+pub mod robot;

@@ -1,0 +1,552 @@
+//! Fourth stage of the pipeline: the tracking PID of nobleo tracking_pid (`controller.cpp`),
+//! reproduced from its code (not its README).
+//!
+//! Three loops (longitudinal, lateral, angular) act on the error of a control point `l` ahead
+//! of base_link. Each error goes through a second-order low-pass (a prewarped-bilinear
+//! Butterworth), the P term uses the filtered error, the D term a separately filtered raw
+//! backward difference, the I term the raw error. On a differential-drive robot the lateral loop
+//! is computed but unused: the yaw rate is `sign(l)` times the angular loop, whose error is the
+//! *bearing* from base_link to the goal point.
+
+use crate::geom::{Pose2, normalize_angle};
+
+/// Clamp on each loop's summed effort (upstream hard-codes +-10).
+pub const OUTPUT_LIMIT: f64 = 10.0;
+/// Clamp on each integral (upstream's windup limit) [error * s].
+pub const WINDUP_LIMIT: f64 = 1000.0;
+/// Upstream's Butterworth constant (an approximation of sqrt(2)).
+const BUTTERWORTH: f64 = 1.414;
+/// Upstream's approximation of 2*pi in its (dead) cutoff formula.
+const TWO_PI_UPSTREAM: f64 = 6.2832;
+
+/// Gains of one loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Proportional gain on the filtered error [1/s for long/lat, 1/s for ang].
+    pub kp: f64,
+    /// Integral gain on the raw error integral [1/s^2].
+    pub ki: f64,
+    /// Derivative gain on the filtered error rate [dimensionless].
+    pub kd: f64,
+}
+
+/// Settings of the tracking PID: upstream `Pid.cfg` plus the node's static parameters and
+/// covtune's two documented extensions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PidConfig {
+    /// Distance of the control point ahead of base_link [m]. Default 0.5, range [-10, 10];
+    /// negative tracks backwards.
+    pub l: f64,
+    /// Longitudinal gains. Defaults 1 / 0 / 0.
+    pub long: Gains,
+    /// Lateral gains (used on holonomic robots only). Defaults 1 / 0 / 0.3.
+    pub lat: Gains,
+    /// Angular gains. Defaults 1 / 0 / 0.3.
+    pub ang: Gains,
+    /// Include the P+I+D of each loop (long, lat, ang). Default all true.
+    pub feedback: [bool; 3],
+    /// Upstream's feedforward flags (long, lat, ang): accepted and without effect, because
+    /// upstream's feedforward computation is commented out. Defaults true, true, false.
+    pub feedforward: [bool; 3],
+    /// Scale the forward command down with the angular error. Default false.
+    pub coupling_ang_long: bool,
+    /// Angular error below which the coupling does not scale [rad]. Default 0.06.
+    pub dead_zone_yaw_error_cal: f64,
+    /// Angular error at which the coupling scales the forward command to 0 [rad]. Default 0.25.
+    pub max_yaw_error_cal: f64,
+    /// Shift the goal by `l` along its heading so that base_link ends on the goal. Default false.
+    pub track_base_link: bool,
+    /// Output a lateral velocity from the lateral loop and no `sign(l)` on the yaw rate.
+    pub holonomic_robot: bool,
+    /// Extension: per-loop low-pass cutoff (long, lat, ang) [Hz]; `None` is upstream's c = 1,
+    /// a cutoff at a quarter of the loop rate.
+    pub cutoff_frequency: [Option<f64>; 3],
+    /// Extension: add the carrot's speed and yaw rate to the efforts (upstream's feedforward
+    /// is dead code). Default false.
+    pub velocity_feedforward: bool,
+}
+
+impl Default for PidConfig {
+    fn default() -> Self {
+        Self {
+            l: 0.5,
+            long: Gains {
+                kp: 1.0,
+                ki: 0.0,
+                kd: 0.0,
+            },
+            lat: Gains {
+                kp: 1.0,
+                ki: 0.0,
+                kd: 0.3,
+            },
+            ang: Gains {
+                kp: 1.0,
+                ki: 0.0,
+                kd: 0.3,
+            },
+            feedback: [true; 3],
+            feedforward: [true, true, false],
+            coupling_ang_long: false,
+            dead_zone_yaw_error_cal: 0.06,
+            max_yaw_error_cal: 0.25,
+            track_base_link: false,
+            holonomic_robot: false,
+            cutoff_frequency: [None; 3],
+            velocity_feedforward: false,
+        }
+    }
+}
+
+/// What the controller is given on one update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlInput {
+    /// base_link pose in the map frame, as the controller sees it [m, m, rad].
+    pub robot: Pose2,
+    /// The setpoint (carrot) pose [m, m, rad].
+    pub goal: Pose2,
+    /// The setpoint's speed along its section [m/s] (read only by the feedforward extension).
+    pub goal_v: f64,
+    /// The setpoint's yaw rate [rad/s] (read only by the feedforward extension).
+    pub goal_w: f64,
+    /// Time since the previous update [s].
+    pub dt: f64,
+}
+
+/// Per-loop diagnostic terms, after their gains (what is summed).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoopTerms {
+    /// Raw error [m or rad].
+    pub error: f64,
+    /// Proportional term.
+    pub p: f64,
+    /// Integral term.
+    pub i: f64,
+    /// Derivative term.
+    pub d: f64,
+}
+
+/// A velocity command and the controller's diagnostics (upstream's `PidDebug`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlOutput {
+    /// Forward speed command [m/s].
+    pub v: f64,
+    /// Lateral speed command (holonomic only) [m/s].
+    pub vy: f64,
+    /// Yaw rate command [rad/s].
+    pub w: f64,
+    /// Longitudinal, lateral and angular terms.
+    pub terms: [LoopTerms; 3],
+    /// Coupling scale applied to the forward command, 0..=1.
+    pub scale_long: f64,
+    /// The robot's control point [m].
+    pub control_point: [f64; 2],
+    /// The point the control point is steered to [m].
+    pub goal_point: [f64; 2],
+    /// Whether a used effort hit its clamp.
+    pub saturated: bool,
+}
+
+/// A trajectory-tracking controller: pose and setpoint in, velocity command out.
+pub trait Controller: Send {
+    /// One control update.
+    fn update(&mut self, input: &ControlInput) -> ControlOutput;
+    /// Apply new settings live, with the controller's own reconfigure semantics.
+    fn reconfigure(&mut self, cfg: &PidConfig);
+    /// Short name for logs and recordings.
+    fn name(&self) -> &'static str;
+}
+
+/// Three-sample histories of one loop (index 0 newest), as upstream keeps them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct LoopState {
+    error: [f64; 3],
+    filtered_error: [f64; 3],
+    error_deriv: [f64; 3],
+    filtered_error_deriv: [f64; 3],
+    integral: f64,
+}
+
+/// Upstream's second-order low-pass step: shifts the histories and returns the new output.
+/// `c = 1/tan(pi f_c T)`; `c = 1` is a Butterworth at a quarter of the sample rate.
+fn lowpass(raw: &mut [f64; 3], filtered: &mut [f64; 3], sample: f64, c: f64) -> f64 {
+    raw[2] = raw[1];
+    raw[1] = raw[0];
+    raw[0] = sample;
+    filtered[2] = filtered[1];
+    filtered[1] = filtered[0];
+    filtered[0] = (1.0 / (1.0 + c * c + BUTTERWORTH * c))
+        * (raw[2] + 2.0 * raw[1] + raw[0]
+            - (c * c - BUTTERWORTH * c + 1.0) * filtered[2]
+            - (-2.0 * c * c + 2.0) * filtered[1]);
+    filtered[0]
+}
+
+/// The filter constant for a cutoff, with upstream's formula and its clamp on the tangent.
+pub fn filter_constant(cutoff_hz: Option<f64>, dt: f64) -> f64 {
+    let Some(fc) = cutoff_hz else {
+        return 1.0;
+    };
+    let mut tan_filt = (fc * TWO_PI_UPSTREAM * dt / 2.0).tan();
+    if tan_filt <= 0.0 && tan_filt > -0.01 {
+        tan_filt = -0.01;
+    }
+    if tan_filt >= 0.0 && tan_filt < 0.01 {
+        tan_filt = 0.01;
+    }
+    1.0 / tan_filt
+}
+
+/// The tracking PID of nobleo tracking_pid.
+#[derive(Clone, Debug)]
+pub struct TrackingPid {
+    cfg: PidConfig,
+    loops: [LoopState; 3],
+}
+
+impl TrackingPid {
+    /// A controller with `cfg`, as after upstream's start-up `configure()`.
+    pub fn new(cfg: PidConfig) -> Self {
+        Self {
+            cfg,
+            loops: [LoopState::default(); 3],
+        }
+    }
+
+    /// The settings in force.
+    pub fn config(&self) -> &PidConfig {
+        &self.cfg
+    }
+
+    /// The three integrals (long, lat, ang) [error * s].
+    pub fn integrals(&self) -> [f64; 3] {
+        [
+            self.loops[0].integral,
+            self.loops[1].integral,
+            self.loops[2].integral,
+        ]
+    }
+}
+
+impl Controller for TrackingPid {
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let cfg = &self.cfg;
+        let l = cfg.l;
+        let robot = input.robot;
+        let (sin_r, cos_r) = robot.yaw.sin_cos();
+        let control_point = [robot.x + l * cos_r, robot.y + l * sin_r];
+        let goal_point = if cfg.track_base_link {
+            let (sin_g, cos_g) = input.goal.yaw.sin_cos();
+            [input.goal.x + l * cos_g, input.goal.y + l * sin_g]
+        } else {
+            [input.goal.x, input.goal.y]
+        };
+
+        // error = control_point^-1 * goal: the goal point in the robot's axes, from the CP.
+        let dx = goal_point[0] - control_point[0];
+        let dy = goal_point[1] - control_point[1];
+        let e_long = cos_r * dx + sin_r * dy;
+        let e_lat = -sin_r * dx + cos_r * dy;
+        // The angular error is the bearing from base_link (not the CP) to the goal point.
+        let bx = goal_point[0] - robot.x;
+        let by = goal_point[1] - robot.y;
+        let goal_in_robot = [cos_r * bx + sin_r * by, -sin_r * bx + cos_r * by];
+        let mut bearing = goal_in_robot[1].atan2(goal_in_robot[0]);
+        if l < 0.0 {
+            bearing = -(bearing + std::f64::consts::PI);
+        }
+        let e_ang = normalize_angle(bearing);
+
+        let errors = [e_long, e_lat, e_ang];
+        let gains = [cfg.long, cfg.lat, cfg.ang];
+        let dt = input.dt;
+        let mut terms = [LoopTerms::default(); 3];
+        for k in 0..3 {
+            let state = &mut self.loops[k];
+            // Integral of the raw error, forward rectangle, always accumulating.
+            state.integral = (state.integral + errors[k] * dt).clamp(-WINDUP_LIMIT, WINDUP_LIMIT);
+            let c = filter_constant(cfg.cutoff_frequency[k], dt);
+            let filtered = lowpass(&mut state.error, &mut state.filtered_error, errors[k], c);
+            let raw_deriv = (state.error[0] - state.error[1]) / dt;
+            let filtered_deriv = lowpass(
+                &mut state.error_deriv,
+                &mut state.filtered_error_deriv,
+                raw_deriv,
+                c,
+            );
+            terms[k] = LoopTerms {
+                error: errors[k],
+                p: gains[k].kp * filtered,
+                i: gains[k].ki * state.integral,
+                d: gains[k].kd * filtered_deriv,
+            };
+        }
+
+        let mut effort = [0.0; 3];
+        for k in 0..3 {
+            if cfg.feedback[k] {
+                effort[k] += terms[k].p + terms[k].i + terms[k].d;
+            }
+            // Upstream adds its feedforward members here; they are never written and stay 0,
+            // whatever `feedforward_*` says.
+        }
+        if cfg.velocity_feedforward {
+            effort[0] += input.goal_v;
+            effort[2] += l.signum() * input.goal_w;
+        }
+        let saturated = effort[0].abs() > OUTPUT_LIMIT
+            || effort[2].abs() > OUTPUT_LIMIT
+            || (cfg.holonomic_robot && effort[1].abs() > OUTPUT_LIMIT);
+        let effort = effort.map(|u| u.clamp(-OUTPUT_LIMIT, OUTPUT_LIMIT));
+
+        let scale_long = if cfg.coupling_ang_long {
+            coupling_scale(
+                e_ang,
+                cfg.dead_zone_yaw_error_cal,
+                cfg.max_yaw_error_cal,
+            )
+        } else {
+            1.0
+        };
+
+        let (v, vy, w) = if cfg.holonomic_robot {
+            (scale_long * effort[0], effort[1], effort[2])
+        } else {
+            // copysign(1, l): +0.0 gives +1, -0.0 gives -1.
+            (scale_long * effort[0], 0.0, 1f64.copysign(l) * effort[2])
+        };
+        ControlOutput {
+            v,
+            vy,
+            w,
+            terms,
+            scale_long,
+            control_point,
+            goal_point,
+            saturated,
+        }
+    }
+
+    /// Upstream `configure()`: zero all filter histories, keep the integrals.
+    fn reconfigure(&mut self, cfg: &PidConfig) {
+        self.cfg = *cfg;
+        for state in &mut self.loops {
+            *state = LoopState {
+                integral: state.integral,
+                ..LoopState::default()
+            };
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        "tracking_pid"
+    }
+}
+
+/// The angle-to-speed coupling: 1 up to the dead zone, falling linearly to 0 at
+/// `max_yaw_error_cal`, on the raw angular error.
+///
+/// Upstream divides by `max - dead_zone`; when the two are equal that is a division by zero
+/// (scale 0 or NaN). covtune guards it as a step at the dead zone.
+pub fn coupling_scale(e_ang: f64, dead_zone: f64, max_error: f64) -> f64 {
+    let span = max_error - dead_zone;
+    if span == 0.0 {
+        return if e_ang.abs() <= dead_zone { 1.0 } else { 0.0 };
+    }
+    let ratio = ((e_ang.abs() - dead_zone) / span).clamp(0.0, 1.0);
+    1.0 - ratio
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 0.05;
+
+    /// The gtest plant: explicit Euler with the heading from before the step.
+    fn step(pose: &mut Pose2, out: &ControlOutput) {
+        let (s, c) = pose.yaw.sin_cos();
+        pose.x += (out.v * c - out.vy * s) * DT;
+        pose.y += (out.v * s + out.vy * c) * DT;
+        pose.yaw += out.w * DT;
+    }
+
+    fn input(robot: Pose2, goal: Pose2) -> ControlInput {
+        ControlInput {
+            robot,
+            goal,
+            goal_v: 0.0,
+            goal_w: 0.0,
+            dt: DT,
+        }
+    }
+
+    #[test]
+    fn filter_step_response_at_c_one_matches_reference() {
+        let expected = [
+            0.292912, 0.878735, 1.121369, 1.020815, 0.979167, 0.996427, 1.003576, 1.000613,
+            0.999386, 0.999895,
+        ];
+        let (mut raw, mut filtered) = ([0.0; 3], [0.0; 3]);
+        for want in expected {
+            let got = lowpass(&mut raw, &mut filtered, 1.0, 1.0);
+            assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn zero_output_on_the_goal_in_both_modes() {
+        let robot = Pose2::new(1.0, 1.0, 0.0);
+        let mut pid = TrackingPid::new(PidConfig::default());
+        let out = pid.update(&input(robot, Pose2::new(1.5, 1.0, 0.0)));
+        assert_eq!((out.v, out.vy, out.w), (0.0, 0.0, 0.0));
+
+        let mut pid = TrackingPid::new(PidConfig {
+            track_base_link: true,
+            ..PidConfig::default()
+        });
+        let out = pid.update(&input(robot, Pose2::new(1.0, 1.0, 0.0)));
+        assert_eq!((out.v, out.vy, out.w), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn carrot_tracking_converges_to_the_reference_pose() {
+        let mut pid = TrackingPid::new(PidConfig::default());
+        let mut robot = Pose2::new(0.0, 0.0, 0.0);
+        let goal = Pose2::new(1.0, 1.0, 0.0);
+        let mut out = ControlOutput::default();
+        for _ in 0..1000 {
+            out = pid.update(&input(robot, goal));
+            step(&mut robot, &out);
+        }
+        assert!(out.terms[0].error.abs() <= 0.01 && out.terms[1].error.abs() <= 0.01);
+        // Reference re-implementation: the robot ends at (0.7943, 0.5443, 1.1469).
+        assert!((robot.x - 0.7943).abs() < 1e-4, "{robot:?}");
+        assert!((robot.y - 0.5443).abs() < 1e-4, "{robot:?}");
+        assert!((robot.yaw - 1.1469).abs() < 1e-4, "{robot:?}");
+        assert!(out.terms[0].error.abs() < 1e-6 && out.terms[1].error.abs() < 1e-6);
+    }
+
+    #[test]
+    fn base_link_tracking_converges_with_a_moving_goal() {
+        let mut pid = TrackingPid::new(PidConfig {
+            track_base_link: true,
+            ..PidConfig::default()
+        });
+        let mut robot = Pose2::new(0.0, 0.0, 1.0);
+        let mut goal = Pose2::new(1.0, 1.0, 0.0);
+        for i in 0..1000 {
+            let out = pid.update(&input(robot, goal));
+            step(&mut robot, &out);
+            if i < 500 {
+                goal.x += out.v * DT;
+            }
+        }
+        let (ex, ey) = (goal.x - robot.x, goal.y - robot.y);
+        let (s, c) = robot.yaw.sin_cos();
+        let (bx, by) = (c * ex + s * ey, -s * ex + c * ey);
+        let yaw = normalize_angle(goal.yaw - robot.yaw);
+        assert!(bx.abs() <= 0.01 && by.abs() <= 0.01 && yaw.abs() <= 1f64.to_radians());
+        // Reference re-implementation: errors x 1.9e-11, y -3.9e-6, yaw 7.8e-6; goal x 35.33.
+        assert!(bx.abs() < 1e-6, "{bx}");
+        assert!((by + 3.9e-6).abs() < 1e-6, "{by}");
+        assert!((yaw - 7.8e-6).abs() < 1e-6, "{yaw}");
+        assert!((goal.x - 35.33).abs() < 0.01, "{}", goal.x);
+    }
+
+    #[test]
+    fn reconfigure_resets_filters_but_keeps_integrals() {
+        let mut pid = TrackingPid::new(PidConfig::default());
+        let robot = Pose2::new(0.0, 0.0, 0.0);
+        let goal = Pose2::new(2.0, 0.0, 0.0);
+        pid.update(&input(robot, goal));
+        let first = pid.update(&input(robot, goal));
+        let integrals = pid.integrals();
+        assert!(integrals[0] > 0.0);
+        pid.reconfigure(&PidConfig::default());
+        assert_eq!(pid.integrals(), integrals);
+        let after = pid.update(&input(robot, goal));
+        // P restarts from the filter's first sample (a dip), as right after start-up.
+        assert!((after.terms[0].p - 1.5 / 3.414).abs() < 1e-9);
+        assert!(after.terms[0].p < first.terms[0].p);
+    }
+
+    #[test]
+    fn derivative_kick_after_start() {
+        let mut pid = TrackingPid::new(PidConfig {
+            long: Gains {
+                kp: 2.0,
+                ki: 0.0,
+                kd: 0.5,
+            },
+            ..PidConfig::default()
+        });
+        // CP at 0.5, goal at 1.0: e_long = 0.5, raw derivative 10 m/s, first filtered 10/3.414.
+        let out = pid.update(&input(Pose2::default(), Pose2::new(1.0, 0.0, 0.0)));
+        assert!((out.terms[0].d - 0.5 * 10.0 / 3.414).abs() < 1e-9);
+    }
+
+    #[test]
+    fn coupling_scales_between_dead_zone_and_max() {
+        assert_eq!(coupling_scale(0.05, 0.06, 0.25), 1.0);
+        assert_eq!(coupling_scale(-0.3, 0.06, 0.25), 0.0);
+        assert!((coupling_scale(0.155, 0.06, 0.25) - 0.5).abs() < 1e-12);
+        // Guarded: max == dead zone is a step, never NaN.
+        assert_eq!(coupling_scale(0.1, 0.1, 0.1), 1.0);
+        assert_eq!(coupling_scale(0.11, 0.1, 0.1), 0.0);
+    }
+
+    #[test]
+    fn outputs_clamp_at_ten() {
+        let mut pid = TrackingPid::new(PidConfig::default());
+        let out = pid.update(&input(Pose2::default(), Pose2::new(100.0, 0.0, 0.0)));
+        assert_eq!(out.v, OUTPUT_LIMIT);
+        assert!(out.saturated);
+    }
+
+    #[test]
+    fn negative_l_reverses_yaw_rate_sign_and_tracks_behind() {
+        let mut pid = TrackingPid::new(PidConfig {
+            l: -0.5,
+            ..PidConfig::default()
+        });
+        // Goal behind-left of the robot: drive backwards, turn clockwise to swing the tail left.
+        let out = pid.update(&input(Pose2::default(), Pose2::new(-1.0, 0.2, 0.0)));
+        assert!(out.v < 0.0);
+        assert!(out.terms[2].error > 0.0);
+        assert!(out.w < 0.0);
+    }
+
+    #[test]
+    fn feedforward_flags_have_no_effect_but_the_extension_does() {
+        let inp = ControlInput {
+            goal_v: 0.4,
+            goal_w: 0.2,
+            ..input(Pose2::default(), Pose2::new(1.0, 0.0, 0.0))
+        };
+        let base = TrackingPid::new(PidConfig::default()).update(&inp);
+        let flags = TrackingPid::new(PidConfig {
+            feedforward: [true; 3],
+            ..PidConfig::default()
+        })
+        .update(&inp);
+        assert_eq!(base, flags);
+        let ff = TrackingPid::new(PidConfig {
+            velocity_feedforward: true,
+            ..PidConfig::default()
+        })
+        .update(&inp);
+        assert!((ff.v - base.v - 0.4).abs() < 1e-12);
+        assert!((ff.w - base.w - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cutoff_extension_changes_the_filter_constant() {
+        assert_eq!(filter_constant(None, 0.05), 1.0);
+        // A quarter of the 20 Hz rate gives c close to 1 (upstream's 2*pi is 6.2832).
+        assert!((filter_constant(Some(5.0), 0.05) - 1.0).abs() < 1e-4);
+        assert!(filter_constant(Some(1.0), 0.05) > 6.0);
+        // The tangent clamp keeps c finite for a tiny cutoff.
+        assert!((filter_constant(Some(1e-6), 0.05) - 100.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,365 @@
+//! Last stage of the pipeline: the differential-drive plant.
+//!
+//! `Ideal` integrates each command the moment it arrives, exactly as mobile_robot_simulator
+//! (the plant of every upstream test) does. `Realistic` adds what a real base does: command
+//! latency, a first-order velocity lag, acceleration and speed limits, a command timeout and
+//! optional seeded odometry noise, integrated on the simulator's fine clock.
+
+use crate::geom::Pose2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A velocity command (`geometry_msgs/Twist` reduced to the plane).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Twist {
+    /// Forward speed [m/s].
+    pub v: f64,
+    /// Lateral speed (holonomic bases) [m/s].
+    pub vy: f64,
+    /// Yaw rate [rad/s].
+    pub w: f64,
+}
+
+/// Which plant model to simulate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PlantModel {
+    /// mobile_robot_simulator: each command integrated on arrival, no dynamics.
+    #[default]
+    Ideal,
+    /// Latency, first-order lag, limits and optional odometry noise.
+    Realistic,
+}
+
+/// Parameters of the realistic plant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RealisticParams {
+    /// Forward speed limit [m/s]. Typical 0.5..2.
+    pub max_vel: f64,
+    /// Yaw rate limit [rad/s]. Typical 1..4.
+    pub max_ang_vel: f64,
+    /// Forward acceleration limit [m/s^2]. Typical 0.5..3.
+    pub max_acc: f64,
+    /// Yaw acceleration limit [rad/s^2]. Typical 1..10.
+    pub max_ang_acc: f64,
+    /// Time constant of the forward-speed lag [s]; 0 disables the lag. Typical 0.05..0.3.
+    pub tau_v: f64,
+    /// Time constant of the yaw-rate lag [s]; 0 disables the lag.
+    pub tau_w: f64,
+    /// Delay between a command being sent and the base acting on it [s].
+    pub cmd_latency: f64,
+    /// The base stops (targets zero) when no command arrived for this long [s].
+    pub cmd_timeout: f64,
+    /// Standard deviation of white noise on the odometry's forward speed [m/s].
+    pub odom_noise_lin: f64,
+    /// Standard deviation of white noise on the odometry's yaw rate [rad/s].
+    pub odom_noise_ang: f64,
+    /// Seed of the odometry noise.
+    pub seed: u64,
+}
+
+impl Default for RealisticParams {
+    fn default() -> Self {
+        Self {
+            max_vel: 1.0,
+            max_ang_vel: 2.0,
+            max_acc: 1.0,
+            max_ang_acc: 3.0,
+            tau_v: 0.1,
+            tau_w: 0.1,
+            cmd_latency: 0.0,
+            cmd_timeout: 0.5,
+            odom_noise_lin: 0.0,
+            odom_noise_ang: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// A simulated base: commands in, true pose and odometry out.
+pub trait Plant: Send {
+    /// A command sent at simulated time `t_us`.
+    fn command(&mut self, t_us: i64, cmd: Twist);
+    /// Integrate the dynamics up to `t_us` (called on the simulator's fine clock).
+    fn advance(&mut self, t_us: i64);
+    /// The true pose [m, m, rad].
+    fn true_pose(&self) -> Pose2;
+    /// The pose the base reports (odometry; equals the true pose without noise) [m, m, rad].
+    fn odom_pose(&self) -> Pose2;
+    /// The base's current velocity.
+    fn velocity(&self) -> Twist;
+}
+
+/// Explicit Euler with the heading from before the step, as mobile_robot_simulator.
+fn euler(pose: &mut Pose2, v: Twist, dt: f64) {
+    let (s, c) = pose.yaw.sin_cos();
+    pose.x += (v.v * c - v.vy * s) * dt;
+    pose.y += (v.v * s + v.vy * c) * dt;
+    pose.yaw += v.w * dt;
+}
+
+/// mobile_robot_simulator: a command is integrated when it arrives, over the time since the
+/// previous command (0.1 s instead if that gap is 0.5 s or more). No command, no motion.
+#[derive(Clone, Debug)]
+pub struct IdealPlant {
+    pose: Pose2,
+    velocity: Twist,
+    last_update_us: i64,
+}
+
+impl IdealPlant {
+    /// A plant at `start`, constructed at t = 0.
+    pub fn new(start: Pose2) -> Self {
+        Self {
+            pose: start,
+            velocity: Twist::default(),
+            last_update_us: 0,
+        }
+    }
+}
+
+impl Plant for IdealPlant {
+    fn command(&mut self, t_us: i64, cmd: Twist) {
+        let mut dt = (t_us - self.last_update_us) as f64 * 1e-6;
+        if dt >= 0.5 {
+            dt = 0.1;
+        }
+        self.velocity = cmd;
+        euler(&mut self.pose, cmd, dt);
+        self.last_update_us = t_us;
+    }
+
+    fn advance(&mut self, _t_us: i64) {}
+
+    fn true_pose(&self) -> Pose2 {
+        self.pose
+    }
+
+    fn odom_pose(&self) -> Pose2 {
+        self.pose
+    }
+
+    fn velocity(&self) -> Twist {
+        self.velocity
+    }
+}
+
+/// A base with latency, lag, limits and optional odometry noise.
+#[derive(Clone, Debug)]
+pub struct RealisticPlant {
+    params: RealisticParams,
+    pose: Pose2,
+    odom: Pose2,
+    velocity: Twist,
+    /// Commands not yet acting: (time they take effect [us], command).
+    pending: std::collections::VecDeque<(i64, Twist)>,
+    target: Twist,
+    last_cmd_us: Option<i64>,
+    now_us: i64,
+    rng: ChaCha8Rng,
+}
+
+impl RealisticPlant {
+    /// A plant at `start`, at rest, at t = 0.
+    pub fn new(start: Pose2, params: RealisticParams) -> Self {
+        Self {
+            params,
+            pose: start,
+            odom: start,
+            velocity: Twist::default(),
+            pending: std::collections::VecDeque::new(),
+            target: Twist::default(),
+            last_cmd_us: None,
+            now_us: 0,
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+        }
+    }
+
+    /// A standard normal sample (Box-Muller on the seeded stream).
+    fn gaussian(&mut self) -> f64 {
+        let u1: f64 = 1.0 - self.rng.random::<f64>();
+        let u2: f64 = self.rng.random::<f64>();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// First-order lag towards `target` over `dt` with time constant `tau`, then a rate limit.
+fn lag(current: f64, target: f64, tau: f64, max_rate: f64, dt: f64) -> f64 {
+    let wanted = if tau > 0.0 {
+        (target - current) * (1.0 - (-dt / tau).exp())
+    } else {
+        target - current
+    };
+    current + wanted.clamp(-max_rate * dt, max_rate * dt)
+}
+
+impl Plant for RealisticPlant {
+    fn command(&mut self, t_us: i64, cmd: Twist) {
+        let delay = (self.params.cmd_latency * 1e6).round() as i64;
+        self.pending.push_back((t_us + delay, cmd));
+    }
+
+    fn advance(&mut self, t_us: i64) {
+        let dt = (t_us - self.now_us) as f64 * 1e-6;
+        if dt <= 0.0 {
+            return;
+        }
+        while let Some(&(at, cmd)) = self.pending.front() {
+            // A command acts from its effective time on: on the steps that start at or after it.
+            if at > self.now_us {
+                break;
+            }
+            self.target = cmd;
+            self.last_cmd_us = Some(at);
+            self.pending.pop_front();
+        }
+        let timeout = (self.params.cmd_timeout * 1e6).round() as i64;
+        if self.last_cmd_us.is_some_and(|at| t_us - at > timeout) {
+            self.target = Twist::default();
+        }
+        let p = self.params;
+        let v_target = self.target.v.clamp(-p.max_vel, p.max_vel);
+        let vy_target = self.target.vy.clamp(-p.max_vel, p.max_vel);
+        let w_target = self.target.w.clamp(-p.max_ang_vel, p.max_ang_vel);
+        let before = self.velocity;
+        self.velocity = Twist {
+            v: lag(before.v, v_target, p.tau_v, p.max_acc, dt),
+            vy: lag(before.vy, vy_target, p.tau_v, p.max_acc, dt),
+            w: lag(before.w, w_target, p.tau_w, p.max_ang_acc, dt),
+        };
+        // Trapezoidal in velocity over the step, Euler in heading: second-order accurate at
+        // the 1 kHz default.
+        let mean = Twist {
+            v: 0.5 * (before.v + self.velocity.v),
+            vy: 0.5 * (before.vy + self.velocity.vy),
+            w: 0.5 * (before.w + self.velocity.w),
+        };
+        let mut mid = self.pose;
+        mid.yaw += 0.5 * mean.w * dt;
+        let (s, c) = mid.yaw.sin_cos();
+        self.pose.x += (mean.v * c - mean.vy * s) * dt;
+        self.pose.y += (mean.v * s + mean.vy * c) * dt;
+        self.pose.yaw += mean.w * dt;
+
+        let mut measured = mean;
+        if p.odom_noise_lin > 0.0 {
+            measured.v += p.odom_noise_lin * self.gaussian();
+        }
+        if p.odom_noise_ang > 0.0 {
+            measured.w += p.odom_noise_ang * self.gaussian();
+        }
+        let mut odom_mid = self.odom;
+        odom_mid.yaw += 0.5 * measured.w * dt;
+        let (s, c) = odom_mid.yaw.sin_cos();
+        self.odom.x += (measured.v * c - measured.vy * s) * dt;
+        self.odom.y += (measured.v * s + measured.vy * c) * dt;
+        self.odom.yaw += measured.w * dt;
+        self.now_us = t_us;
+    }
+
+    fn true_pose(&self) -> Pose2 {
+        self.pose
+    }
+
+    fn odom_pose(&self) -> Pose2 {
+        self.odom
+    }
+
+    fn velocity(&self) -> Twist {
+        self.velocity
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ideal_plant_integrates_the_new_command_over_the_past_gap() {
+        let mut plant = IdealPlant::new(Pose2::default());
+        plant.command(50_000, Twist { v: 1.0, vy: 0.0, w: 0.0 });
+        assert!((plant.true_pose().x - 0.05).abs() < 1e-15);
+        plant.command(100_000, Twist { v: 0.0, vy: 0.0, w: 1.0 });
+        assert!((plant.true_pose().yaw - 0.05).abs() < 1e-15);
+        assert!((plant.true_pose().x - 0.05).abs() < 1e-15);
+    }
+
+    #[test]
+    fn ideal_plant_replaces_long_gaps_with_a_tenth_of_a_second() {
+        let mut plant = IdealPlant::new(Pose2::default());
+        plant.command(2_000_000, Twist { v: 1.0, vy: 0.0, w: 0.0 });
+        assert!((plant.true_pose().x - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn realistic_plant_respects_latency_and_acceleration_limit() {
+        let params = RealisticParams {
+            cmd_latency: 0.05,
+            tau_v: 0.0,
+            max_acc: 1.0,
+            ..RealisticParams::default()
+        };
+        let mut plant = RealisticPlant::new(Pose2::default(), params);
+        plant.command(0, Twist { v: 1.0, vy: 0.0, w: 0.0 });
+        for t in 1..=50 {
+            plant.advance(t * 1000);
+        }
+        assert_eq!(plant.velocity().v, 0.0, "still in the latency");
+        for t in 51..=150 {
+            plant.advance(t * 1000);
+        }
+        assert!((plant.velocity().v - 0.1).abs() < 1e-9, "{}", plant.velocity().v);
+    }
+
+    #[test]
+    fn realistic_plant_lag_reaches_63_percent_after_one_time_constant() {
+        let params = RealisticParams {
+            tau_v: 0.2,
+            max_acc: 100.0,
+            ..RealisticParams::default()
+        };
+        let mut plant = RealisticPlant::new(Pose2::default(), params);
+        plant.command(0, Twist { v: 0.5, vy: 0.0, w: 0.0 });
+        for t in 1..=200 {
+            plant.advance(t * 1000);
+        }
+        let v = plant.velocity().v;
+        assert!((v - 0.5 * (1.0 - (-1.0f64).exp())).abs() < 1e-3, "{v}");
+    }
+
+    #[test]
+    fn odometry_noise_is_seeded() {
+        let params = RealisticParams {
+            odom_noise_lin: 0.05,
+            seed: 7,
+            ..RealisticParams::default()
+        };
+        let run = || {
+            let mut plant = RealisticPlant::new(Pose2::default(), params);
+            plant.command(0, Twist { v: 0.5, vy: 0.0, w: 0.0 });
+            for t in 1..=1000 {
+                plant.advance(t * 1000);
+            }
+            (plant.odom_pose(), plant.true_pose())
+        };
+        let (a, truth) = run();
+        let (b, _) = run();
+        assert_eq!(a, b);
+        assert_ne!(a, truth);
+    }
+
+    #[test]
+    fn realistic_plant_stops_after_command_timeout() {
+        let params = RealisticParams {
+            tau_v: 0.0,
+            max_acc: 100.0,
+            cmd_timeout: 0.2,
+            ..RealisticParams::default()
+        };
+        let mut plant = RealisticPlant::new(Pose2::default(), params);
+        plant.command(0, Twist { v: 0.5, vy: 0.0, w: 0.0 });
+        for t in 1..=300 {
+            plant.advance(t * 1000);
+        }
+        assert_eq!(plant.velocity().v, 0.0);
+    }
+}
