@@ -184,13 +184,13 @@ impl Section {
 
     /// Planned duration [s] (the truncated nanoseconds).
     pub fn duration_s(&self) -> f64 {
-        self.duration_ns as f64 * 1e-9
+        self.duration_ns as f64 / 1e9
     }
 
     /// The carrot at simulated time `now_ns`: pose, speed along the section [m/s] and yaw
     /// rate [rad/s].
     pub fn interpolate(&mut self, now_ns: i64) -> (Pose2, f64, f64) {
-        let t = (now_ns - self.start_ns) as f64 * 1e-9;
+        let t = (now_ns - self.start_ns) as f64 / 1e9;
         let (s_x, w_x) = self.translation.at(t);
         let (s_yaw, w_yaw) = self.rotation.at(t);
         let r_x = if self.length == 0.0 {

@@ -11,3 +11,4 @@ pub mod trace;
 pub mod control;
 pub mod interp;
 pub mod robot;
+pub mod sim;

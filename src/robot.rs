@@ -128,7 +128,13 @@ impl Plant for IdealPlant {
         self.last_update_us = t_us;
     }
 
-    fn advance(&mut self, _t_us: i64) {}
+    /// No motion between commands; the reported velocity drops to zero once no command came
+    /// for 0.5 s (the gap mobile_robot_simulator no longer integrates).
+    fn advance(&mut self, t_us: i64) {
+        if t_us - self.last_update_us >= 500_000 {
+            self.velocity = Twist::default();
+        }
+    }
 
     fn true_pose(&self) -> Pose2 {
         self.pose

@@ -1,0 +1,497 @@
+//! The wiring of the pipeline: a fixed-step scheduler on an integer microsecond clock.
+//!
+//! At every instant that is a multiple of the base step, in this order:
+//! 1. the plant integrates up to the instant (realistic plant, `plant_rate`);
+//! 2. the plant's state is sampled for the trace (every 10 ms);
+//! 3. pose feedback is sampled (`feedback_rate`) and delivered after `feedback_latency`;
+//! 4. the interpolator ticks (`rate`, 50 Hz);
+//! 5. the controller node ticks (`loop_rate`, 20 Hz): it updates with the setpoint it took in
+//!    on its previous tick, publishes the command to the plant, then takes in the newest
+//!    setpoint (upstream's `spinOnce()` after the update).
+//!
+//! The run stops when the interpolator has finished, the controller has gone idle
+//! (`controller_timeout` after the last setpoint) and the plant is at rest, or at `max_time`.
+
+use std::collections::VecDeque;
+
+use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
+use crate::geom::Pose2;
+use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
+use crate::robot::{IdealPlant, Plant, PlantModel, RealisticParams, RealisticPlant, Twist};
+use crate::trace::{CarrotSample, PlantSample, SectionRecord, TickRecord, Trace};
+
+/// Rates, latencies and limits of the scheduler.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Interpolator rate [Hz]. Upstream `~rate` 50.
+    pub interp_rate: f64,
+    /// Controller loop rate [Hz]. Upstream `loop_rate` 20.
+    pub loop_rate: f64,
+    /// The controller goes idle when its setpoint is older than this [s]. Upstream 0.2.
+    pub controller_timeout: f64,
+    /// Pose feedback rate [Hz]. mobile_robot_simulator publishes TF at 10 Hz.
+    pub feedback_rate: f64,
+    /// Delay of the pose feedback [s].
+    pub feedback_latency: f64,
+    /// Plant integration rate [Hz], >= 1000.
+    pub plant_rate: f64,
+    /// The run stops at this simulated time [s].
+    pub max_time: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Self {
+            interp_rate: 50.0,
+            loop_rate: 20.0,
+            controller_timeout: 0.2,
+            feedback_rate: 10.0,
+            feedback_latency: 0.0,
+            plant_rate: 1000.0,
+            max_time: 7200.0,
+        }
+    }
+}
+
+/// Everything a run needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The path; the robot starts on its first pose.
+    pub path: Vec<Pose2>,
+    /// Interpolator settings.
+    pub interp: InterpConfig,
+    /// Controller settings.
+    pub pid: PidConfig,
+    /// Plant model.
+    pub plant: PlantModel,
+    /// Parameters of the realistic plant.
+    pub realistic: RealisticParams,
+    /// Scheduler settings.
+    pub timing: Timing,
+}
+
+/// Period of a rate on the microsecond clock (at least 1 us).
+fn period_us(rate_hz: f64) -> i64 {
+    ((1e6 / rate_hz).round() as i64).max(1)
+}
+
+fn gcd(a: i64, b: i64) -> i64 {
+    if b == 0 { a } else { gcd(b, a % b) }
+}
+
+const TRACE_PERIOD_US: i64 = 10_000;
+/// Below this the plant counts as at rest [m/s, rad/s].
+const REST_SPEED: f64 = 1e-3;
+
+/// The controller node around the controller (upstream `controller_node.cpp`).
+#[derive(Clone, Debug, Default)]
+struct Node {
+    waiting: bool,
+    prev_time_us: Option<i64>,
+    held: Option<Setpoint>,
+}
+
+/// A running simulation.
+pub struct Sim {
+    scenario: Scenario,
+    now_us: i64,
+    next_us: i64,
+    base_us: i64,
+    interp_us: i64,
+    loop_us: i64,
+    feedback_us: i64,
+    plant_us: i64,
+    feedback_delay_us: i64,
+    max_us: i64,
+    interp: Interpolator,
+    controller: Box<dyn Controller>,
+    plant: Box<dyn Plant>,
+    feedback_queue: VecDeque<(i64, Pose2)>,
+    feedback: Option<Pose2>,
+    node: Node,
+    trace: Trace,
+    sections_logged: usize,
+    done: bool,
+}
+
+impl Sim {
+    /// A simulation at t = 0 with the robot on the path's first pose.
+    pub fn new(scenario: Scenario) -> Self {
+        let t = scenario.timing;
+        let start = scenario.path.first().copied().unwrap_or_default();
+        let plant: Box<dyn Plant> = match scenario.plant {
+            PlantModel::Ideal => Box::new(IdealPlant::new(start)),
+            PlantModel::Realistic => Box::new(RealisticPlant::new(start, scenario.realistic)),
+        };
+        let interp_us = period_us(t.interp_rate);
+        let loop_us = period_us(t.loop_rate);
+        let feedback_us = period_us(t.feedback_rate);
+        let plant_us = period_us(t.plant_rate);
+        let base_us = [interp_us, loop_us, feedback_us, plant_us, TRACE_PERIOD_US]
+            .into_iter()
+            .fold(0, gcd);
+        Self {
+            interp: Interpolator::new(&scenario.path, scenario.interp),
+            controller: Box::new(TrackingPid::new(scenario.pid)),
+            plant,
+            now_us: 0,
+            next_us: 0,
+            base_us,
+            interp_us,
+            loop_us,
+            feedback_us,
+            plant_us,
+            feedback_delay_us: (t.feedback_latency * 1e6).round() as i64,
+            max_us: (t.max_time * 1e6).round() as i64,
+            feedback_queue: VecDeque::new(),
+            feedback: None,
+            node: Node {
+                // Upstream's node always starts waiting for a setpoint.
+                waiting: true,
+                ..Node::default()
+            },
+            trace: Trace::default(),
+            sections_logged: 0,
+            done: false,
+            scenario,
+        }
+    }
+
+    /// Simulated time [us].
+    pub fn now_us(&self) -> i64 {
+        self.now_us
+    }
+
+    /// Whether the run has stopped (finished and settled, or `max_time`).
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
+
+    /// The scenario the run was built from, with live changes applied.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The interpolator (for progress and section information).
+    pub fn interpolator(&self) -> &Interpolator {
+        &self.interp
+    }
+
+    /// The trace so far.
+    pub fn trace(&self) -> &Trace {
+        &self.trace
+    }
+
+    /// The finished trace.
+    pub fn into_trace(self) -> Trace {
+        self.trace
+    }
+
+    /// The plant's true pose now [m, m, rad].
+    pub fn true_pose(&self) -> Pose2 {
+        self.plant.true_pose()
+    }
+
+    /// Apply new controller settings at the next controller tick (upstream reconfigure: filter
+    /// histories reset, integrals kept).
+    pub fn set_pid(&mut self, pid: PidConfig) {
+        self.scenario.pid = pid;
+        self.controller.reconfigure(&pid);
+    }
+
+    /// Apply new interpolator speeds (upstream reconfigure: the current section restarts from
+    /// the carrot, from standstill).
+    pub fn set_interp(&mut self, interp: InterpConfig) {
+        self.scenario.interp = interp;
+        self.interp.reconfigure(interp);
+    }
+
+    /// Pause or resume the interpolator (upstream's `pause` topic).
+    pub fn set_paused(&mut self, paused: bool) {
+        self.interp
+            .set_paused(paused, self.now_us, self.scenario.timing.interp_rate);
+    }
+
+    /// Advance by one base step. Returns false once the run has stopped.
+    pub fn step(&mut self) -> bool {
+        if self.done {
+            return false;
+        }
+        let t = self.next_us;
+        self.now_us = t;
+        self.next_us = t + self.base_us;
+        if t % self.plant_us == 0 {
+            self.plant.advance(t);
+        }
+        if t % TRACE_PERIOD_US == 0 {
+            let pose = self.plant.true_pose();
+            let vel = self.plant.velocity();
+            self.trace.plant.push(PlantSample {
+                t_s: t as f64 / 1e6,
+                pose,
+                v: vel.v,
+                vy: vel.vy,
+                w: vel.w,
+            });
+        }
+        if t % self.feedback_us == 0 {
+            self.feedback_queue
+                .push_back((t + self.feedback_delay_us, self.plant.odom_pose()));
+        }
+        while let Some(&(at, pose)) = self.feedback_queue.front() {
+            if at > t {
+                break;
+            }
+            self.feedback = Some(pose);
+            self.feedback_queue.pop_front();
+        }
+        if t % self.interp_us == 0 {
+            self.interp_tick(t);
+        }
+        if t % self.loop_us == 0 {
+            self.controller_tick(t);
+        }
+        let settled = self.interp.is_finished() && self.node.waiting && self.at_rest();
+        if settled || t >= self.max_us {
+            self.done = true;
+            self.trace.end_s = t as f64 / 1e6;
+            self.trace.completed = settled;
+        }
+        !self.done
+    }
+
+    /// Run until the next controller tick that produced a command (or the end).
+    pub fn step_controller_tick(&mut self) {
+        let n = self.trace.ticks.len();
+        while self.step() && self.trace.ticks.len() == n {}
+    }
+
+    /// Run to the end, reporting progress (simulated time [s]) every simulated second.
+    pub fn run(&mut self, progress: &mut dyn FnMut(f64)) {
+        let mut next_report = 1_000_000;
+        while self.step() {
+            if self.now_us >= next_report {
+                progress(self.now_us as f64 / 1e6);
+                next_report += 1_000_000;
+            }
+        }
+    }
+
+    fn at_rest(&self) -> bool {
+        let v = self.plant.velocity();
+        v.v.abs() < REST_SPEED && v.vy.abs() < REST_SPEED && v.w.abs() < REST_SPEED
+    }
+
+    fn interp_tick(&mut self, t: i64) {
+        let outcome = self.interp.tick(t);
+        let started = self.interp.started_sections();
+        for section in &started[self.sections_logged..] {
+            self.trace.sections.push(SectionRecord {
+                index: section.index,
+                start_s: section.start_ns as f64 / 1e9,
+                from: section.from,
+                to: section.to,
+                length_m: section.length,
+                yaw_change_rad: section.yaw_change,
+                duration_s: section.duration_s(),
+            });
+        }
+        self.sections_logged = started.len();
+        if let TickOutcome::Published(setpoint) = outcome {
+            self.trace.carrot.push(CarrotSample {
+                t_s: t as f64 / 1e6,
+                pose: setpoint.pose,
+                v: setpoint.v,
+                w: setpoint.w,
+            });
+        }
+    }
+
+    /// Upstream's node loop body, then its `spinOnce()`.
+    fn controller_tick(&mut self, t: i64) {
+        self.update_controller(t);
+        // spinOnce: take in the newest setpoint, if a new one was published.
+        if let Some(latest) = self.interp.latest().copied() {
+            let is_new = self.node.held.is_none_or(|h| latest.stamp_us > h.stamp_us);
+            if is_new {
+                self.node.held = Some(latest);
+                self.node.waiting = false;
+            }
+        }
+    }
+
+    fn update_controller(&mut self, t: i64) {
+        if self.node.waiting {
+            return;
+        }
+        let Some(prev) = self.node.prev_time_us else {
+            // Very first pass: only the time is taken.
+            self.node.prev_time_us = Some(t);
+            return;
+        };
+        let dt_us = t - prev;
+        self.node.prev_time_us = Some(t);
+        if dt_us == 0 {
+            return;
+        }
+        let Some(goal) = self.node.held else {
+            return;
+        };
+        let timeout_us = (self.scenario.timing.controller_timeout * 1e6).round() as i64;
+        if t - goal.stamp_us > timeout_us {
+            // Idle until a new setpoint arrives; no zero command is sent.
+            self.node.waiting = true;
+            return;
+        }
+        // No pose yet is upstream's TF lookup failure: skip the update.
+        let Some(pose) = self.feedback else {
+            return;
+        };
+        let dt = dt_us as f64 / 1e6;
+        let out = self.controller.update(&ControlInput {
+            robot: pose,
+            goal: goal.pose,
+            goal_v: goal.v,
+            goal_w: goal.w,
+            dt,
+        });
+        self.plant.command(
+            t,
+            Twist {
+                v: out.v,
+                vy: out.vy,
+                w: out.w,
+            },
+        );
+        let vel = self.plant.velocity();
+        let [long, lat, ang] = out.terms;
+        self.trace.ticks.push(TickRecord {
+            t_s: t as f64 / 1e6,
+            dt_s: dt,
+            pose,
+            true_pose: self.plant.true_pose(),
+            goal: goal.pose,
+            goal_v: goal.v,
+            goal_w: goal.w,
+            e_long: long.error,
+            e_lat: lat.error,
+            e_ang: ang.error,
+            p_long: long.p,
+            i_long: long.i,
+            d_long: long.d,
+            p_lat: lat.p,
+            i_lat: lat.i,
+            d_lat: lat.d,
+            p_ang: ang.p,
+            i_ang: ang.i,
+            d_ang: ang.d,
+            scale_long: out.scale_long,
+            v_cmd: out.v,
+            vy_cmd: out.vy,
+            w_cmd: out.w,
+            v: vel.v,
+            w: vel.w,
+            control_point: out.control_point,
+            goal_point: out.goal_point,
+            saturated: out.saturated,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn straight(plant: PlantModel) -> Scenario {
+        Scenario {
+            path: vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
+            interp: InterpConfig::default(),
+            pid: PidConfig::default(),
+            plant,
+            realistic: RealisticParams::default(),
+            timing: Timing::default(),
+        }
+    }
+
+    #[test]
+    fn first_command_comes_on_the_third_controller_tick() {
+        // t = 0: waiting, takes in the first setpoint; 50 ms: first pass sets the time;
+        // 100 ms: first update with dt = 50 ms.
+        let mut sim = Sim::new(straight(PlantModel::Ideal));
+        sim.step_controller_tick();
+        let first = sim.trace().ticks[0];
+        assert_eq!(first.t_s, 0.1);
+        assert!((first.dt_s - 0.05).abs() < 1e-12);
+        // The setpoint used at 100 ms is the one taken in at 50 ms (published at 40 ms).
+        let carrot_40ms = sim.trace().carrot[2];
+        assert!((carrot_40ms.t_s - 0.04).abs() < 1e-12);
+        assert_eq!(first.goal, carrot_40ms.pose);
+    }
+
+    #[test]
+    fn run_finishes_settles_and_is_deterministic() {
+        let run = |plant| {
+            let mut sim = Sim::new(straight(plant));
+            sim.run(&mut |_| {});
+            sim.into_trace()
+        };
+        for plant in [PlantModel::Ideal, PlantModel::Realistic] {
+            let a = run(plant);
+            assert!(a.completed, "{plant:?}");
+            // Carrot mode: the control point, l = 0.5 m ahead, chases the goal; the controller
+            // goes idle 0.2 s after the carrot stops, with the lag not quite gone.
+            let end = a.plant.last().unwrap().pose;
+            assert!((end.x - 4.5).abs() < 0.2, "{plant:?} {end:?}");
+            assert_eq!(a, run(plant));
+        }
+    }
+
+    #[test]
+    fn steady_lag_is_speed_over_kp() {
+        let mut scenario = straight(PlantModel::Ideal);
+        scenario.path[1].x = 30.0;
+        scenario.pid.long.kp = 2.0;
+        scenario.pid.track_base_link = true;
+        scenario.timing.feedback_rate = 20.0;
+        let mut sim = Sim::new(scenario);
+        while sim.now_us() < 30_000_000 {
+            sim.step();
+        }
+        let tick = *sim.trace().ticks.last().unwrap();
+        assert!((tick.goal_v - 0.5).abs() < 1e-9);
+        // e_x -> v / Kp_long within about 3 % (reference re-implementation: 0.242 m).
+        assert!((tick.e_long - 0.25).abs() < 0.0125, "{}", tick.e_long);
+    }
+
+    #[test]
+    fn controller_goes_idle_after_the_path_and_the_plant_stops() {
+        let mut sim = Sim::new(straight(PlantModel::Ideal));
+        sim.run(&mut |_| {});
+        let trace = sim.trace();
+        let last_carrot = trace.carrot.last().unwrap().t_s;
+        let last_tick = trace.ticks.last().unwrap().t_s;
+        assert!(last_tick > last_carrot && last_tick <= last_carrot + 0.2 + 0.05 + 1e-9);
+    }
+
+    #[test]
+    fn pause_times_out_the_controller_and_resume_continues() {
+        let mut sim = Sim::new(straight(PlantModel::Ideal));
+        while sim.now_us() < 3_000_000 {
+            sim.step();
+        }
+        sim.set_paused(true);
+        while sim.now_us() < 5_000_000 {
+            sim.step();
+        }
+        let ticks = sim.trace().ticks.len();
+        let last = sim.trace().ticks.last().unwrap().t_s;
+        assert!(last < 3.3, "idle 0.2 s after the last setpoint, {last}");
+        sim.set_paused(false);
+        sim.run(&mut |_| {});
+        assert!(sim.trace().ticks.len() > ticks);
+        assert!(sim.trace().completed);
+        // The first update after the idle time sees the whole waiting time as dt.
+        let resumed = sim.trace().ticks[ticks];
+        assert!(resumed.dt_s > 1.0, "{}", resumed.dt_s);
+    }
+}
