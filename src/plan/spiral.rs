@@ -1,0 +1,593 @@
+//! FCPP's coverage sequence (`spiral_stc`): a greedy left-hand spiral on the tile grid, and when
+//! it gets stuck, FCPP's best-first escape search (`a_star_to_open_space`) to the nearest
+//! unvisited tile, then a new spiral from there.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// A cell sequence over a tile grid, with FCPP's counters. Both generators return it.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SpiralResult {
+    /// Tiles in driving order, `(x = column, y = row)`, including FCPP's junction repeats.
+    pub cells: Vec<(usize, usize)>,
+    /// FCPP's `visited_counter`: cell-list entries, minus one per escape attempt (the escape's
+    /// start tile is already counted).
+    pub visited_counter: usize,
+    /// FCPP's `multiple_pass_counter`: tiles entered again on escape paths (per escape, the
+    /// repeated junction tile once plus every already-visited tile crossed).
+    pub multiple_pass_counter: usize,
+    /// Number of successful escapes (spiral) or transit jumps (lanes).
+    pub escapes: usize,
+    /// Whether the generator stopped with free tiles left that it could not reach (FCPP's
+    /// "resign").
+    pub resigned: bool,
+}
+
+impl SpiralResult {
+    /// Number of distinct tiles in [`Self::cells`].
+    pub fn unique_cells(&self) -> usize {
+        let mut seen: Vec<(usize, usize)> = self.cells.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        seen.len()
+    }
+}
+
+/// A flat, row-major tile grid borrowed for a generator run (row 0 at the bottom).
+#[derive(Clone, Copy)]
+pub(crate) struct Flat<'a> {
+    pub cols: usize,
+    pub rows: usize,
+    pub blocked: &'a [bool],
+}
+
+impl Flat<'_> {
+    /// The index of (x, y) if it is inside the grid.
+    pub fn index(&self, x: i64, y: i64) -> Option<usize> {
+        (x >= 0 && y >= 0 && (x as usize) < self.cols && (y as usize) < self.rows)
+            .then(|| y as usize * self.cols + x as usize)
+    }
+
+    /// (x, y) of a flat index.
+    pub fn xy(&self, index: usize) -> (i64, i64) {
+        ((index % self.cols) as i64, (index / self.cols) as i64)
+    }
+}
+
+/// Flattens `[row][col]` rows; rows shorter than the first read as blocked beyond their end.
+/// Returns `None` for an empty grid or a start outside it.
+pub(crate) fn flatten(
+    blocked: &[Vec<bool>],
+    start: (usize, usize),
+) -> Option<(usize, usize, Vec<bool>)> {
+    let rows = blocked.len();
+    let cols = blocked.first().map_or(0, Vec::len);
+    if rows == 0 || cols == 0 || start.0 >= cols || start.1 >= rows {
+        return None;
+    }
+    let flat = blocked
+        .iter()
+        .flat_map(|row| (0..cols).map(move |c| row.get(c).copied().unwrap_or(true)))
+        .collect();
+    Some((cols, rows, flat))
+}
+
+/// FCPP's `spiral_stc` on a bare grid (`blocked[row][col]`, true = blocked; start `(x, y)`).
+///
+/// Returns an empty result for an empty grid or a start outside it. A blocked start is walked
+/// from anyway, as upstream does.
+pub fn spiral_stc(blocked: &[Vec<bool>], start: (usize, usize)) -> SpiralResult {
+    match flatten(blocked, start) {
+        Some((cols, rows, flat)) => spiral_flat(
+            Flat {
+                cols,
+                rows,
+                blocked: &flat,
+            },
+            start,
+        ),
+        None => SpiralResult::default(),
+    }
+}
+
+/// FCPP's `spiral_stc` on a flat grid. `start` must lie inside the grid.
+pub(crate) fn spiral_flat(grid: Flat<'_>, start: (usize, usize)) -> SpiralResult {
+    let mut visited = grid.blocked.to_vec();
+    let start = start.1 * grid.cols + start.0;
+    let mut remaining = visited.iter().filter(|v| !**v).count();
+    if !visited[start] {
+        remaining -= 1;
+    }
+    visited[start] = true;
+
+    let mut segment = vec![start];
+    remaining -= spiral(grid, &mut visited, &mut segment);
+    let mut out = SpiralResult {
+        visited_counter: segment.len(),
+        ..SpiralResult::default()
+    };
+    let mut cells = segment.clone();
+    let mut search = EscapeSearch::new(grid.cols * grid.rows);
+
+    while remaining > 0 {
+        // Upstream keeps only the last spiral tile and lets the search append its path, which
+        // starts with that same tile again: the junction tile is listed three times in all.
+        let last = *segment.last().unwrap_or(&start); // segments are never empty
+        out.visited_counter = out.visited_counter.saturating_sub(1);
+        let Some(path) = search.run(grid, &visited, last) else {
+            out.resigned = true;
+            break;
+        };
+        out.escapes += 1;
+        segment.clear();
+        segment.push(last);
+        segment.extend_from_slice(&path);
+        let mut again = 0;
+        for &t in &segment {
+            if visited[t] {
+                again += 1;
+            } else {
+                remaining -= 1;
+            }
+            visited[t] = true;
+        }
+        out.multiple_pass_counter += again - 1; // the first tile is already counted
+        remaining -= spiral(grid, &mut visited, &mut segment);
+        out.visited_counter += segment.len();
+        cells.extend_from_slice(&segment);
+    }
+
+    out.cells = cells.iter().map(|&i| to_cell(grid, i)).collect();
+    out
+}
+
+fn to_cell(grid: Flat<'_>, index: usize) -> (usize, usize) {
+    (index % grid.cols, index / grid.cols)
+}
+
+/// Extends `segment` with one spiral (FCPP `spiral`); returns the number of tiles added.
+///
+/// From the last tile, the first candidate is the last step turned 90° counter-clockwise (+y
+/// when the segment has a single tile), then the candidates step clockwise: left, straight,
+/// right, back. The first free, unvisited, in-grid neighbour is taken.
+fn spiral(grid: Flat<'_>, visited: &mut [bool], segment: &mut Vec<usize>) -> usize {
+    let before = segment.len();
+    loop {
+        let n = segment.len();
+        let (x, y) = grid.xy(segment[n - 1]);
+        let (mut dx, mut dy) = if n >= 2 {
+            let (px, py) = grid.xy(segment[n - 2]);
+            (-(y - py), x - px)
+        } else {
+            (0, 1)
+        };
+        let mut next = None;
+        for _ in 0..4 {
+            if let Some(i) = grid.index(x + dx, y + dy)
+                && !visited[i]
+            {
+                next = Some(i);
+                break;
+            }
+            (dx, dy) = (dy, -dx);
+        }
+        match next {
+            Some(i) => {
+                visited[i] = true;
+                segment.push(i);
+            }
+            None => return segment.len() - before,
+        }
+    }
+}
+
+/// Reusable buffers for FCPP's escape search.
+struct EscapeSearch {
+    /// Generation stamp per tile: equal to `generation` when the tile is closed.
+    closed: Vec<u32>,
+    generation: u32,
+    /// Search tree: (tile, parent node or `u32::MAX`, steps from the start).
+    nodes: Vec<(usize, u32, u32)>,
+    d2: Vec<i64>,
+}
+
+impl EscapeSearch {
+    fn new(len: usize) -> Self {
+        Self {
+            closed: vec![0; len],
+            generation: 0,
+            nodes: Vec::new(),
+            d2: Vec::new(),
+        }
+    }
+
+    /// FCPP's `a_star_to_open_space` from `init`: the path `[init, ..., goal]` to the first
+    /// unvisited tile it pops, or `None` (resign) if none is reachable.
+    ///
+    /// Open paths are ranked by `he = g + d2min + i` (`g` steps, `d2min` the squared grid
+    /// distance from the path's end to the nearest unvisited free tile, `i` the neighbour's
+    /// index 0..4 in the order left, straight, right, back of the path's last step; +y, +x, -y,
+    /// -x from `init`). Tiles are closed when a path first reaches them. Ties in `he` go to
+    /// the most recently opened path, which is what upstream's descending `std::sort` plus
+    /// `pop_back` does while the sort behaves stably (libstdc++'s insertion sort, up to 16 open
+    /// paths). `d2min` comes from an exact squared distance transform instead of upstream's
+    /// scan of every unvisited tile per neighbour: the same integers, in O(tiles) per search.
+    fn run(&mut self, grid: Flat<'_>, visited: &[bool], init: usize) -> Option<Vec<usize>> {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.closed.fill(0);
+            self.generation = 1;
+        }
+        let generation = self.generation;
+        squared_distance_to_unvisited(grid, visited, &mut self.d2);
+        self.nodes.clear();
+        self.nodes.push((init, u32::MAX, 0));
+        self.closed[init] = generation;
+        // Max-heap on (lowest he, newest seq).
+        let mut open: BinaryHeap<(Reverse<i64>, u64, u32)> = BinaryHeap::new();
+        open.push((Reverse(0), 0, 0));
+        let mut seq = 0u64;
+        while let Some((_, _, node)) = open.pop() {
+            let (tile, parent, g) = self.nodes[node as usize];
+            if !visited[tile] {
+                return Some(self.path_to(node));
+            }
+            let (x, y) = grid.xy(tile);
+            let (mut dx, mut dy) = if parent == u32::MAX {
+                (0, 1)
+            } else {
+                let (px, py) = grid.xy(self.nodes[parent as usize].0);
+                (-(y - py), x - px)
+            };
+            for i in 0..4 {
+                if let Some(t) = grid.index(x + dx, y + dy)
+                    && self.closed[t] != generation
+                    && !grid.blocked[t]
+                {
+                    self.closed[t] = generation;
+                    let g2 = g + 1;
+                    let he = i64::from(g2) + self.d2[t] + i;
+                    seq += 1;
+                    self.nodes.push((t, node, g2));
+                    // Node count is bounded by the tile count, far below u32::MAX.
+                    open.push((Reverse(he), seq, (self.nodes.len() - 1) as u32));
+                }
+                (dx, dy) = (dy, -dx);
+            }
+        }
+        None
+    }
+
+    fn path_to(&self, mut node: u32) -> Vec<usize> {
+        let mut path = Vec::new();
+        while node != u32::MAX {
+            let (tile, parent, _) = self.nodes[node as usize];
+            path.push(tile);
+            node = parent;
+        }
+        path.reverse();
+        path
+    }
+}
+
+/// Squared Euclidean grid distance from every tile to the nearest unvisited tile (`visited`
+/// already includes the blocked tiles, as upstream's goal list does), by the two-pass exact
+/// transform of Felzenszwalb and Huttenlocher. Tiles with no goal at all get a huge value.
+fn squared_distance_to_unvisited(grid: Flat<'_>, visited: &[bool], out: &mut Vec<i64>) {
+    let (cols, rows) = (grid.cols, grid.rows);
+    // Stands in for "no goal in this column": larger than any real squared distance on the
+    // grid, yet small enough that all the arithmetic below stays exact in f64.
+    let big = 4.0 * ((cols + rows) as f64).powi(2) + 1.0;
+    // Pass 1: distance along each column to the nearest goal in that column.
+    let mut col_d2 = vec![big; cols * rows];
+    for x in 0..cols {
+        let mut last: Option<usize> = None;
+        for y in 0..rows {
+            if !visited[y * cols + x] {
+                last = Some(y);
+            }
+            if let Some(l) = last {
+                col_d2[y * cols + x] = ((y - l) as f64).powi(2);
+            }
+        }
+        last = None;
+        for y in (0..rows).rev() {
+            if !visited[y * cols + x] {
+                last = Some(y);
+            }
+            if let Some(l) = last {
+                let d2 = ((l - y) as f64).powi(2);
+                if d2 < col_d2[y * cols + x] {
+                    col_d2[y * cols + x] = d2;
+                }
+            }
+        }
+    }
+    // Pass 2: lower envelope of the parabolas `(x - p)^2 + f(p)` along each row.
+    out.clear();
+    out.resize(cols * rows, i64::MAX / 4);
+    let mut v = vec![0usize; cols];
+    let mut z = vec![0.0f64; cols + 1];
+    for y in 0..rows {
+        let f = &col_d2[y * cols..(y + 1) * cols];
+        let intersect = |q: usize, p: usize| {
+            ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64)
+        };
+        let mut k = 0usize;
+        v[0] = 0;
+        z[0] = f64::NEG_INFINITY;
+        z[1] = f64::INFINITY;
+        for q in 1..cols {
+            let mut s = intersect(q, v[k]);
+            // z[0] is -inf, so this stops at k = 0 at the latest.
+            while s <= z[k] {
+                k -= 1;
+                s = intersect(q, v[k]);
+            }
+            k += 1;
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = f64::INFINITY;
+        }
+        k = 0;
+        for q in 0..cols {
+            while z[k + 1] < q as f64 {
+                k += 1;
+            }
+            let p = v[k];
+            let val = (q as f64 - p as f64).powi(2) + f[p];
+            if val < big {
+                // Exact: small integers.
+                out[y * cols + q] = val as i64;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    pub(crate) fn grid(cols: usize, rows: usize, blocked: &[(usize, usize)]) -> Vec<Vec<bool>> {
+        let mut g = vec![vec![false; cols]; rows];
+        for &(x, y) in blocked {
+            g[y][x] = true;
+        }
+        g
+    }
+
+    /// Tiny deterministic xorshift64* generator.
+    pub(crate) struct XorShift(pub u64);
+    impl XorShift {
+        pub(crate) fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        }
+        pub(crate) fn below(&mut self, n: usize) -> usize {
+            (self.next() % n as u64) as usize
+        }
+    }
+
+    /// A random grid of size 1..=100 x 1..=100 with 20 % of the cells drawn as obstacles (as
+    /// upstream's `randomFillTestGrid`) and a random free start.
+    pub(crate) fn random_case(rng: &mut XorShift) -> (Vec<Vec<bool>>, (usize, usize)) {
+        let cols = 1 + rng.below(100);
+        let rows = 1 + rng.below(100);
+        let mut g = vec![vec![false; cols]; rows];
+        for _ in 0..(cols * rows) / 5 {
+            let (x, y) = (rng.below(cols), rng.below(rows));
+            g[y][x] = true;
+        }
+        // Keep at least one free cell.
+        let (x, y) = (rng.below(cols), rng.below(rows));
+        g[y][x] = false;
+        loop {
+            let (x, y) = (rng.below(cols), rng.below(rows));
+            if !g[y][x] {
+                return (g, (x, y));
+            }
+        }
+    }
+
+    /// Cells reachable from `start` by a 4-connected flood fill over free cells.
+    pub(crate) fn flood_fill(g: &[Vec<bool>], start: (usize, usize)) -> Vec<(usize, usize)> {
+        let (rows, cols) = (g.len(), g[0].len());
+        let mut seen = vec![vec![false; cols]; rows];
+        let mut stack = vec![start];
+        seen[start.1][start.0] = true;
+        let mut out = Vec::new();
+        while let Some((x, y)) = stack.pop() {
+            out.push((x, y));
+            let mut push = |nx: usize, ny: usize| {
+                if nx < cols && ny < rows && !g[ny][nx] && !seen[ny][nx] {
+                    seen[ny][nx] = true;
+                    stack.push((nx, ny));
+                }
+            };
+            push(x + 1, y);
+            push(x, y + 1);
+            if x > 0 {
+                push(x - 1, y);
+            }
+            if y > 0 {
+                push(x, y - 1);
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    pub(crate) fn assert_steps_are_adjacent(cells: &[(usize, usize)]) {
+        for w in cells.windows(2) {
+            let d = w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1);
+            assert!(d <= 1, "jump {:?} -> {:?}", w[0], w[1]);
+        }
+    }
+
+    #[test]
+    fn empty_4x4_map_gives_16_entries() {
+        let r = spiral_stc(&grid(4, 4, &[]), (0, 0));
+        assert_eq!(r.cells.len(), 16);
+        assert_eq!(r.unique_cells(), 16);
+        assert!(!r.resigned);
+        assert_eq!(r.escapes, 0);
+    }
+
+    #[test]
+    fn first_spiral_goes_up_then_clockwise_inwards() {
+        let r = spiral_stc(&grid(3, 3, &[]), (0, 0));
+        let expected = [
+            (0, 0),
+            (0, 1),
+            (0, 2),
+            (1, 2),
+            (2, 2),
+            (2, 1),
+            (2, 0),
+            (1, 0),
+            (1, 1),
+        ];
+        assert_eq!(r.cells, expected);
+    }
+
+    #[test]
+    fn one_obstacle_leaves_15_unique_cells() {
+        let r = spiral_stc(&grid(4, 4, &[(2, 2)]), (0, 0));
+        assert_eq!(r.unique_cells(), 15);
+    }
+
+    #[test]
+    fn two_obstacles_leave_14_unique_cells() {
+        let r = spiral_stc(&grid(4, 4, &[(2, 2), (3, 3)]), (0, 0));
+        assert_eq!(r.unique_cells(), 14);
+    }
+
+    #[test]
+    fn half_blocked_map_covers_8_cells_and_resigns() {
+        let r = spiral_stc(&grid(4, 4, &[(2, 0), (2, 1), (2, 2), (2, 3)]), (0, 0));
+        assert_eq!(r.unique_cells(), 8);
+        assert!(r.resigned);
+    }
+
+    #[test]
+    fn wall_with_gap_covers_13_cells() {
+        let r = spiral_stc(&grid(4, 4, &[(2, 0), (2, 1), (2, 2)]), (0, 0));
+        assert_eq!(r.unique_cells(), 13);
+        assert!(!r.resigned);
+    }
+
+    #[test]
+    fn dead_end_1_covers_14_cells() {
+        let r = spiral_stc(&grid(4, 4, &[(2, 0), (1, 1)]), (1, 2));
+        assert_eq!(r.unique_cells(), 14);
+    }
+
+    #[test]
+    fn dead_end_1_with_top_row_covers_14_cells() {
+        let blocked = [(0, 0), (1, 0), (2, 0), (3, 0), (2, 1), (1, 2)];
+        let r = spiral_stc(&grid(4, 5, &blocked), (1, 3));
+        assert_eq!(r.unique_cells(), 14);
+    }
+
+    #[test]
+    fn dead_end_2_covers_14_cells() {
+        let r = spiral_stc(&grid(4, 4, &[(0, 0), (1, 1)]), (3, 0));
+        assert_eq!(r.unique_cells(), 14);
+    }
+
+    #[test]
+    fn dead_end_3_covers_48_cells() {
+        let blocked = [(6, 0), (0, 1), (2, 1), (4, 1), (5, 1), (4, 2)];
+        let r = spiral_stc(&grid(9, 6, &blocked), (5, 2));
+        assert_eq!(r.unique_cells(), 48);
+    }
+
+    #[test]
+    fn dead_end_3_with_top_row_covers_50_cells() {
+        let mut blocked: Vec<(usize, usize)> = (0..7).map(|x| (x, 0)).collect();
+        blocked.extend([(6, 1), (0, 2), (2, 2), (4, 2), (5, 2), (4, 3)]);
+        let r = spiral_stc(&grid(9, 7, &blocked), (5, 3));
+        assert_eq!(r.unique_cells(), 50);
+    }
+
+    #[test]
+    fn escape_junction_tile_appears_three_times() {
+        // Wall with a gap: the first spiral ends in a dead end and must escape.
+        let r = spiral_stc(&grid(4, 4, &[(2, 0), (2, 1), (2, 2)]), (0, 0));
+        assert!(r.escapes >= 1);
+        let triple = r.cells.windows(3).any(|w| w[0] == w[1] && w[1] == w[2]);
+        assert!(triple, "{:?}", r.cells);
+        assert_steps_are_adjacent(&r.cells);
+    }
+
+    #[test]
+    fn counters_follow_upstream_bookkeeping() {
+        // No resign here: every escape succeeds.
+        let r = spiral_stc(&grid(4, 4, &[(2, 0), (2, 1), (2, 2)]), (0, 0));
+        // visited - multiple = unique tiles reached (FCPP's "accessible" counter).
+        assert_eq!(
+            r.visited_counter - r.multiple_pass_counter,
+            r.unique_cells()
+        );
+        assert_eq!(r.visited_counter, r.cells.len() - r.escapes);
+    }
+
+    #[test]
+    fn random_maps_cover_exactly_the_reachable_cells() {
+        let mut rng = XorShift(0x9E37_79B9_7F4A_7C15);
+        for _ in 0..8 {
+            let (g, start) = random_case(&mut rng);
+            let r = spiral_stc(&g, start);
+            let mut unique = r.cells.clone();
+            unique.sort_unstable();
+            unique.dedup();
+            assert_eq!(unique, flood_fill(&g, start));
+            assert_steps_are_adjacent(&r.cells);
+            // Upstream decrements visited_counter before a search that then resigns.
+            assert_eq!(
+                r.visited_counter + usize::from(r.resigned) - r.multiple_pass_counter,
+                r.unique_cells()
+            );
+        }
+    }
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let mut rng = XorShift(7);
+        for _ in 0..20 {
+            let (cols, rows) = (1 + rng.below(15), 1 + rng.below(15));
+            let visited: Vec<bool> = (0..cols * rows).map(|_| rng.below(4) != 0).collect();
+            let flat = Flat {
+                cols,
+                rows,
+                blocked: &visited,
+            };
+            let mut d2 = Vec::new();
+            squared_distance_to_unvisited(flat, &visited, &mut d2);
+            for (i, &got) in d2.iter().enumerate() {
+                let (x, y) = flat.xy(i);
+                let brute = (0..cols * rows)
+                    .filter(|&j| !visited[j])
+                    .map(|j| {
+                        let (gx, gy) = flat.xy(j);
+                        (gx - x).pow(2) + (gy - y).pow(2)
+                    })
+                    .min();
+                if let Some(b) = brute {
+                    assert_eq!(got, b);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn out_of_grid_start_gives_empty_result() {
+        assert_eq!(
+            spiral_stc(&grid(2, 2, &[]), (2, 0)),
+            SpiralResult::default()
+        );
+        assert_eq!(spiral_stc(&[], (0, 0)), SpiralResult::default());
+    }
+}
