@@ -188,7 +188,11 @@ struct EscapeSearch {
     generation: u32,
     /// Search tree: (tile, parent node or `u32::MAX`, steps from the start).
     nodes: Vec<(usize, u32, u32)>,
+    /// Squared distance to the nearest unvisited tile, valid while `d2_ready`.
     d2: Vec<i64>,
+    d2_ready: bool,
+    /// Tiles scanned by ring searches in the current search.
+    scanned: usize,
 }
 
 impl EscapeSearch {
@@ -198,6 +202,8 @@ impl EscapeSearch {
             generation: 0,
             nodes: Vec::new(),
             d2: Vec::new(),
+            d2_ready: false,
+            scanned: 0,
         }
     }
 
@@ -210,8 +216,7 @@ impl EscapeSearch {
     /// -x from `init`). Tiles are closed when a path first reaches them. Ties in `he` go to
     /// the most recently opened path, which is what upstream's descending `std::sort` plus
     /// `pop_back` does while the sort behaves stably (libstdc++'s insertion sort, up to 16 open
-    /// paths). `d2min` comes from an exact squared distance transform instead of upstream's
-    /// scan of every unvisited tile per neighbour: the same integers, in O(tiles) per search.
+    /// paths).
     fn run(&mut self, grid: Flat<'_>, visited: &[bool], init: usize) -> Option<Vec<usize>> {
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
@@ -219,7 +224,8 @@ impl EscapeSearch {
             self.generation = 1;
         }
         let generation = self.generation;
-        squared_distance_to_unvisited(grid, visited, &mut self.d2);
+        self.d2_ready = false;
+        self.scanned = 0;
         self.nodes.clear();
         self.nodes.push((init, u32::MAX, 0));
         self.closed[init] = generation;
@@ -246,7 +252,7 @@ impl EscapeSearch {
                 {
                     self.closed[t] = generation;
                     let g2 = g + 1;
-                    let he = i64::from(g2) + self.d2[t] + i;
+                    let he = i64::from(g2) + self.d2_min(grid, visited, t) + i;
                     seq += 1;
                     self.nodes.push((t, node, g2));
                     // Node count is bounded by the tile count, far below u32::MAX.
@@ -256,6 +262,56 @@ impl EscapeSearch {
             }
         }
         None
+    }
+
+    /// Squared grid distance from `tile` to the nearest unvisited tile: the number upstream
+    /// finds by scanning every unvisited tile. We scan square rings around the tile instead
+    /// (cheap when open space is near, the common case), and once a search has scanned more
+    /// than twice the grid, switch to an exact distance transform for the rest of it, so a
+    /// search costs O(tiles) at worst.
+    fn d2_min(&mut self, grid: Flat<'_>, visited: &[bool], tile: usize) -> i64 {
+        if !self.d2_ready && self.scanned > 2 * visited.len() {
+            squared_distance_to_unvisited(grid, visited, &mut self.d2);
+            self.d2_ready = true;
+        }
+        if self.d2_ready {
+            return self.d2[tile];
+        }
+        let (x, y) = grid.xy(tile);
+        let (cols, rows) = (grid.cols as i64, grid.rows as i64);
+        let mut best = i64::MAX;
+        let mut scanned = 0;
+        let mut check = |cx: i64, cy: i64, best: &mut i64| {
+            if let Some(i) = grid.index(cx, cy) {
+                scanned += 1;
+                if !visited[i] {
+                    *best = (*best).min((cx - x).pow(2) + (cy - y).pow(2));
+                }
+            }
+        };
+        let max_r = cols.max(rows);
+        let mut r = 0i64;
+        while r <= max_r {
+            if r == 0 {
+                check(x, y, &mut best);
+            } else {
+                for cx in (x - r).max(0)..=(x + r).min(cols - 1) {
+                    check(cx, y - r, &mut best);
+                    check(cx, y + r, &mut best);
+                }
+                for cy in (y - r + 1).max(0)..=(y + r - 1).min(rows - 1) {
+                    check(x - r, cy, &mut best);
+                    check(x + r, cy, &mut best);
+                }
+            }
+            // Every tile on a farther ring is at least (r + 1)^2 away.
+            if best <= (r + 1) * (r + 1) {
+                break;
+            }
+            r += 1;
+        }
+        self.scanned += scanned;
+        best
     }
 
     fn path_to(&self, mut node: u32) -> Vec<usize> {
@@ -578,6 +634,28 @@ pub(crate) mod tests {
                 if let Some(b) = brute {
                     assert_eq!(got, b);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn ring_scan_matches_distance_transform() {
+        let mut rng = XorShift(11);
+        for _ in 0..20 {
+            let (cols, rows) = (1 + rng.below(20), 1 + rng.below(20));
+            let mut visited: Vec<bool> = (0..cols * rows).map(|_| rng.below(10) != 0).collect();
+            visited[rng.below(cols * rows)] = false;
+            let flat = Flat {
+                cols,
+                rows,
+                blocked: &visited,
+            };
+            let mut edt = Vec::new();
+            squared_distance_to_unvisited(flat, &visited, &mut edt);
+            let mut search = EscapeSearch::new(cols * rows);
+            for (i, &want) in edt.iter().enumerate() {
+                search.scanned = 0;
+                assert_eq!(search.d2_min(flat, &visited, i), want);
             }
         }
     }

@@ -210,3 +210,36 @@ fn large_hall_plans_fully_and_quickly_with_both_generators() {
         );
     }
 }
+
+#[test]
+fn cluttered_hall_plans_quickly_with_both_generators() {
+    // 30 m x 12 m at 0.05 m/px, 0.25 m tiles, ~20 % of the tiles hit by a random obstacle
+    // pixel: many escapes, the spiral's worst case.
+    let mut m = hall();
+    let mut rng = super::spiral::tests::XorShift(42);
+    for _ in 0..1150 {
+        let (x, y) = (rng.below(600), rng.below(240));
+        m.data[y * 600 + x] = OCCUPIED;
+    }
+    let x0 = 4.0;
+    let mut y0 = 4.0;
+    // Find a free start tile.
+    while plan(&m, &cfg(0.125, 0.125, x0, y0)).is_err() {
+        y0 += 0.25;
+    }
+    for algorithm in [Algorithm::Spiral, Algorithm::Lanes] {
+        let c = PlannerConfig {
+            algorithm,
+            ..cfg(0.125, 0.125, x0, y0)
+        };
+        let t0 = std::time::Instant::now();
+        let p = plan(&m, &c).expect("plan");
+        let dt = t0.elapsed();
+        assert_eq!(p.stats.visited_tiles, p.stats.reachable_tiles);
+        assert!(dt.as_millis() < 1000, "{algorithm:?}: {dt:?}");
+        eprintln!(
+            "{algorithm:?}: {} free, {} reachable, {} escapes, {dt:?}",
+            p.stats.free_tiles, p.stats.reachable_tiles, p.stats.escapes
+        );
+    }
+}
