@@ -1,6 +1,11 @@
 //! First stage of the pipeline: ROS map_server occupancy maps (a YAML file naming a PGM or PNG
 //! image), read exactly as map_server reads them.
 
+use std::path::{Path, PathBuf};
+
+use image::DynamicImage;
+use serde_yaml_ng::Value;
+
 /// Value of a free cell, as in `nav_msgs/OccupancyGrid`.
 pub const FREE: i8 = 0;
 /// Value of an occupied cell.
@@ -58,5 +63,706 @@ impl OccupancyGrid {
     /// Map extent along y [m].
     pub fn size_y(&self) -> f64 {
         self.height as f64 * self.resolution
+    }
+}
+
+/// How map_server turns a pixel's grey level into a cell value (the YAML `mode` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum MapMode {
+    /// Free (0), occupied (100) or unknown (-1). map_server's default.
+    #[default]
+    Trinary,
+    /// Free, occupied, and 0..=99 in between (unknown only where alpha is 0).
+    Scale,
+    /// The averaged grey level itself, 0..=255 stored as `i8` by wrapping (200 reads as -56),
+    /// as map_server's `unsigned char` -> `int8` assignment does.
+    Raw,
+}
+
+/// The contents of a map_server YAML file, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapMetadata {
+    /// The image file, already resolved against the YAML file's directory.
+    pub image: PathBuf,
+    /// Cell edge length [m/cell]. Must be > 0; typical 0.05.
+    pub resolution: f64,
+    /// World position of the lower-left corner of the image [m].
+    pub origin_x: f64,
+    /// World position of the lower-left corner of the image [m].
+    pub origin_y: f64,
+    /// Whether white means occupied and black free.
+    pub negate: bool,
+    /// Occupancy probability above which a cell is occupied [-]. In 0..1; typical 0.65.
+    pub occupied_thresh: f64,
+    /// Occupancy probability below which a cell is free [-]. In 0..1; typical 0.196.
+    pub free_thresh: f64,
+    /// How grey levels become cell values.
+    pub mode: MapMode,
+}
+
+/// Why a map could not be loaded. Every variant names the file the user can fix.
+#[derive(Debug, thiserror::Error)]
+pub enum MapError {
+    /// The YAML file could not be read.
+    #[error("{}: cannot read map file: {source}", path.display())]
+    Io {
+        /// The YAML file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The YAML file is not valid YAML (the message carries the line and column).
+    #[error("{}: invalid YAML: {source}", path.display())]
+    Yaml {
+        /// The YAML file.
+        path: PathBuf,
+        /// The parser's error.
+        source: serde_yaml_ng::Error,
+    },
+    /// The YAML document is not a mapping of keys to values.
+    #[error("{}: expected a mapping of map_server keys (image, resolution, origin, ...), found {found}", path.display())]
+    NotAMapping {
+        /// The YAML file.
+        path: PathBuf,
+        /// What was found instead, as YAML.
+        found: String,
+    },
+    /// A required key is absent.
+    #[error("{}: missing key `{key}`: expected {expected}", path.display())]
+    MissingKey {
+        /// The YAML file.
+        path: PathBuf,
+        /// The key that is missing.
+        key: &'static str,
+        /// What the key should hold.
+        expected: &'static str,
+    },
+    /// A key holds a value of the wrong type or out of range.
+    #[error("{}: {key} = {value}: expected {expected}", path.display())]
+    InvalidValue {
+        /// The YAML file.
+        path: PathBuf,
+        /// The key (with an index for list elements, e.g. `origin[2]`).
+        key: String,
+        /// The offending value, as YAML.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// The image file could not be opened or decoded.
+    #[error("{}: image {}: {source}", yaml.display(), image.display())]
+    Image {
+        /// The YAML file naming the image.
+        yaml: PathBuf,
+        /// The image file.
+        image: PathBuf,
+        /// The decoder's error.
+        source: image::ImageError,
+    },
+}
+
+/// A decoded image as map_server (SDL_image) lays it out: `channels` bytes per pixel,
+/// top row first.
+struct SdlPixels {
+    width: usize,
+    height: usize,
+    channels: usize,
+    /// Whether the last channel is alpha (SDL's `Amask != 0`).
+    has_alpha: bool,
+    bytes: Vec<u8>,
+}
+
+/// The high byte of a 16-bit sample, as libpng's `png_set_strip_16` (used by SDL_image) keeps.
+fn strip_16(v: u16) -> u8 {
+    (v >> 8) as u8
+}
+
+impl SdlPixels {
+    /// Lays out a decoded image with SDL_image's channel rules: grey -> 1 channel,
+    /// grey+alpha -> 4 (g, g, g, a), RGB -> 3, RGBA -> 4. 16-bit samples keep their high byte.
+    fn from_image(img: DynamicImage) -> Self {
+        let (width, height) = (img.width() as usize, img.height() as usize);
+        let (channels, has_alpha, bytes) = match img {
+            DynamicImage::ImageLuma8(b) => (1, false, b.into_raw()),
+            DynamicImage::ImageLuma16(b) => {
+                (1, false, b.into_raw().into_iter().map(strip_16).collect())
+            }
+            DynamicImage::ImageLumaA8(b) => (4, true, grey_alpha_to_rgba(b.into_raw())),
+            DynamicImage::ImageLumaA16(b) => (
+                4,
+                true,
+                grey_alpha_to_rgba(b.into_raw().into_iter().map(strip_16).collect()),
+            ),
+            DynamicImage::ImageRgb16(b) => {
+                (3, false, b.into_raw().into_iter().map(strip_16).collect())
+            }
+            DynamicImage::ImageRgba16(b) => {
+                (4, true, b.into_raw().into_iter().map(strip_16).collect())
+            }
+            other if other.color().has_alpha() => (4, true, other.into_rgba8().into_raw()),
+            other => (3, false, other.into_rgb8().into_raw()),
+        };
+        Self {
+            width,
+            height,
+            channels,
+            has_alpha,
+            bytes,
+        }
+    }
+}
+
+fn grey_alpha_to_rgba(la: Vec<u8>) -> Vec<u8> {
+    la.chunks_exact(2)
+        .flat_map(|p| [p[0], p[0], p[0], p[1]])
+        .collect()
+}
+
+impl OccupancyGrid {
+    /// Loads a ROS map_server map: the YAML file at `yaml_path` and the PGM or PNG image it
+    /// names, exactly as ROS1 map_server's `loadMapFromFile` reads them (see [`MapMetadata`] for
+    /// the keys and [`OccupancyGrid::from_image`] for the pixel rules).
+    ///
+    /// Departure: a non-zero origin yaw is rejected, because covtune's planner needs an
+    /// axis-aligned map (map_server stores it in the origin quaternion and most users ignore it).
+    pub fn load(yaml_path: &Path) -> Result<OccupancyGrid, MapError> {
+        let meta = MapMetadata::load(yaml_path)?;
+        let img = image::ImageReader::open(&meta.image)
+            .map_err(image::ImageError::IoError)
+            .and_then(|r| r.with_guessed_format().map_err(image::ImageError::IoError))
+            .and_then(|r| r.decode())
+            .map_err(|source| MapError::Image {
+                yaml: yaml_path.to_path_buf(),
+                image: meta.image.clone(),
+                source,
+            })?;
+        Ok(Self::from_image(img, &meta))
+    }
+
+    /// Converts a decoded image into a grid with map_server's pixel rules.
+    ///
+    /// Channels are laid out as SDL_image does (grey 1, grey+alpha 4 as g, g, g, a, RGB 3,
+    /// RGBA 4; 16-bit samples keep their high byte). A palette PNG is expanded to RGB or RGBA by
+    /// the `image` crate, whereas SDL_image would hand map_server the palette indices: covtune
+    /// reads the colours. For each pixel the channels are averaged: all of them in trinary mode or
+    /// when there is no alpha (so in trinary mode an RGBA image averages its alpha in, a quirk of
+    /// map_server reproduced on purpose), otherwise all but alpha. Then `negate` flips the
+    /// average, `occ = (255 - avg) / 255`, and `occ > occupied_thresh` is occupied,
+    /// `occ < free_thresh` free, otherwise unknown in trinary mode or where alpha is 0, else
+    /// `99 * (occ - free) / (occupied - free)` truncated (scale mode). Image row 0 (top) becomes
+    /// grid row `height - 1`. `meta.image` is not read.
+    pub fn from_image(img: DynamicImage, meta: &MapMetadata) -> OccupancyGrid {
+        let px = SdlPixels::from_image(img);
+        let avg_channels = if meta.mode == MapMode::Trinary || !px.has_alpha {
+            px.channels
+        } else {
+            px.channels - 1
+        };
+        let mut data = vec![UNKNOWN; px.width * px.height];
+        // `max(1)`: chunks_exact(0) panics, and a zero-width image has no rows to visit anyway.
+        let stride = (px.width * px.channels).max(1);
+        for (j, row) in px.bytes.chunks_exact(stride).enumerate() {
+            let out_row = px.height - 1 - j;
+            for (i, p) in row.chunks_exact(px.channels).enumerate() {
+                let sum: u32 = p[..avg_channels].iter().map(|&c| u32::from(c)).sum();
+                let mut avg = f64::from(sum) / avg_channels as f64;
+                // map_server: alpha = 1 for one-channel images, else the last channel.
+                let alpha = if px.channels == 1 {
+                    1
+                } else {
+                    p[px.channels - 1]
+                };
+                if meta.negate {
+                    avg = 255.0 - avg;
+                }
+                data[out_row * px.width + i] = cell_value(avg, alpha, meta);
+            }
+        }
+        OccupancyGrid {
+            width: px.width,
+            height: px.height,
+            resolution: meta.resolution,
+            origin_x: meta.origin_x,
+            origin_y: meta.origin_y,
+            data,
+        }
+    }
+}
+
+/// map_server's per-pixel rule, from the averaged (and possibly negated) grey level.
+fn cell_value(avg: f64, alpha: u8, meta: &MapMetadata) -> i8 {
+    if meta.mode == MapMode::Raw {
+        // `unsigned char value = color_avg;` then stored into an int8 array.
+        return (avg as u8) as i8;
+    }
+    let occ = (255.0 - avg) / 255.0;
+    if occ > meta.occupied_thresh {
+        OCCUPIED
+    } else if occ < meta.free_thresh {
+        FREE
+    } else if meta.mode == MapMode::Trinary || alpha == 0 {
+        UNKNOWN
+    } else {
+        let ratio = (occ - meta.free_thresh) / (meta.occupied_thresh - meta.free_thresh);
+        // `unsigned char value = 99 * ratio;` truncates; ratio is in [0, 1] here.
+        (99.0 * ratio) as i8
+    }
+}
+
+impl MapMetadata {
+    /// Reads and checks a map_server YAML file; the image path is resolved against the file's
+    /// directory unless absolute.
+    pub fn load(yaml_path: &Path) -> Result<MapMetadata, MapError> {
+        let text = std::fs::read_to_string(yaml_path).map_err(|source| MapError::Io {
+            path: yaml_path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, yaml_path)
+    }
+
+    /// Checks the YAML text of a map_server map; `yaml_path` names the file in errors and
+    /// anchors a relative image path. Unknown keys are ignored, as map_server ignores them.
+    pub fn parse(text: &str, yaml_path: &Path) -> Result<MapMetadata, MapError> {
+        let path = || yaml_path.to_path_buf();
+        let doc: Value = serde_yaml_ng::from_str(text).map_err(|source| MapError::Yaml {
+            path: path(),
+            source,
+        })?;
+        let Value::Mapping(map) = &doc else {
+            return Err(MapError::NotAMapping {
+                path: path(),
+                found: show(&doc),
+            });
+        };
+        let get = |key: &'static str, expected: &'static str| {
+            map.get(key).ok_or(MapError::MissingKey {
+                path: path(),
+                key,
+                expected,
+            })
+        };
+        let invalid = |key: &str, value: &Value, expected: &str| MapError::InvalidValue {
+            path: path(),
+            key: key.to_string(),
+            value: show(value),
+            expected: expected.to_string(),
+        };
+
+        const IMAGE: &str = "the image file name (a non-empty string)";
+        let image = match get("image", IMAGE)? {
+            Value::String(s) if !s.is_empty() => PathBuf::from(s),
+            v => return Err(invalid("image", v, IMAGE)),
+        };
+        let image = if image.is_absolute() {
+            image
+        } else {
+            yaml_path
+                .parent()
+                .unwrap_or_else(|| Path::new(""))
+                .join(image)
+        };
+
+        const RES: &str = "a number > 0 [m/cell]";
+        let res_v = get("resolution", RES)?;
+        let resolution = number(res_v)
+            .filter(|r| *r > 0.0 && r.is_finite())
+            .ok_or_else(|| invalid("resolution", res_v, RES))?;
+
+        const ORIGIN: &str = "[x, y, yaw], three numbers [m, m, rad]";
+        let origin_v = get("origin", ORIGIN)?;
+        let origin = match origin_v {
+            Value::Sequence(s) if s.len() == 3 => {
+                let mut o = [0.0; 3];
+                for (k, (slot, v)) in o.iter_mut().zip(s).enumerate() {
+                    *slot = number(v)
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| invalid(&format!("origin[{k}]"), v, "a finite number"))?;
+                }
+                o
+            }
+            v => return Err(invalid("origin", v, ORIGIN)),
+        };
+        if origin[2] != 0.0 {
+            return Err(invalid(
+                "origin[2]",
+                &origin_v.as_sequence().map_or(Value::Null, |s| s[2].clone()),
+                "0 (covtune needs an axis-aligned map: rotate the image instead of the origin)",
+            ));
+        }
+
+        const NEGATE: &str = "0 or 1 (or false/true)";
+        let negate = match get("negate", NEGATE)? {
+            Value::Bool(b) => *b,
+            v => match v.as_i64() {
+                Some(0) => false,
+                Some(1) => true,
+                _ => return Err(invalid("negate", v, NEGATE)),
+            },
+        };
+
+        const THRESH: &str = "a number in [0, 1]";
+        let thresh = |key: &'static str| -> Result<f64, MapError> {
+            let v = get(key, THRESH)?;
+            number(v)
+                .filter(|t| (0.0..=1.0).contains(t))
+                .ok_or_else(|| invalid(key, v, THRESH))
+        };
+        let occupied_thresh = thresh("occupied_thresh")?;
+        let free_thresh = thresh("free_thresh")?;
+        if free_thresh >= occupied_thresh {
+            return Err(invalid(
+                "free_thresh",
+                &map["free_thresh"],
+                &format!("less than occupied_thresh ({occupied_thresh})"),
+            ));
+        }
+
+        const MODE: &str = "one of trinary, scale, raw";
+        let mode = match map.get("mode") {
+            None => MapMode::Trinary,
+            Some(Value::String(s)) if s == "trinary" => MapMode::Trinary,
+            Some(Value::String(s)) if s == "scale" => MapMode::Scale,
+            Some(Value::String(s)) if s == "raw" => MapMode::Raw,
+            Some(v) => return Err(invalid("mode", v, MODE)),
+        };
+
+        Ok(MapMetadata {
+            image,
+            resolution,
+            origin_x: origin[0],
+            origin_y: origin[1],
+            negate,
+            occupied_thresh,
+            free_thresh,
+            mode,
+        })
+    }
+}
+
+/// A YAML number as f64; yaml-cpp (map_server's parser) also reads a quoted numeric scalar.
+fn number(v: &Value) -> Option<f64> {
+    match v {
+        Value::Number(n) => n.as_f64(),
+        Value::String(s) => s.trim().parse().ok(),
+        _ => None,
+    }
+}
+
+/// A YAML value on one line, for error messages.
+fn show(v: &Value) -> String {
+    match v {
+        Value::Null => "null (empty)".to_string(),
+        Value::Bool(b) => b.to_string(),
+        Value::Number(n) => n.to_string(),
+        Value::String(s) => format!("{s:?}"),
+        Value::Sequence(s) => format!("[{}]", s.iter().map(show).collect::<Vec<_>>().join(", ")),
+        Value::Mapping(m) => format!(
+            "{{{}}}",
+            m.iter()
+                .map(|(k, v)| format!("{}: {}", show(k), show(v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        Value::Tagged(t) => format!("{} {}", t.tag, show(&t.value)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::{GrayAlphaImage, GrayImage, RgbaImage};
+
+    const STANDARD: &str = "resolution: 0.05\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\n\
+                            occupied_thresh: 0.65\nfree_thresh: 0.196\n";
+
+    /// Writes `map.yaml` naming `image` with the standard keys plus `extra`, returns its path.
+    fn yaml(dir: &Path, image: &str, extra: &str) -> PathBuf {
+        let p = dir.join("map.yaml");
+        std::fs::write(&p, format!("image: {image}\n{STANDARD}{extra}")).unwrap();
+        p
+    }
+
+    /// Writes a binary PGM (P5) with the given rows (top first).
+    fn pgm(dir: &Path, name: &str, rows: &[&[u8]]) {
+        let mut bytes = format!("P5\n{} {}\n255\n", rows[0].len(), rows.len()).into_bytes();
+        for r in rows {
+            bytes.extend_from_slice(r);
+        }
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+
+    fn load_err(path: &Path) -> String {
+        OccupancyGrid::load(path).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn top_image_row_becomes_last_grid_row() {
+        let dir = tempfile::tempdir().unwrap();
+        pgm(dir.path(), "m.pgm", &[&[0, 254], &[254, 254], &[254, 0]]);
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "")).unwrap();
+        assert_eq!((g.width, g.height), (2, 3));
+        assert_eq!((g.origin_x, g.origin_y, g.resolution), (-1.0, 2.0, 0.05));
+        // Image top-left black -> grid (0, 2); image bottom-right black -> grid (1, 0).
+        assert_eq!(g.data, vec![FREE, OCCUPIED, FREE, FREE, OCCUPIED, FREE]);
+    }
+
+    #[test]
+    fn ascii_pgm_reads_like_binary() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("m.pgm"),
+            "P2\n# comment\n3 1\n255\n0 128 255\n",
+        )
+        .unwrap();
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "")).unwrap();
+        assert_eq!(g.data, vec![OCCUPIED, UNKNOWN, FREE]);
+    }
+
+    #[test]
+    fn thresholds_are_strict_on_both_sides() {
+        let dir = tempfile::tempdir().unwrap();
+        // occ = (255 - v) / 255: 89 -> 0.651 (occupied), 90 -> 0.647, 205 -> 0.196078 (not < 0.196),
+        // 206 -> 0.192 (free).
+        pgm(dir.path(), "m.pgm", &[&[89, 90, 205, 206]]);
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "")).unwrap();
+        assert_eq!(g.data, vec![OCCUPIED, UNKNOWN, UNKNOWN, FREE]);
+    }
+
+    #[test]
+    fn negate_makes_white_occupied() {
+        let dir = tempfile::tempdir().unwrap();
+        pgm(dir.path(), "m.pgm", &[&[0, 255]]);
+        let p = dir.path().join("n.yaml");
+        let text = STANDARD.replace("negate: 0", "negate: true");
+        std::fs::write(&p, format!("image: m.pgm\n{text}")).unwrap();
+        assert_eq!(OccupancyGrid::load(&p).unwrap().data, vec![FREE, OCCUPIED]);
+    }
+
+    #[test]
+    fn sixteen_bit_pgm_keeps_its_high_byte() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut bytes = b"P5\n2 1\n65535\n".to_vec();
+        // 0x00ff keeps 0 (rounding to 8 bits would give 1); 0xfff0 keeps 255.
+        bytes.extend_from_slice(&[0x00, 0xff, 0xff, 0xf0]);
+        std::fs::write(dir.path().join("m.pgm"), bytes).unwrap();
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "mode: raw\n")).unwrap();
+        assert_eq!(g.data, vec![0, -1]);
+    }
+
+    #[test]
+    fn grey_png_loads_with_one_channel() {
+        let dir = tempfile::tempdir().unwrap();
+        GrayImage::from_raw(3, 1, vec![0, 150, 255])
+            .unwrap()
+            .save(dir.path().join("m.png"))
+            .unwrap();
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "mode: scale\n")).unwrap();
+        // 150: occ = 0.4118, ratio = (0.4118 - 0.196) / 0.454 = 0.4753, 99 * ratio = 47.05.
+        assert_eq!(g.data, vec![OCCUPIED, 47, FREE]);
+    }
+
+    #[test]
+    fn trinary_rgba_averages_alpha_in() {
+        let dir = tempfile::tempdir().unwrap();
+        let px = [
+            [255, 255, 255, 0],   // (765 + 0) / 4 = 191.25 -> occ 0.25: unknown
+            [0, 0, 0, 255],       // 63.75 -> occ 0.75: occupied
+            [254, 254, 254, 255], // 254.25: free
+            [60, 60, 60, 255],    // 108.75 -> occ 0.5735: unknown (RGB alone would be occupied)
+        ];
+        RgbaImage::from_raw(4, 1, px.concat())
+            .unwrap()
+            .save(dir.path().join("m.png"))
+            .unwrap();
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "")).unwrap();
+        assert_eq!(g.data, vec![UNKNOWN, OCCUPIED, FREE, UNKNOWN]);
+    }
+
+    #[test]
+    fn scale_rgba_ignores_alpha_in_average_but_transparent_grey_is_unknown() {
+        let dir = tempfile::tempdir().unwrap();
+        let px = [
+            [255, 255, 255, 0],   // avg 255: free even though transparent
+            [150, 150, 150, 0],   // between thresholds and transparent: unknown
+            [150, 150, 150, 255], // between thresholds, opaque: 47
+            [60, 60, 60, 255],    // occ 0.765: occupied
+        ];
+        RgbaImage::from_raw(4, 1, px.concat())
+            .unwrap()
+            .save(dir.path().join("m.png"))
+            .unwrap();
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "mode: scale\n")).unwrap();
+        assert_eq!(g.data, vec![FREE, UNKNOWN, 47, OCCUPIED]);
+    }
+
+    #[test]
+    fn grey_alpha_png_reads_as_four_channels() {
+        let dir = tempfile::tempdir().unwrap();
+        // SDL_image expands grey+alpha to (g, g, g, a): trinary averages (3 * 255 + 0) / 4.
+        GrayAlphaImage::from_raw(2, 1, vec![255, 0, 255, 255])
+            .unwrap()
+            .save(dir.path().join("m.png"))
+            .unwrap();
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "")).unwrap();
+        assert_eq!(g.data, vec![UNKNOWN, FREE]);
+    }
+
+    #[test]
+    fn raw_mode_wraps_grey_into_i8() {
+        let dir = tempfile::tempdir().unwrap();
+        pgm(dir.path(), "m.pgm", &[&[0, 100, 200, 255]]);
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "mode: raw\n")).unwrap();
+        assert_eq!(g.data, vec![0, 100, -56, -1]);
+    }
+
+    #[test]
+    fn unknown_keys_are_ignored_and_absolute_image_paths_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        pgm(dir.path(), "m.pgm", &[&[0]]);
+        let abs = dir.path().join("m.pgm");
+        let sub = dir.path().join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        let p = sub.join("map.yaml");
+        std::fs::write(
+            &p,
+            format!("image: {}\n{STANDARD}extra_key: 3\n", abs.display()),
+        )
+        .unwrap();
+        assert_eq!(OccupancyGrid::load(&p).unwrap().data, vec![OCCUPIED]);
+        assert_eq!(MapMetadata::load(&p).unwrap().image, abs);
+    }
+
+    #[test]
+    fn missing_key_names_file_and_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("map.yaml");
+        std::fs::write(&p, STANDARD.replace("resolution: 0.05\n", "")).unwrap();
+        let msg = load_err(&p);
+        assert!(
+            msg.contains("map.yaml") && msg.contains("missing key `image`"),
+            "{msg}"
+        );
+        std::fs::write(
+            &p,
+            format!("image: m.pgm\n{}", STANDARD.replace("negate: 0\n", "")),
+        )
+        .unwrap();
+        let msg = load_err(&p);
+        assert!(msg.contains("missing key `negate`"), "{msg}");
+    }
+
+    #[test]
+    fn wrong_type_names_key_value_and_expectation() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("map.yaml");
+        std::fs::write(
+            &p,
+            format!("image: m.pgm\n{}", STANDARD.replace("0.05", "fine")),
+        )
+        .unwrap();
+        let msg = load_err(&p);
+        assert!(
+            msg.contains("map.yaml: resolution = \"fine\": expected a number > 0"),
+            "{msg}"
+        );
+        std::fs::write(
+            &p,
+            format!(
+                "image: m.pgm\n{}",
+                STANDARD.replace("[-1.0, 2.0, 0.0]", "[1, 2]")
+            ),
+        )
+        .unwrap();
+        let msg = load_err(&p);
+        assert!(
+            msg.contains("origin = [1, 2]: expected [x, y, yaw]"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn out_of_range_values_are_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases = [
+            (
+                "resolution: 0.05",
+                "resolution: -0.05",
+                "resolution = -0.05",
+            ),
+            ("negate: 0", "negate: 2", "negate = 2: expected 0 or 1"),
+            (
+                "free_thresh: 0.196",
+                "free_thresh: 1.5",
+                "free_thresh = 1.5: expected a number in [0, 1]",
+            ),
+            (
+                "free_thresh: 0.196",
+                "free_thresh: 0.7",
+                "free_thresh = 0.7: expected less than occupied_thresh (0.65)",
+            ),
+        ];
+        for (from, to, want) in cases {
+            let p = dir.path().join("map.yaml");
+            std::fs::write(&p, format!("image: m.pgm\n{}", STANDARD.replace(from, to))).unwrap();
+            let msg = load_err(&p);
+            assert!(msg.contains(want), "{to}: {msg}");
+        }
+    }
+
+    #[test]
+    fn rotated_origin_is_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("map.yaml");
+        std::fs::write(
+            &p,
+            format!(
+                "image: m.pgm\n{}",
+                STANDARD.replace("2.0, 0.0]", "2.0, 0.1]")
+            ),
+        )
+        .unwrap();
+        let msg = load_err(&p);
+        assert!(
+            msg.contains("origin[2] = 0.1: expected 0 (covtune needs an axis-aligned"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn invalid_mode_is_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let msg = load_err(&yaml(dir.path(), "m.pgm", "mode: binary\n"));
+        assert!(
+            msg.contains("mode = \"binary\": expected one of trinary, scale, raw"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn unreadable_or_malformed_files_name_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let msg = load_err(&dir.path().join("absent.yaml"));
+        assert!(msg.contains("absent.yaml: cannot read map file"), "{msg}");
+        let p = dir.path().join("bad.yaml");
+        std::fs::write(&p, "image: [unclosed\n").unwrap();
+        assert!(load_err(&p).contains("bad.yaml: invalid YAML"));
+        std::fs::write(&p, "- a list\n").unwrap();
+        assert!(load_err(&p).contains("bad.yaml: expected a mapping"));
+    }
+
+    #[test]
+    fn missing_or_corrupt_image_names_yaml_and_image() {
+        let dir = tempfile::tempdir().unwrap();
+        let msg = load_err(&yaml(dir.path(), "nothere.pgm", ""));
+        assert!(
+            msg.contains("map.yaml: image ") && msg.contains("nothere.pgm"),
+            "{msg}"
+        );
+        std::fs::write(dir.path().join("junk.pgm"), b"P5\n2 2\n255\n\x00").unwrap();
+        let msg = load_err(&yaml(dir.path(), "junk.pgm", ""));
+        assert!(
+            msg.contains("map.yaml: image ") && msg.contains("junk.pgm"),
+            "{msg}"
+        );
     }
 }
