@@ -4,11 +4,13 @@
 //! observed by [`metrics`] and [`record`], configured by [`preset`]. It is deterministic: an
 //! integer microsecond clock, seeded noise, no wall-clock time.
 
+pub mod control;
 pub mod geom;
+pub mod interp;
 pub mod map;
 pub mod metrics;
-pub mod trace;
-pub mod control;
-pub mod interp;
+pub mod pathfile;
+pub mod plan;
 pub mod robot;
 pub mod sim;
+pub mod trace;
