@@ -14,3 +14,4 @@ pub mod plan;
 pub mod robot;
 pub mod sim;
 pub mod trace;
+pub mod preset;
