@@ -170,15 +170,17 @@ mod tests {
         let got = emit_poses(&cells, &unit_grid(), p(0.5, 0.5, 0.0));
         let half_pi = f64::from((PI / 2.0) as f32);
         let expected = vec![
+            // Start, already on the first point: no turn-and-hop prefix.
             p(0.5, 0.5, 0.0),
+            // (0,0), heading of the step to (1,0).
             p(0.5, 0.5, 0.0),
-            // (1,0) first entry: code 1 -> 0 change: written with yaw 0.
+            // (1,0) first entry (code 1 in, 0 out): corner pair with yaw 0.
             p(0.5, 0.5, 0.0),
             p(1.5, 0.5, 0.0),
-            // (1,0) third entry: incoming 0, outgoing 2: written, yaw kept at 0.
+            // (1,0) third entry (code 0 in, 2 out): written, code 0 keeps yaw 0.
             p(1.5, 0.5, 0.0),
             p(1.5, 0.5, 0.0),
-            // (1,1) last: yaw pi/2.
+            // (1,1), the last: yaw pi/2.
             p(1.5, 0.5, half_pi),
             p(1.5, 1.5, half_pi),
         ];

@@ -579,6 +579,39 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn wall_with_gap_sequence_matches_hand_traced_upstream() {
+        // Traced by hand through upstream's spiral and a_star_to_open_space: the spiral ends
+        // stuck at (3, 0); the escape climbs the right column (he 5, 7, 9, 6, 7, 6) to (1, 2).
+        let r = spiral_stc(&grid(4, 4, &[(2, 0), (2, 1), (2, 2)]), (0, 0));
+        let expected = [
+            (0, 0),
+            (0, 1),
+            (0, 2),
+            (0, 3),
+            (1, 3),
+            (2, 3),
+            (3, 3),
+            (3, 2),
+            (3, 1),
+            (3, 0),
+            (3, 0),
+            (3, 0),
+            (3, 1),
+            (3, 2),
+            (3, 3),
+            (2, 3),
+            (1, 3),
+            (1, 2),
+            (1, 1),
+            (1, 0),
+        ];
+        assert_eq!(r.cells, expected);
+        assert_eq!(r.visited_counter, 19);
+        assert_eq!(r.multiple_pass_counter, 6);
+        assert_eq!(r.escapes, 1);
+    }
+
+    #[test]
     fn counters_follow_upstream_bookkeeping() {
         // No resign here: every escape succeeds.
         let r = spiral_stc(&grid(4, 4, &[(2, 0), (2, 1), (2, 2)]), (0, 0));

@@ -243,3 +243,35 @@ fn cluttered_hall_plans_quickly_with_both_generators() {
         );
     }
 }
+
+#[test]
+fn escape_junction_emits_sections_with_no_length_and_no_rotation() {
+    let g = TileGrid {
+        cols: 4,
+        rows: 4,
+        tile_size: 1.0,
+        origin_x: 0.0,
+        origin_y: 0.0,
+        blocked: vec![false; 16],
+    };
+    let blocked = vec![
+        vec![false, false, true, false],
+        vec![false, false, true, false],
+        vec![false, false, true, false],
+        vec![false; 4],
+    ];
+    let seq = spiral_stc(&blocked, (0, 0));
+    let poses = emit_poses(&seq.cells, &g, Pose2::new(0.5, 0.5, 0.0));
+    let idle = poses.windows(2).filter(|w| w[0] == w[1]).count();
+    // One from the first corner pair, two from the triple junction tile (3, 0).
+    assert_eq!(idle, 3, "{poses:?}");
+    let three_half_pi = f64::from((std::f64::consts::PI * 1.5) as f32);
+    let junction = Pose2::new(3.5, 0.5, three_half_pi);
+    assert!(poses.windows(3).any(|w| w.iter().all(|p| *p == junction)));
+    // Every pose after the start prefix sits on a tile centre.
+    assert!(
+        poses
+            .iter()
+            .all(|p| p.x.fract() == 0.5 && p.y.fract() == 0.5)
+    );
+}
