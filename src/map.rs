@@ -86,9 +86,9 @@ pub struct MapMetadata {
     pub image: PathBuf,
     /// Cell edge length [m/cell]. Must be > 0; typical 0.05.
     pub resolution: f64,
-    /// World position of the lower-left corner of the image [m].
+    /// World x of the lower-left corner of the image (`origin[0]`) [m].
     pub origin_x: f64,
-    /// World position of the lower-left corner of the image [m].
+    /// World y of the lower-left corner of the image (`origin[1]`) [m].
     pub origin_y: f64,
     /// Whether white means occupied and black free.
     pub negate: bool,
