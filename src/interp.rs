@@ -658,3 +658,17 @@ mod tests {
         assert!(w < 0.0);
     }
 }
+
+/// The sections of `path` as the interpolator will build them (yaws read back through a
+/// quaternion), each starting at t = 0; for the `plan` report and progress estimates.
+pub fn schedule(path: &[Pose2], cfg: &InterpConfig) -> Vec<Section> {
+    let poses: Vec<Pose2> = path
+        .iter()
+        .map(|p| Pose2::new(p.x, p.y, crate::geom::yaw_through_quaternion(p.yaw)))
+        .collect();
+    poses
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| Section::new(i, w[0], w[1], 0, cfg))
+        .collect()
+}

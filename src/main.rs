@@ -1,1 +1,279 @@
-fn main() {}
+//! The covtune command line: a thin front end over the simulation core.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context as _, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use covtune::preset::Preset;
+use covtune::sim::Setup;
+
+/// Tune the tracking PID of a coverage robot on a simulated coverage run.
+#[derive(Parser)]
+#[command(name = "covtune", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a coverage simulation headless: print the metrics, write recording, JSON and CSV.
+    Run {
+        #[command(flatten)]
+        input: Input,
+        /// Write a Rerun recording (.rrd) of the run.
+        #[arg(long, value_name = "FILE")]
+        rrd: Option<PathBuf>,
+        /// Write the metrics as JSON.
+        #[arg(long, value_name = "FILE")]
+        metrics: Option<PathBuf>,
+        /// Write one CSV row per controller tick.
+        #[arg(long, value_name = "FILE")]
+        csv: Option<PathBuf>,
+    },
+    /// Print the path's poses and the interpolator's section schedule.
+    Plan {
+        #[command(flatten)]
+        input: Input,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Time full runs without recording (wall-clock speed of the core).
+    Bench {
+        #[command(flatten)]
+        input: Input,
+        /// Number of timed runs.
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+    },
+}
+
+#[derive(clap::Args)]
+struct Input {
+    /// Preset TOML file.
+    #[arg(long, value_name = "FILE")]
+    preset: PathBuf,
+    /// Run this path (CSV `x,y,yaw` or nav_msgs/Path YAML) instead of planning one.
+    #[arg(long, value_name = "FILE")]
+    path: Option<PathBuf>,
+    /// Override a preset key, e.g. `--set controller.Kp_long=2` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Text,
+    Csv,
+    Json,
+}
+
+impl Input {
+    fn setup(&self) -> Result<Setup> {
+        let mut preset = Preset::load(&self.preset)?;
+        for text in &self.overrides {
+            preset.set_from_str(text)?;
+        }
+        Ok(Setup::build(preset, self.path.as_deref())?)
+    }
+}
+
+/// Write a file through a temporary sibling and a rename, so a failure leaves no half file.
+fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file name", path.display()))?;
+    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let result = write(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
+    });
+    if result.is_err() {
+        std::fs::remove_file(&tmp).ok();
+    }
+    result
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, |tmp| {
+        std::fs::write(tmp, text).with_context(|| format!("{}: cannot write", path.display()))
+    })
+}
+
+fn run(input: &Input, rrd: Option<&Path>, metrics_out: Option<&Path>, csv: Option<&Path>) -> Result<()> {
+    let setup = input.setup()?;
+    let total = setup.planned_duration_s();
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total.ceil() as u64),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} s simulated ({percent} %) {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let trace = setup.run(&mut |t| bar.set_position(t as u64));
+    bar.finish_and_clear();
+    let metrics = setup.metrics(&trace);
+    print!("{}", metrics.table());
+    if let Some(path) = metrics_out {
+        let json = serde_json::to_string_pretty(&metrics)?;
+        write_text(path, &(json + "\n"))?;
+    }
+    if let Some(path) = csv {
+        write_atomic(path, |tmp| {
+            let file = std::fs::File::create(tmp)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+            let mut out = std::io::BufWriter::new(file);
+            trace.write_csv(&mut out)?;
+            out.flush()?;
+            Ok(())
+        })?;
+    }
+    if let Some(path) = rrd {
+        let scene = covtune::record::SceneInfo {
+            map: &setup.map,
+            plan: &setup.path,
+            robot_radius: setup.preset.f64("planner", "robot_radius"),
+            tool_radius: setup.preset.f64("planner", "tool_radius"),
+            l: setup.scenario.pid.l,
+        };
+        covtune::record::write_rrd(path, &scene, &trace, &metrics)?;
+    }
+    Ok(())
+}
+
+fn yaw_text(yaw: f64) -> String {
+    format!("{yaw:.9}")
+}
+
+fn plan(input: &Input, format: Format) -> Result<()> {
+    let setup = input.setup()?;
+    let sections = covtune::interp::schedule(&setup.path, &setup.scenario.interp);
+    let duration = |s: &covtune::interp::Section| {
+        format!("{}.{:09}", s.duration_ns / 1_000_000_000, s.duration_ns % 1_000_000_000)
+    };
+    let mut out = String::new();
+    match format {
+        Format::Text => {
+            out.push_str(&format!("poses: {}\n", setup.path.len()));
+            out.push_str(&format!("{:>6} {:>12} {:>12} {:>12}\n", "index", "x [m]", "y [m]", "yaw [rad]"));
+            for (i, p) in setup.path.iter().enumerate() {
+                out.push_str(&format!("{i:>6} {:>12.6} {:>12.6} {:>12}\n", p.x, p.y, yaw_text(p.yaw)));
+            }
+            out.push_str(&format!("\nsections: {}\n", sections.len()));
+            out.push_str(&format!(
+                "{:>6} {:>11} {:>11} {:>12} {:>11} {:>11} {:>12} {:>12} {:>13} {:>16}\n",
+                "index", "from x", "from y", "from yaw", "to x", "to y", "to yaw",
+                "length [m]", "dyaw [rad]", "duration [s]"
+            ));
+            for s in &sections {
+                out.push_str(&format!(
+                    "{:>6} {:>11.6} {:>11.6} {:>12} {:>11.6} {:>11.6} {:>12} {:>12.6} {:>13} {:>16}\n",
+                    s.index, s.from.x, s.from.y, yaw_text(s.from.yaw), s.to.x, s.to.y,
+                    yaw_text(s.to.yaw), s.length, yaw_text(s.yaw_change), duration(s)
+                ));
+            }
+            let total: i64 = sections.iter().map(|s| s.duration_ns).sum();
+            out.push_str(&format!(
+                "total section time: {}.{:09} s; zero-duration sections: {}\n",
+                total / 1_000_000_000,
+                total % 1_000_000_000,
+                sections.iter().filter(|s| s.duration_ns == 0).count()
+            ));
+        }
+        Format::Csv => {
+            out.push_str("index,from_x,from_y,from_yaw,to_x,to_y,to_yaw,length_m,yaw_change_rad,duration_s\n");
+            for s in &sections {
+                out.push_str(&format!(
+                    "{},{},{},{},{},{},{},{},{},{}\n",
+                    s.index, s.from.x, s.from.y, s.from.yaw, s.to.x, s.to.y, s.to.yaw, s.length,
+                    s.yaw_change, duration(s)
+                ));
+            }
+        }
+        Format::Json => {
+            let poses: Vec<_> = setup
+                .path
+                .iter()
+                .map(|p| serde_json::json!({"x": p.x, "y": p.y, "yaw": p.yaw}))
+                .collect();
+            let sections: Vec<_> = sections
+                .iter()
+                .map(|s| {
+                    serde_json::json!({
+                        "index": s.index,
+                        "from": {"x": s.from.x, "y": s.from.y, "yaw": s.from.yaw},
+                        "to": {"x": s.to.x, "y": s.to.y, "yaw": s.to.yaw},
+                        "length_m": s.length,
+                        "yaw_change_rad": s.yaw_change,
+                        "duration_s": duration(s),
+                    })
+                })
+                .collect();
+            let doc = serde_json::json!({"poses": poses, "sections": sections});
+            out.push_str(&serde_json::to_string_pretty(&doc)?);
+            out.push('\n');
+        }
+    }
+    std::io::stdout().write_all(out.as_bytes())?;
+    Ok(())
+}
+
+fn bench(input: &Input, runs: usize) -> Result<()> {
+    let setup = input.setup()?;
+    let mut times = Vec::with_capacity(runs);
+    let mut simulated = 0.0;
+    for _ in 0..runs.max(1) {
+        let start = std::time::Instant::now();
+        let trace = setup.run(&mut |_| {});
+        times.push(start.elapsed().as_secs_f64());
+        simulated = trace.end_s;
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    println!(
+        "{}: {} runs of {:.1} s simulated; wall time min {:.4} s, median {:.4} s, max {:.4} s; {:.0}x real time (median)",
+        setup.preset.name(),
+        times.len(),
+        simulated,
+        times[0],
+        median,
+        times[times.len() - 1],
+        simulated / median
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        None => {
+            use clap::CommandFactory as _;
+            Cli::command().print_help().map_err(Into::into)
+        }
+        Some(Command::Run {
+            input,
+            rrd,
+            metrics,
+            csv,
+        }) => run(input, rrd.as_deref(), metrics.as_deref(), csv.as_deref()),
+        Some(Command::Plan { input, format }) => plan(input, *format),
+        Some(Command::Bench { input, runs }) => bench(input, *runs),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

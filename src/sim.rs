@@ -495,3 +495,105 @@ mod tests {
         assert!(resumed.dt_s > 1.0, "{}", resumed.dt_s);
     }
 }
+
+/// A run put together from a preset: map, path (planned or from a file) and scenario.
+pub struct Setup {
+    /// The settings.
+    pub preset: crate::preset::Preset,
+    /// The map.
+    pub map: crate::map::OccupancyGrid,
+    /// The coverage plan (also built for a path file, with the start on the file's first pose,
+    /// so that coverage can be measured; `None` if that start is not plannable).
+    pub plan: Option<crate::plan::Plan>,
+    /// The path the interpolator runs.
+    pub path: Vec<Pose2>,
+    /// The scenario for [`Sim::new`].
+    pub scenario: Scenario,
+}
+
+/// Why a run could not be put together.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error(transparent)]
+    Map(#[from] crate::map::MapError),
+    #[error("planner ({map}): {source}")]
+    Plan {
+        map: String,
+        source: crate::plan::PlanError,
+    },
+    #[error(transparent)]
+    PathFile(#[from] crate::pathfile::PathFileError),
+}
+
+impl Setup {
+    /// Load the map, plan (or read `path_file`) and build the scenario.
+    pub fn build(
+        preset: crate::preset::Preset,
+        path_file: Option<&std::path::Path>,
+    ) -> Result<Self, SetupError> {
+        let map_path = preset.map_path();
+        let map = crate::map::OccupancyGrid::load(&map_path)?;
+        let mut planner = preset.planner();
+        let (plan, path) = match path_file {
+            Some(file) => {
+                let path = crate::pathfile::read_path(file)?;
+                planner.start = path[0];
+                (crate::plan::plan(&map, &planner).ok(), path)
+            }
+            None => {
+                let plan = crate::plan::plan(&map, &planner).map_err(|source| SetupError::Plan {
+                    map: map_path.display().to_string(),
+                    source,
+                })?;
+                let path = plan.poses.clone();
+                (Some(plan), path)
+            }
+        };
+        let scenario = Scenario {
+            path: path.clone(),
+            interp: preset.interp(),
+            pid: preset.pid(),
+            plant: preset.plant(),
+            realistic: preset.realistic(),
+            timing: preset.timing(),
+        };
+        Ok(Self {
+            preset,
+            map,
+            plan,
+            path,
+            scenario,
+        })
+    }
+
+    /// Run the scenario to the end.
+    pub fn run(&self, progress: &mut dyn FnMut(f64)) -> Trace {
+        let mut sim = Sim::new(self.scenario.clone());
+        sim.run(progress);
+        sim.into_trace()
+    }
+
+    /// The metrics of a finished run of this setup.
+    pub fn metrics(&self, trace: &Trace) -> crate::metrics::Metrics {
+        crate::metrics::compute(&crate::metrics::MetricsInput {
+            trace,
+            path: &self.path,
+            area: self.plan.as_ref().map(|p| (&self.map, &p.grid)),
+            tool_radius: self.preset.f64("planner", "tool_radius"),
+            unknown_is_free: self.preset.bool("planner", "unknown_is_free"),
+            target_x_vel: self.scenario.interp.target_x_vel,
+            preset: self.preset.name(),
+        })
+    }
+
+    /// Total planned duration of the path: the sum of the section durations plus one
+    /// interpolator tick per section (each section starts on the tick after the previous
+    /// one ends) [s].
+    pub fn planned_duration_s(&self) -> f64 {
+        let tick = 1.0 / self.scenario.timing.interp_rate;
+        crate::interp::schedule(&self.path, &self.scenario.interp)
+            .iter()
+            .map(|s| s.duration_s() + tick)
+            .sum()
+    }
+}

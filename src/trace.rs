@@ -122,3 +122,24 @@ pub struct Trace {
     /// Whether the path was finished and the robot settled before `max_time`.
     pub completed: bool,
 }
+
+/// Header of the per-controller-tick CSV.
+pub const CSV_HEADER: &str = "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,e_lat,e_ang,p_long,i_long,d_long,p_lat,i_lat,d_lat,p_ang,i_ang,d_ang,scale_long,v_cmd,vy_cmd,w_cmd,v,w";
+
+impl Trace {
+    /// Write one row per controller tick, values printed to round-trip (`{}` of f64).
+    pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        writeln!(out, "{CSV_HEADER}")?;
+        for t in &self.ticks {
+            let values = [
+                t.t_s, t.dt_s, t.pose.x, t.pose.y, t.pose.yaw, t.true_pose.x, t.true_pose.y,
+                t.true_pose.yaw, t.goal.x, t.goal.y, t.goal.yaw, t.goal_v, t.goal_w, t.e_long,
+                t.e_lat, t.e_ang, t.p_long, t.i_long, t.d_long, t.p_lat, t.i_lat, t.d_lat,
+                t.p_ang, t.i_ang, t.d_ang, t.scale_long, t.v_cmd, t.vy_cmd, t.w_cmd, t.v, t.w,
+            ];
+            let row: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+            writeln!(out, "{}", row.join(","))?;
+        }
+        Ok(())
+    }
+}
