@@ -7,4 +7,5 @@
 pub mod geom;
 pub mod map;
 pub mod metrics;
+pub mod record;
 pub mod trace;

@@ -1,0 +1,881 @@
+//! Observer of the pipeline: turns a run's [`Trace`] and [`Metrics`] into a Rerun recording.
+//!
+//! A [`Recorder`] wraps any [`rerun::RecordingStream`]: a file (see [`write_rrd`]), a viewer
+//! spawned or connected over gRPC, or an in-process channel for a live GUI. The scene (map, plan,
+//! robot outline, plot styles) is static; everything the run produces is logged on the duration
+//! timeline [`TIMELINE`] with `send_columns`, one column per series per batch, so a 30 000-tick
+//! run is logged in a handful of calls. [`Recorder::log_ticks`] may be called repeatedly with
+//! consecutive batches while a run goes on.
+//!
+//! # Frames
+//! Everything under `world/` is in the map frame, in metres, as the ROS map frame defines it
+//! (x right, y up). Rerun's 2-D view draws y pointing **down**, so the viewer shows the map
+//! mirrored top-to-bottom relative to the map image file; map, plan, robot and trail still
+//! coincide, because the map image is placed by a transform (translation = map origin,
+//! scale = resolution) and its pixel row `r` is map row `r` (row 0, the bottom row of the map,
+//! at the lowest y). Headings read counter-clockwise in the map frame, clockwise on screen.
+//!
+//! # The trail
+//! The driven path is split into pieces of at most [`TRAIL_PIECE_VERTICES`] vertices, each its
+//! own entity `world/trail/NNNN`. A piece is re-logged as one growing strip every
+//! [`TRAIL_EMIT_EVERY`] new vertices (and at the end of every batch), so scrubbing the timeline
+//! back shows the trail as it was then, while the data stays linear in the run length
+//! (`n * TRAIL_PIECE_VERTICES / (2 * TRAIL_EMIT_EVERY)` vertices rather than `n^2 / 2`).
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
+
+use rerun::blueprint::{
+    Blueprint, Grid, Horizontal, Spatial2DView, Tabs, TextDocumentView, TextLogView,
+    TimeSeriesView, Vertical,
+};
+use rerun::{
+    Arrows2D, Color, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamError, Scalars,
+    SeriesLines, SeriesPoints, TextDocument, TextLog, TimeColumn, Transform3D,
+};
+
+use crate::geom::{Pose2, quaternion_from_yaw};
+use crate::map::OccupancyGrid;
+use crate::metrics::Metrics;
+use crate::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+
+/// Name of the duration timeline everything temporal is logged on (simulated time).
+pub const TIMELINE: &str = "sim_time";
+
+/// Application id of covtune's recordings (the viewer keys stored layouts by it).
+pub const APPLICATION_ID: &str = "covtune";
+
+/// Smallest distance between two trail vertices [m]: the plant runs much faster than the robot
+/// moves, so closer samples add data without adding detail.
+pub const TRAIL_MIN_STEP_M: f64 = 0.02;
+
+/// Number of new vertices after which the current trail piece is logged again.
+pub const TRAIL_EMIT_EVERY: usize = 5;
+
+/// Number of vertices of one trail piece (one entity under `world/trail`).
+pub const TRAIL_PIECE_VERTICES: usize = 100;
+
+/// Segments of the polygons that draw the footprint and tool circles.
+const CIRCLE_SEGMENTS: usize = 48;
+
+/// What the recording needs about the run's setting, beyond the trace.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneInfo<'a> {
+    /// The map the run drove on.
+    pub map: &'a OccupancyGrid,
+    /// The planned coverage path, in the map frame [m, m, rad].
+    pub plan: &'a [Pose2],
+    /// Radius of the robot's footprint [m]. Typical 0.2..0.5.
+    pub robot_radius: f64,
+    /// Radius of the coverage tool [m]. Typical 0.1..0.5.
+    pub tool_radius: f64,
+    /// Distance of the control point ahead of base_link [m]. Typical 0..0.5.
+    pub l: f64,
+}
+
+/// Errors from writing a recording. Each names what failed: the file, or the entity path.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The recording could not be opened for writing.
+    #[error("{}: cannot create the recording: {source}", path.display())]
+    Create {
+        /// The file the user asked for.
+        path: PathBuf,
+        /// What Rerun reported.
+        source: RecordingStreamError,
+    },
+    /// Data could not be flushed to the file.
+    #[error("{}: writing the recording failed: {source}", path.display())]
+    Flush {
+        /// The file the user asked for.
+        path: PathBuf,
+        /// What Rerun reported.
+        source: rerun::sink::SinkFlushError,
+    },
+    /// The finished recording could not be moved into place.
+    #[error("{}: cannot move the finished recording into place: {source}", path.display())]
+    Io {
+        /// The file the user asked for.
+        path: PathBuf,
+        /// What the file system reported.
+        source: std::io::Error,
+    },
+    /// The path names no file (it ends in `..` or is a root).
+    #[error("{}: not a file path", path.display())]
+    NotAFile {
+        /// The path as given.
+        path: PathBuf,
+    },
+    /// Logging one entity failed (serialisation or chunk construction).
+    #[error("logging {entity}: {source}")]
+    Log {
+        /// The entity path that was being logged.
+        entity: String,
+        /// What Rerun reported.
+        source: RecordingStreamError,
+    },
+    /// The metrics could not be read back as key/value pairs.
+    #[error("tabulating the metrics: {0}")]
+    Metrics(#[from] serde_json::Error),
+}
+
+/// Logs a run into a Rerun recording stream. See the module docs for the layout.
+pub struct Recorder {
+    stream: RecordingStream,
+    /// Trail and section state carried from one batch to the next.
+    state: Mutex<BatchState>,
+}
+
+/// What consecutive batches share.
+#[derive(Debug, Default)]
+struct BatchState {
+    trail: Trail,
+    /// Number of trail pieces whose style has been logged.
+    trail_pieces_styled: usize,
+    /// Start points of every section logged so far [m].
+    section_starts: Vec<[f32; 2]>,
+}
+
+/// The trail piece being built.
+#[derive(Debug, Default)]
+struct Trail {
+    /// Index of the current piece (its entity is `world/trail/{piece:04}`).
+    piece: usize,
+    /// Vertices of the current piece [m].
+    vertices: Vec<[f32; 2]>,
+    /// Vertices added since the current piece was last logged.
+    unsent: usize,
+    /// Time of the newest vertex [s].
+    last_t_s: f64,
+    /// The newest vertex, full precision [m].
+    last: Option<[f64; 2]>,
+}
+
+/// One logged state of one trail piece.
+struct TrailRow {
+    piece: usize,
+    t_s: f64,
+    strip: Vec<[f32; 2]>,
+}
+
+impl Trail {
+    /// Adds a true position; returns the piece states that became due.
+    fn push(&mut self, t_s: f64, x: f64, y: f64, out: &mut Vec<TrailRow>) {
+        if let Some([lx, ly]) = self.last
+            && (x - lx).hypot(y - ly) < TRAIL_MIN_STEP_M
+        {
+            return;
+        }
+        self.last = Some([x, y]);
+        self.last_t_s = t_s;
+        self.vertices.push([x as f32, y as f32]);
+        self.unsent += 1;
+        if self.vertices.len() >= TRAIL_PIECE_VERTICES {
+            self.emit(out);
+            // The next piece starts where this one ends, so the trail has no gaps.
+            let last = self.vertices[self.vertices.len() - 1];
+            self.piece += 1;
+            self.vertices = vec![last];
+        } else if self.unsent >= TRAIL_EMIT_EVERY {
+            self.emit(out);
+        }
+    }
+
+    /// Logs the current piece if it has vertices not yet logged.
+    fn emit(&mut self, out: &mut Vec<TrailRow>) {
+        if self.unsent == 0 || self.vertices.len() < 2 {
+            return;
+        }
+        self.unsent = 0;
+        out.push(TrailRow {
+            piece: self.piece,
+            t_s: self.last_t_s,
+            strip: self.vertices.clone(),
+        });
+    }
+}
+
+// Colours, so the legend and the 2-D view agree.
+const fn rgb(r: u8, g: u8, b: u8) -> Color {
+    Color(rerun::Rgba32::from_rgb(r, g, b))
+}
+const TARGET: Color = rgb(150, 150, 150);
+const COMMANDED: Color = rgb(230, 120, 30);
+const MEASURED: Color = rgb(40, 110, 220);
+const LONG: Color = rgb(220, 60, 60);
+const LAT: Color = rgb(50, 160, 60);
+const ANG: Color = rgb(60, 90, 220);
+const ROBOT: Color = rgb(40, 110, 220);
+const TOOL: Color = rgb(120, 200, 255);
+const PLAN: Color = rgb(160, 160, 160);
+const TRAIL: Color = rgb(20, 60, 160);
+const CARROT: Color = rgb(255, 140, 0);
+const CONTROL_POINT: Color = rgb(50, 170, 50);
+const GOAL_POINT: Color = rgb(220, 40, 40);
+const FEEDBACK: Color = rgb(160, 60, 200);
+const SECTION: Color = rgb(200, 170, 0);
+
+/// One scalar series: entity path, legend name, colour, value of a tick.
+type Series = (&'static str, &'static str, Color, fn(&TickRecord) -> f64);
+
+/// Every per-tick scalar series. Each plot is one subtree under `plots/`.
+const SERIES: &[Series] = &[
+    (
+        "plots/linear_velocity/target",
+        "goal_v [m/s]",
+        TARGET,
+        |t| t.goal_v,
+    ),
+    (
+        "plots/linear_velocity/commanded",
+        "v_cmd [m/s]",
+        COMMANDED,
+        |t| t.v_cmd,
+    ),
+    ("plots/linear_velocity/measured", "v [m/s]", MEASURED, |t| {
+        t.v
+    }),
+    (
+        "plots/angular_velocity/target",
+        "goal_w [rad/s]",
+        TARGET,
+        |t| t.goal_w,
+    ),
+    (
+        "plots/angular_velocity/commanded",
+        "w_cmd [rad/s]",
+        COMMANDED,
+        |t| t.w_cmd,
+    ),
+    (
+        "plots/angular_velocity/measured",
+        "w [rad/s]",
+        MEASURED,
+        |t| t.w,
+    ),
+    ("plots/errors/long", "e_long [m]", LONG, |t| t.e_long),
+    ("plots/errors/lat", "e_lat [m]", LAT, |t| t.e_lat),
+    ("plots/errors/ang", "e_ang [rad]", ANG, |t| t.e_ang),
+    ("plots/pid/long/p", "P long [m/s]", LONG, |t| t.p_long),
+    ("plots/pid/long/i", "I long [m/s]", LAT, |t| t.i_long),
+    ("plots/pid/long/d", "D long [m/s]", ANG, |t| t.d_long),
+    ("plots/pid/lat/p", "P lat [m/s]", LONG, |t| t.p_lat),
+    ("plots/pid/lat/i", "I lat [m/s]", LAT, |t| t.i_lat),
+    ("plots/pid/lat/d", "D lat [m/s]", ANG, |t| t.d_lat),
+    ("plots/pid/ang/p", "P ang [rad/s]", LONG, |t| t.p_ang),
+    ("plots/pid/ang/i", "I ang [rad/s]", LAT, |t| t.i_ang),
+    ("plots/pid/ang/d", "D ang [rad/s]", ANG, |t| t.d_ang),
+    (
+        "plots/coupling_scale",
+        "scale_long [0..1]",
+        COMMANDED,
+        |t| t.scale_long,
+    ),
+];
+
+/// Entity paths of the scalar series logged once per controller tick.
+pub fn tick_series_paths() -> impl Iterator<Item = &'static str> {
+    SERIES.iter().map(|s| s.0)
+}
+
+/// The layout covtune's recordings open with: the map on the left, plots on the right.
+pub fn default_blueprint() -> Blueprint {
+    let plot = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
+    let tracking = Vertical::new([
+        plot("Linear velocity [m/s]", "plots/linear_velocity").into(),
+        plot("Angular velocity [rad/s]", "plots/angular_velocity").into(),
+        plot("Errors [m, m, rad]", "plots/errors").into(),
+        plot("Coupling scale", "plots/coupling_scale").into(),
+    ])
+    .with_name("Tracking");
+    let pid = Grid::new([
+        plot("Longitudinal PID [m/s]", "plots/pid/long").into(),
+        plot("Lateral PID [m/s]", "plots/pid/lat").into(),
+        plot("Angular PID [rad/s]", "plots/pid/ang").into(),
+    ])
+    .with_grid_columns(1)
+    .with_name("PID terms");
+    let report = Vertical::new([
+        TextDocumentView::new("Metrics")
+            .with_origin("metrics/table")
+            .into(),
+        TextLogView::new("Sections").with_origin("log").into(),
+    ])
+    .with_name("Metrics");
+    Blueprint::new(
+        Horizontal::new([
+            Spatial2DView::new("Map (y down)")
+                .with_origin("world")
+                .into(),
+            Tabs::new([tracking.into(), pid.into(), report.into()]).into(),
+        ])
+        .with_column_shares([0.55, 0.45]),
+    )
+}
+
+impl Recorder {
+    /// A recorder logging into `stream`.
+    pub fn new(stream: RecordingStream) -> Self {
+        Self {
+            stream,
+            state: Mutex::new(BatchState::default()),
+        }
+    }
+
+    /// The stream this recorder logs into.
+    pub fn stream(&self) -> &RecordingStream {
+        &self.stream
+    }
+
+    /// Logs what does not change during a run: the map, the planned path, the robot's outline
+    /// and the styles of every plot.
+    pub fn log_scene(&self, scene: &SceneInfo) -> Result<(), RecordError> {
+        self.log_map(scene.map)?;
+
+        let plan: Vec<[f32; 2]> = scene.plan.iter().map(|p| xy(p.x, p.y)).collect();
+        self.static_(
+            "world/plan/path",
+            &LineStrips2D::new([plan.clone()])
+                .with_colors([PLAN])
+                .with_radii([0.01]),
+        )?;
+        let headings: Vec<[f32; 2]> = scene
+            .plan
+            .iter()
+            .map(|p| xy(0.1 * p.yaw.cos(), 0.1 * p.yaw.sin()))
+            .collect();
+        self.static_(
+            "world/plan/poses",
+            &Points2D::new(plan.clone())
+                .with_colors([PLAN])
+                .with_radii([0.025]),
+        )?;
+        self.static_(
+            "world/plan/headings",
+            &Arrows2D::from_vectors(headings)
+                .with_origins(plan)
+                .with_colors([PLAN])
+                .with_radii([0.005]),
+        )?;
+
+        // The robot's outline, in the robot frame; `world/robot` carries the pose.
+        let r = scene.robot_radius;
+        self.static_(
+            "world/robot/footprint",
+            &LineStrips2D::new([circle(r)])
+                .with_colors([ROBOT])
+                .with_radii([0.01]),
+        )?;
+        self.static_(
+            "world/robot/tool",
+            &LineStrips2D::new([circle(scene.tool_radius)])
+                .with_colors([TOOL])
+                .with_radii([0.005]),
+        )?;
+        self.static_(
+            "world/robot/heading",
+            &Arrows2D::from_vectors([xy(r.max(scene.l).max(0.1), 0.0)])
+                .with_origins([[0.0, 0.0]])
+                .with_colors([ROBOT])
+                .with_radii([0.015]),
+        )?;
+
+        // Styles of the per-tick entities; their positions come per tick.
+        let point_style = [
+            ("world/carrot", CARROT, 0.04, "carrot"),
+            ("world/control_point", CONTROL_POINT, 0.03, "control point"),
+            ("world/goal_point", GOAL_POINT, 0.03, "goal point"),
+            ("world/pose_feedback", FEEDBACK, 0.02, "pose feedback"),
+        ];
+        for (path, color, radius, _label) in point_style {
+            self.static_(
+                path,
+                &Points2D::update_fields()
+                    .with_colors([color])
+                    .with_radii([radius]),
+            )?;
+        }
+        self.static_(
+            "world/carrot/heading",
+            &Arrows2D::update_fields()
+                .with_colors([CARROT])
+                .with_radii([0.01]),
+        )?;
+        self.static_(
+            "world/sections/current",
+            &LineStrips2D::update_fields()
+                .with_colors([SECTION])
+                .with_radii([0.015]),
+        )?;
+
+        for &(path, name, color, _) in SERIES {
+            self.static_(
+                path,
+                &SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([color])
+                    .with_widths([1.5]),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Logs one batch of controller ticks and plant samples. Batches must be consecutive and in
+    /// time order; the trail continues from the previous batch.
+    pub fn log_ticks(
+        &self,
+        ticks: &[TickRecord],
+        plant: &[PlantSample],
+    ) -> Result<(), RecordError> {
+        if !ticks.is_empty() {
+            let times = || TimeColumn::new_duration_secs(TIMELINE, ticks.iter().map(|t| t.t_s));
+
+            // The robot at its true pose; footprint and heading follow as children.
+            let translations: Vec<[f32; 3]> = ticks
+                .iter()
+                .map(|t| [t.true_pose.x as f32, t.true_pose.y as f32, 0.0])
+                .collect();
+            let rotations: Vec<[f32; 4]> = ticks
+                .iter()
+                .map(|t| quaternion_from_yaw(t.true_pose.yaw).map(|c| c as f32))
+                .collect();
+            self.columns(
+                "world/robot",
+                times(),
+                Transform3D::update_fields()
+                    .with_many_translation(translations)
+                    .with_many_quaternion(rotations)
+                    .columns_of_unit_batches(),
+            )?;
+
+            let points = |path: &'static str, f: fn(&TickRecord) -> [f32; 2]| {
+                self.columns(
+                    path,
+                    times(),
+                    Points2D::new(ticks.iter().map(f)).columns_of_unit_batches(),
+                )
+            };
+            points("world/carrot", |t| xy(t.goal.x, t.goal.y))?;
+            points("world/control_point", |t| {
+                xy(t.control_point[0], t.control_point[1])
+            })?;
+            points("world/goal_point", |t| xy(t.goal_point[0], t.goal_point[1]))?;
+            points("world/pose_feedback", |t| xy(t.pose.x, t.pose.y))?;
+            self.columns(
+                "world/carrot/heading",
+                times(),
+                Arrows2D::from_vectors(
+                    ticks
+                        .iter()
+                        .map(|t| xy(0.15 * t.goal.yaw.cos(), 0.15 * t.goal.yaw.sin())),
+                )
+                .with_origins(ticks.iter().map(|t| xy(t.goal.x, t.goal.y)))
+                .columns_of_unit_batches(),
+            )?;
+
+            for &(path, _, _, value) in SERIES {
+                self.columns(
+                    path,
+                    times(),
+                    Scalars::new(ticks.iter().map(value)).columns_of_unit_batches(),
+                )?;
+            }
+        }
+
+        self.log_trail(ticks, plant)
+    }
+
+    /// Extends the trail with the true positions of this batch: the plant samples when there
+    /// are any (they are finer), the ticks' true poses otherwise.
+    fn log_trail(&self, ticks: &[TickRecord], plant: &[PlantSample]) -> Result<(), RecordError> {
+        // Held while logging too, so batches from two threads cannot interleave pieces.
+        let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        let mut rows = Vec::new();
+        if plant.is_empty() {
+            for t in ticks {
+                state
+                    .trail
+                    .push(t.t_s, t.true_pose.x, t.true_pose.y, &mut rows);
+            }
+        } else {
+            for s in plant {
+                state.trail.push(s.t_s, s.pose.x, s.pose.y, &mut rows);
+            }
+        }
+        // A live view should show the trail up to the end of the batch.
+        state.trail.emit(&mut rows);
+
+        for piece_rows in rows.chunk_by(|a, b| a.piece == b.piece) {
+            let piece = piece_rows[0].piece;
+            let path = format!("world/trail/{piece:04}");
+            if piece >= state.trail_pieces_styled {
+                self.static_(
+                    &path,
+                    &LineStrips2D::update_fields()
+                        .with_colors([TRAIL])
+                        .with_radii([0.01]),
+                )?;
+                state.trail_pieces_styled = piece + 1;
+            }
+            self.columns(
+                &path,
+                TimeColumn::new_duration_secs(TIMELINE, piece_rows.iter().map(|r| r.t_s)),
+                LineStrips2D::new(piece_rows.iter().map(|r| r.strip.clone()))
+                    .columns_of_unit_batches(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Logs sections at their start times: a text line under `log/sections`, the section as a
+    /// line from start to end under `world/sections/current`, and all start points so far
+    /// (static) under `world/sections/starts`.
+    pub fn log_sections(&self, sections: &[SectionRecord]) -> Result<(), RecordError> {
+        if sections.is_empty() {
+            return Ok(());
+        }
+        let times = || TimeColumn::new_duration_secs(TIMELINE, sections.iter().map(|s| s.start_s));
+        let lines: Vec<String> = sections.iter().map(section_text).collect();
+        self.columns(
+            "log/sections",
+            times(),
+            TextLog::update_fields()
+                .with_many_text(lines)
+                .with_many_level(sections.iter().map(|_| rerun::TextLogLevel::INFO))
+                .columns_of_unit_batches(),
+        )?;
+        self.columns(
+            "world/sections/current",
+            times(),
+            LineStrips2D::new(
+                sections
+                    .iter()
+                    .map(|s| vec![xy(s.from.x, s.from.y), xy(s.to.x, s.to.y)]),
+            )
+            .with_labels(sections.iter().map(|s| format!("s{}", s.index)))
+            .columns_of_unit_batches(),
+        )?;
+
+        let starts = {
+            let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+            state
+                .section_starts
+                .extend(sections.iter().map(|s| xy(s.from.x, s.from.y)));
+            state.section_starts.clone()
+        };
+        self.static_(
+            "world/sections/starts",
+            &Points2D::new(starts)
+                .with_colors([SECTION])
+                .with_radii([0.03]),
+        )
+    }
+
+    /// Logs the metrics at time `t_s` [s]: each numeric metric as a scalar under
+    /// `metrics/<key>` (booleans as 0/1), and the whole table as markdown at `metrics/table`.
+    pub fn log_metrics(&self, metrics: &Metrics, t_s: f64) -> Result<(), RecordError> {
+        let entries = metric_entries(metrics)?;
+        let time = || TimeColumn::new_duration_secs(TIMELINE, [t_s]);
+        for (key, value) in &entries {
+            let number = match value {
+                serde_json::Value::Number(n) => n.as_f64(),
+                serde_json::Value::Bool(b) => Some(f64::from(u8::from(*b))),
+                _ => None,
+            };
+            if let Some(number) = number {
+                let path = format!("metrics/{key}");
+                // One value per run: a line would need two points, a marker shows one.
+                self.static_(&path, &SeriesPoints::new().with_names([key.as_str()]))?;
+                self.columns(
+                    &path,
+                    time(),
+                    Scalars::single(number).columns_of_unit_batches(),
+                )?;
+            }
+        }
+        self.columns(
+            "metrics/table",
+            time(),
+            TextDocument::update_fields()
+                .with_many_text([metrics_markdown(&entries)])
+                .with_many_media_type([rerun::MediaType::markdown()])
+                .columns_of_unit_batches(),
+        )
+    }
+
+    /// Logs the map as a grey image placed on the world by a static transform.
+    fn log_map(&self, map: &OccupancyGrid) -> Result<(), RecordError> {
+        // Pixel row r of the image is map row r: row 0 (bottom) lands at the lowest y.
+        let pixels: Vec<u8> = map.data.iter().map(|&v| grey(v)).collect();
+        let res = map.resolution as f32;
+        self.static_(
+            "world/map",
+            &Transform3D::from_translation_scale(
+                [map.origin_x as f32, map.origin_y as f32, 0.0],
+                [res, res, 1.0],
+            ),
+        )?;
+        self.static_(
+            "world/map",
+            &Image::from_l8(pixels, [map.width as u32, map.height as u32]).with_draw_order(-10.0),
+        )
+    }
+
+    /// `log_static`, with the entity named in the error.
+    fn static_<AS: ?Sized + rerun::AsComponents>(
+        &self,
+        path: &str,
+        data: &AS,
+    ) -> Result<(), RecordError> {
+        self.stream
+            .log_static(path, data)
+            .map_err(|source| log_error(path, source))
+    }
+
+    /// `send_columns` on one time column, with the entity named in the error.
+    fn columns<C>(
+        &self,
+        path: &str,
+        time: TimeColumn,
+        columns: rerun::SerializationResult<C>,
+    ) -> Result<(), RecordError>
+    where
+        C: IntoIterator<Item = rerun::SerializedComponentColumn>,
+    {
+        let columns = columns.map_err(|e| log_error(path, e.into()))?;
+        self.stream
+            .send_columns(path, [time], columns)
+            .map_err(|source| log_error(path, source))
+    }
+}
+
+/// Writes a whole run to an `.rrd` file at `path`, with [`default_blueprint`].
+///
+/// The recording goes to a temporary file next to `path` that is renamed into place only once
+/// everything has been written, so `path` never holds a half-written recording; on failure the
+/// temporary file is removed and the error names `path`.
+pub fn write_rrd(
+    path: &Path,
+    scene: &SceneInfo,
+    trace: &Trace,
+    metrics: &Metrics,
+) -> Result<(), RecordError> {
+    let Some(file_name) = path.file_name() else {
+        return Err(RecordError::NotAFile {
+            path: path.to_owned(),
+        });
+    };
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(file_name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+
+    let result = write_rrd_to(&tmp, path, scene, trace, metrics).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|source| RecordError::Io {
+            path: path.to_owned(),
+            source,
+        })
+    });
+    if result.is_err() {
+        // Nothing to report if it was never created; the original error is the one that matters.
+        std::fs::remove_file(&tmp).ok();
+    }
+    result
+}
+
+/// Writes the recording to `tmp`; errors name `path`, the file the user asked for.
+fn write_rrd_to(
+    tmp: &Path,
+    path: &Path,
+    scene: &SceneInfo,
+    trace: &Trace,
+    metrics: &Metrics,
+) -> Result<(), RecordError> {
+    let stream = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
+        // An explicitly requested file is written even when RERUN=off is set.
+        .enabled(true)
+        .with_blueprint(default_blueprint())
+        .save(tmp)
+        .map_err(|source| RecordError::Create {
+            path: path.to_owned(),
+            source,
+        })?;
+    let recorder = Recorder::new(stream);
+    recorder.log_scene(scene)?;
+    recorder.log_ticks(&trace.ticks, &trace.plant)?;
+    recorder.log_sections(&trace.sections)?;
+    recorder.log_metrics(metrics, trace.end_s)?;
+    recorder
+        .stream
+        .flush_blocking()
+        .map_err(|source| RecordError::Flush {
+            path: path.to_owned(),
+            source,
+        })?;
+    // Dropping the last handle closes the file sink, which writes the footer.
+    drop(recorder);
+    Ok(())
+}
+
+fn log_error(path: &str, source: RecordingStreamError) -> RecordError {
+    RecordError::Log {
+        entity: path.to_owned(),
+        source,
+    }
+}
+
+/// A point of the map frame as Rerun takes it [m].
+fn xy(x: f64, y: f64) -> [f32; 2] {
+    [x as f32, y as f32]
+}
+
+/// A closed polygon approximating a circle of `radius` [m] about the origin.
+fn circle(radius: f64) -> Vec<[f32; 2]> {
+    (0..=CIRCLE_SEGMENTS)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / CIRCLE_SEGMENTS as f64;
+            xy(radius * a.cos(), radius * a.sin())
+        })
+        .collect()
+}
+
+/// Grey level of an occupancy value: free white, occupied black, unknown mid-grey, values in
+/// between (map_server's `scale` mode) shaded linearly.
+fn grey(value: i8) -> u8 {
+    if value < 0 {
+        128
+    } else {
+        let occupancy = i32::from(value.min(100));
+        (255 - occupancy * 255 / 100) as u8
+    }
+}
+
+/// The text line of a section in `log/sections`.
+fn section_text(s: &SectionRecord) -> String {
+    format!(
+        "section {}: ({:.3}, {:.3}) -> ({:.3}, {:.3}) m, length {:.3} m, turn {:.1} deg, planned {:.3} s",
+        s.index,
+        s.from.x,
+        s.from.y,
+        s.to.x,
+        s.to.y,
+        s.length_m,
+        s.yaw_change_rad.to_degrees(),
+        s.duration_s
+    )
+}
+
+/// The metrics as (key, value) pairs, in the order of the struct's fields (the JSON order).
+fn metric_entries(metrics: &Metrics) -> Result<Vec<(String, serde_json::Value)>, RecordError> {
+    let json = serde_json::to_string(metrics)?;
+    Ok(serde_json::from_str::<OrderedEntries>(&json)?.0)
+}
+
+/// A JSON object read as a list of entries, keeping their order (a `serde_json::Map` sorts).
+struct OrderedEntries(Vec<(String, serde_json::Value)>);
+
+impl<'de> serde::Deserialize<'de> for OrderedEntries {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = OrderedEntries;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<OrderedEntries, A::Error> {
+                let mut entries = Vec::new();
+                while let Some(entry) = map.next_entry()? {
+                    entries.push(entry);
+                }
+                Ok(OrderedEntries(entries))
+            }
+        }
+        deserializer.deserialize_map(Visitor)
+    }
+}
+
+/// The metrics as a two-column markdown table.
+fn metrics_markdown(entries: &[(String, serde_json::Value)]) -> String {
+    let mut md = String::from("| metric | value |\n|---|---|\n");
+    for (key, value) in entries {
+        let value = match value {
+            serde_json::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        md.push_str(&format!("| `{key}` | {value} |\n"));
+    }
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn occupancy_values_map_to_grey_levels() {
+        assert_eq!(grey(0), 255);
+        assert_eq!(grey(100), 0);
+        assert_eq!(grey(-1), 128);
+        assert_eq!(grey(50), 128);
+        assert_eq!(grey(127), 0);
+    }
+
+    #[test]
+    fn metric_entries_keep_field_order() {
+        let entries = metric_entries(&Metrics::default()).unwrap();
+        assert_eq!(entries[0].0, "cross_track_rms_m");
+        assert_eq!(entries[1].0, "cross_track_max_m");
+        assert_eq!(entries.last().unwrap().0, "version");
+    }
+
+    #[test]
+    fn trail_is_linear_in_run_length() {
+        let mut trail = Trail::default();
+        let mut rows = Vec::new();
+        let n = 10_000;
+        for i in 0..n {
+            trail.push(
+                i as f64 * 0.05,
+                i as f64 * TRAIL_MIN_STEP_M * 1.5,
+                0.0,
+                &mut rows,
+            );
+        }
+        trail.emit(&mut rows);
+        let vertices: usize = rows.iter().map(|r| r.strip.len()).sum();
+        // About n * (K + N) / (2 N) for pieces of K vertices logged every N; allow twice that.
+        // One growing strip would log about n^2 / (2 N) = 10^7 vertices here.
+        let bound = n * (TRAIL_PIECE_VERTICES + TRAIL_EMIT_EVERY) / TRAIL_EMIT_EVERY;
+        assert!(vertices <= bound, "{vertices} > {bound}");
+        // Pieces are joined: each starts at the previous piece's last vertex.
+        let finals: Vec<&TrailRow> = rows
+            .windows(2)
+            .filter(|w| w[0].piece != w[1].piece)
+            .map(|w| &w[0])
+            .collect();
+        for f in finals {
+            let next = rows.iter().find(|r| r.piece == f.piece + 1).unwrap();
+            assert_eq!(next.strip[0], *f.strip.last().unwrap());
+        }
+        // The last logged state ends at the last vertex.
+        assert_eq!(
+            rows.last().unwrap().strip.last().unwrap()[0],
+            ((n - 1) as f64 * TRAIL_MIN_STEP_M * 1.5) as f32
+        );
+    }
+
+    #[test]
+    fn trail_skips_samples_closer_than_the_minimum_step() {
+        let mut trail = Trail::default();
+        let mut rows = Vec::new();
+        for i in 0..100 {
+            trail.push(i as f64, i as f64 * 0.001, 0.0, &mut rows);
+        }
+        trail.emit(&mut rows);
+        // 0.099 m in 0.001 m steps: a vertex every 0.02 m.
+        assert_eq!(rows.last().unwrap().strip.len(), 5);
+    }
+}

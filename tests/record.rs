@@ -1,0 +1,354 @@
+//! Writes a recording of a synthetic straight-line run with `write_rrd`, decodes the file with
+//! Rerun's own decoder and checks what is in it.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use covtune::geom::Pose2;
+use covtune::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
+use covtune::metrics::Metrics;
+use covtune::record::{RecordError, SceneInfo, tick_series_paths, write_rrd};
+use covtune::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+
+/// Controller period of the synthetic run [s].
+const DT: f64 = 0.05;
+/// Number of controller ticks of the synthetic run.
+const TICKS: usize = 400;
+/// Plant samples per controller tick.
+const PLANT_PER_TICK: usize = 5;
+/// Speed of the synthetic run [m/s].
+const SPEED: f64 = 0.4;
+
+/// A 4 m x 2 m map at 0.05 m/cell: free inside, an occupied border, an unknown corner.
+fn map() -> OccupancyGrid {
+    let (width, height) = (80, 40);
+    let mut data = vec![FREE; width * height];
+    for iy in 0..height {
+        for ix in 0..width {
+            if ix == 0 || iy == 0 || ix == width - 1 || iy == height - 1 {
+                data[iy * width + ix] = OCCUPIED;
+            } else if ix > 70 && iy > 30 {
+                data[iy * width + ix] = UNKNOWN;
+            }
+        }
+    }
+    OccupancyGrid {
+        width,
+        height,
+        resolution: 0.05,
+        origin_x: -0.5,
+        origin_y: -1.0,
+        data,
+    }
+}
+
+/// A robot driving the x axis at constant speed, 0.01 m to the left of the line.
+fn trace() -> Trace {
+    let ticks = (0..TICKS)
+        .map(|i| {
+            let t_s = i as f64 * DT;
+            let x = SPEED * t_s;
+            let pose = Pose2::new(x, 0.01, 0.0);
+            TickRecord {
+                t_s,
+                dt_s: DT,
+                pose,
+                true_pose: pose,
+                goal: Pose2::new(x + 0.02, 0.0, 0.0),
+                goal_v: SPEED,
+                v_cmd: SPEED + 0.01,
+                v: SPEED,
+                e_long: 0.02,
+                e_lat: -0.01,
+                p_long: 0.02,
+                p_lat: -0.01,
+                scale_long: 1.0,
+                control_point: [x + 0.1, 0.01],
+                goal_point: [x + 0.12, 0.0],
+                ..TickRecord::default()
+            }
+        })
+        .collect();
+    let plant = (0..TICKS * PLANT_PER_TICK)
+        .map(|i| {
+            let t_s = i as f64 * DT / PLANT_PER_TICK as f64;
+            PlantSample {
+                t_s,
+                pose: Pose2::new(SPEED * t_s, 0.01, 0.0),
+                v: SPEED,
+                ..PlantSample::default()
+            }
+        })
+        .collect();
+    let sections = (0..4)
+        .map(|i| SectionRecord {
+            index: i,
+            start_s: i as f64 * 5.0,
+            from: Pose2::new(i as f64 * 2.0, 0.0, 0.0),
+            to: Pose2::new((i + 1) as f64 * 2.0, 0.0, 0.0),
+            length_m: 2.0,
+            yaw_change_rad: 0.0,
+            duration_s: 5.0,
+        })
+        .collect();
+    Trace {
+        ticks,
+        plant,
+        carrot: Vec::new(),
+        sections,
+        end_s: TICKS as f64 * DT,
+        completed: true,
+    }
+}
+
+fn plan() -> Vec<Pose2> {
+    (0..=4)
+        .map(|i| Pose2::new(i as f64 * 2.0, 0.0, 0.0))
+        .collect()
+}
+
+fn metrics() -> Metrics {
+    Metrics {
+        cross_track_rms_m: 0.01,
+        cross_track_max_m: 0.0125,
+        sections: 4,
+        completed: true,
+        preset: "synthetic".into(),
+        version: "test".into(),
+        ..Metrics::default()
+    }
+}
+
+/// What the recording store of a file holds, per entity path.
+#[derive(Debug, Default)]
+struct Entity {
+    /// Rows in temporal chunks.
+    temporal_rows: usize,
+    /// Rows in static chunks.
+    static_rows: usize,
+    /// Names of the timelines the temporal rows are on.
+    timelines: Vec<String>,
+    /// Every chunk, for value checks.
+    chunks: Vec<Chunk>,
+}
+
+/// Decodes an `.rrd` file into the recording store's chunks, by entity path.
+/// Also returns whether a blueprint store was in the file.
+fn decode(path: &Path) -> (BTreeMap<String, Entity>, bool) {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut entities: BTreeMap<String, Entity> = BTreeMap::new();
+    let mut blueprint = false;
+    for msg in DecoderApp::decode_lazy(file) {
+        let LogMsg::ArrowMsg(store_id, arrow_msg) = msg.unwrap() else {
+            continue;
+        };
+        if !store_id.is_recording() {
+            blueprint = true;
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(&arrow_msg).unwrap();
+        let entity = entities.entry(chunk.entity_path().to_string()).or_default();
+        if chunk.is_static() {
+            entity.static_rows += chunk.num_rows();
+        } else {
+            entity.temporal_rows += chunk.num_rows();
+            for name in chunk.timelines().keys() {
+                if !entity.timelines.contains(&name.to_string()) {
+                    entity.timelines.push(name.to_string());
+                }
+            }
+        }
+        entity.chunks.push(chunk);
+    }
+    (entities, blueprint)
+}
+
+/// All scalar values logged on an entity, in row order.
+fn scalars(entity: &Entity) -> Vec<f64> {
+    let component = rerun::Scalars::descriptor_scalars().component;
+    entity
+        .chunks
+        .iter()
+        .flat_map(|c| c.iter_slices::<f64>(component).flatten().copied())
+        .collect()
+}
+
+fn written() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.rrd");
+    let map = map();
+    let plan = plan();
+    let scene = SceneInfo {
+        map: &map,
+        plan: &plan,
+        robot_radius: 0.3,
+        tool_radius: 0.2,
+        l: 0.1,
+    };
+    write_rrd(&path, &scene, &trace(), &metrics()).unwrap();
+    (dir, path)
+}
+
+#[test]
+fn recording_has_the_documented_entities() {
+    let (dir, path) = written();
+    let (entities, blueprint) = decode(&path);
+    // Root paths print with a leading slash.
+    for expected in [
+        "/world/map",
+        "/world/plan/path",
+        "/world/plan/poses",
+        "/world/robot",
+        "/world/robot/footprint",
+        "/world/robot/tool",
+        "/world/robot/heading",
+        "/world/carrot",
+        "/world/control_point",
+        "/world/goal_point",
+        "/world/pose_feedback",
+        "/world/trail/0000",
+        "/world/sections/starts",
+        "/world/sections/current",
+        "/log/sections",
+        "/metrics/table",
+        "/metrics/cross_track_rms_m",
+        "/metrics/completed",
+    ] {
+        assert!(
+            entities.contains_key(expected),
+            "{expected} missing; have {:?}",
+            entities.keys().collect::<Vec<_>>()
+        );
+    }
+    assert!(blueprint, "the default blueprint was not written");
+    // Only the finished file is left behind: no temporary file.
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["run.rrd"]);
+}
+
+#[test]
+fn every_tick_series_has_one_row_per_tick_on_sim_time() {
+    let (_dir, path) = written();
+    let (entities, _) = decode(&path);
+    let mut count = 0;
+    for series in tick_series_paths() {
+        let entity = &entities[&format!("/{series}")];
+        assert_eq!(entity.temporal_rows, TICKS, "{series}");
+        assert_eq!(entity.timelines, ["sim_time"], "{series}");
+        assert!(entity.static_rows >= 1, "{series} has no style");
+        count += 1;
+    }
+    assert_eq!(count, 19);
+    assert_eq!(entities["/world/robot"].temporal_rows, TICKS);
+    assert_eq!(entities["/world/carrot"].temporal_rows, TICKS);
+
+    let commanded = scalars(&entities["/plots/linear_velocity/commanded"]);
+    assert_eq!(commanded.len(), TICKS);
+    assert!(
+        commanded
+            .iter()
+            .all(|&v| (v - (SPEED + 0.01)).abs() < 1e-12)
+    );
+    let lat = scalars(&entities["/plots/errors/lat"]);
+    assert!(lat.iter().all(|&v| (v + 0.01).abs() < 1e-12));
+}
+
+#[test]
+fn metrics_are_logged_once_with_their_values() {
+    let (_dir, path) = written();
+    let (entities, _) = decode(&path);
+    assert_eq!(scalars(&entities["/metrics/cross_track_rms_m"]), [0.01]);
+    assert_eq!(scalars(&entities["/metrics/sections"]), [4.0]);
+    assert_eq!(scalars(&entities["/metrics/completed"]), [1.0]);
+    // Strings are in the table only.
+    assert!(!entities.contains_key("/metrics/preset"));
+    assert_eq!(entities["/metrics/table"].temporal_rows, 1);
+}
+
+#[test]
+fn sections_are_logged_at_their_start_times() {
+    let (_dir, path) = written();
+    let (entities, _) = decode(&path);
+    assert_eq!(entities["/log/sections"].temporal_rows, 4);
+    assert_eq!(entities["/world/sections/current"].temporal_rows, 4);
+    assert_eq!(entities["/world/sections/starts"].temporal_rows, 0);
+}
+
+#[test]
+fn trail_covers_the_driven_distance_in_pieces() {
+    let (_dir, path) = written();
+    let (entities, _) = decode(&path);
+    let pieces: Vec<_> = entities
+        .keys()
+        .filter(|k| k.starts_with("/world/trail/"))
+        .collect();
+    // 0.4 m/s for 20 s = 8 m at one vertex per 0.02 m: 400 vertices, 100 per piece.
+    assert!(
+        (4..=5).contains(&pieces.len()),
+        "{} trail pieces",
+        pieces.len()
+    );
+}
+
+#[test]
+fn unwritable_path_fails_naming_it_and_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // Root may write anywhere, so make the parent a regular file rather than read-only.
+    let blocker = dir.path().join("not_a_dir");
+    std::fs::write(&blocker, b"x").unwrap();
+    let path = blocker.join("run.rrd");
+    let map = map();
+    let plan = plan();
+    let scene = SceneInfo {
+        map: &map,
+        plan: &plan,
+        robot_radius: 0.3,
+        tool_radius: 0.2,
+        l: 0.1,
+    };
+    let err = write_rrd(&path, &scene, &trace(), &metrics()).unwrap_err();
+    assert!(matches!(err, RecordError::Create { .. }), "{err:?}");
+    assert!(
+        err.to_string().contains(&path.display().to_string()),
+        "{err}"
+    );
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["not_a_dir"]);
+}
+
+#[test]
+fn failed_rename_names_the_path_and_removes_the_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // A non-empty directory cannot be replaced by a file.
+    let path = dir.path().join("run.rrd");
+    std::fs::create_dir(&path).unwrap();
+    std::fs::write(path.join("keep"), b"x").unwrap();
+    let map = map();
+    let plan = plan();
+    let scene = SceneInfo {
+        map: &map,
+        plan: &plan,
+        robot_radius: 0.3,
+        tool_radius: 0.2,
+        l: 0.1,
+    };
+    let err = write_rrd(&path, &scene, &trace(), &metrics()).unwrap_err();
+    assert!(matches!(err, RecordError::Io { .. }), "{err:?}");
+    assert!(
+        err.to_string().contains(&path.display().to_string()),
+        "{err}"
+    );
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["run.rrd"]);
+}
