@@ -9,11 +9,15 @@
 //!
 //! # Frames
 //! Everything under `world/` is in the map frame, in metres, as the ROS map frame defines it
-//! (x right, y up). Rerun's 2-D view draws y pointing **down**, so the viewer shows the map
-//! mirrored top-to-bottom relative to the map image file; map, plan, robot and trail still
-//! coincide, because the map image is placed by a transform (translation = map origin,
-//! scale = resolution) and its pixel row `r` is map row `r` (row 0, the bottom row of the map,
-//! at the lowest y). Headings read counter-clockwise in the map frame, clockwise on screen.
+//! (x right, y up, yaw counter-clockwise). Rerun's 2-D view draws y pointing **down**, so
+//! `world` itself carries a static transform with scale (1, -1, 1): a 2-D view rooted at `/`
+//! (as in [`default_blueprint`]) shows the map the way its image file looks, north up. A view
+//! rooted at `world` (the viewer's own heuristic layout) shows it mirrored top-to-bottom, with
+//! map, plan, robot and trail still coinciding. The map image is placed by a static transform on
+//! `world/map` (translation = map origin, scale = resolution) and its pixel row `r` is map row
+//! `r`, so row 0, the bottom row of the map, lies at the lowest y. Checked by screenshots of the
+//! 0.36.3 viewer: an occupied block in the map's top-left corner shows top-left, and a robot at
+//! yaw pi/4 points up and to the right.
 //!
 //! # The trail
 //! The driven path is split into pieces of at most [`TRAIL_PIECE_VERTICES`] vertices, each its
@@ -304,8 +308,9 @@ pub fn default_blueprint() -> Blueprint {
     .with_name("Metrics");
     Blueprint::new(
         Horizontal::new([
-            Spatial2DView::new("Map (y down)")
-                .with_origin("world")
+            Spatial2DView::new("Map")
+                .with_origin("/")
+                .with_contents(["/world/**"])
                 .into(),
             Tabs::new([tracking.into(), pid.into(), report.into()]).into(),
         ])
@@ -327,9 +332,11 @@ impl Recorder {
         &self.stream
     }
 
-    /// Logs what does not change during a run: the map, the planned path, the robot's outline
-    /// and the styles of every plot.
+    /// Logs what does not change during a run: the y-up flip on `world`, the map, the planned
+    /// path, the robot's outline and the styles of every plot.
     pub fn log_scene(&self, scene: &SceneInfo) -> Result<(), RecordError> {
+        // Rerun's 2-D view has y down; flip once so the map frame shows y up (module docs).
+        self.static_("world", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
         self.log_map(scene.map)?;
 
         let plan: Vec<[f32; 2]> = scene.plan.iter().map(|p| xy(p.x, p.y)).collect();
@@ -382,12 +389,12 @@ impl Recorder {
 
         // Styles of the per-tick entities; their positions come per tick.
         let point_style = [
-            ("world/carrot", CARROT, 0.04, "carrot"),
-            ("world/control_point", CONTROL_POINT, 0.03, "control point"),
-            ("world/goal_point", GOAL_POINT, 0.03, "goal point"),
-            ("world/pose_feedback", FEEDBACK, 0.02, "pose feedback"),
+            ("world/carrot", CARROT, 0.04),
+            ("world/control_point", CONTROL_POINT, 0.03),
+            ("world/goal_point", GOAL_POINT, 0.03),
+            ("world/pose_feedback", FEEDBACK, 0.02),
         ];
-        for (path, color, radius, _label) in point_style {
+        for (path, color, radius) in point_style {
             self.static_(
                 path,
                 &Points2D::update_fields()

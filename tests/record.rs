@@ -197,6 +197,7 @@ fn recording_has_the_documented_entities() {
     let (entities, blueprint) = decode(&path);
     // Root paths print with a leading slash.
     for expected in [
+        "/world",
         "/world/map",
         "/world/plan/path",
         "/world/plan/poses",
@@ -351,4 +352,59 @@ fn failed_rename_names_the_path_and_removes_the_temporary_file() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names, ["run.rrd"]);
+}
+
+#[test]
+fn a_1500_s_run_is_logged_quickly() {
+    // 30 000 controller ticks at 20 Hz and the plant at 100 Hz, as a 1500 s run has.
+    let ticks: Vec<TickRecord> = (0..30_000)
+        .map(|i| {
+            let t_s = i as f64 * DT;
+            let pose = Pose2::new((t_s * 0.2).sin() * 5.0, (t_s * 0.3).cos() * 3.0, t_s);
+            TickRecord {
+                t_s,
+                pose,
+                true_pose: pose,
+                goal: pose,
+                ..TickRecord::default()
+            }
+        })
+        .collect();
+    let plant = (0..150_000)
+        .map(|i| {
+            let t_s = i as f64 * 0.01;
+            PlantSample {
+                t_s,
+                pose: Pose2::new((t_s * 0.2).sin() * 5.0, (t_s * 0.3).cos() * 3.0, t_s),
+                ..PlantSample::default()
+            }
+        })
+        .collect();
+    let trace = Trace {
+        ticks,
+        plant,
+        end_s: 1500.0,
+        ..trace()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.rrd");
+    let map = map();
+    let plan = plan();
+    let scene = SceneInfo {
+        map: &map,
+        plan: &plan,
+        robot_radius: 0.3,
+        tool_radius: 0.2,
+        l: 0.1,
+    };
+    let start = std::time::Instant::now();
+    write_rrd(&path, &scene, &trace, &metrics()).unwrap();
+    let elapsed = start.elapsed();
+    // About 1.5 s in a debug build (dependencies unoptimised) on 2 cores; generous for CI.
+    assert!(
+        elapsed < std::time::Duration::from_secs(20),
+        "logging took {elapsed:?}"
+    );
+    let (entities, _) = decode(&path);
+    assert_eq!(entities["/plots/errors/lat"].temporal_rows, 30_000);
 }
