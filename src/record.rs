@@ -27,6 +27,7 @@
 //! (`n * TRAIL_PIECE_VERTICES / (2 * TRAIL_EMIT_EVERY)` vertices rather than `n^2 / 2`).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use rerun::blueprint::{
@@ -674,7 +675,10 @@ pub fn write_rrd(
     };
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(file_name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    // Process id and a counter: two writes of the same path never share a temporary file.
+    static WRITES: AtomicU64 = AtomicU64::new(0);
+    let n = WRITES.fetch_add(1, Ordering::Relaxed);
+    tmp_name.push(format!(".{}-{n}.tmp", std::process::id()));
     let tmp = path.with_file_name(tmp_name);
 
     let result = write_rrd_to(&tmp, path, scene, trace, metrics).and_then(|()| {

@@ -7,7 +7,7 @@ use std::path::Path;
 use covtune::geom::Pose2;
 use covtune::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use covtune::metrics::Metrics;
-use covtune::record::{RecordError, SceneInfo, tick_series_paths, write_rrd};
+use covtune::record::{RecordError, Recorder, SceneInfo, tick_series_paths, write_rrd};
 use covtune::trace::{PlantSample, SectionRecord, TickRecord, Trace};
 use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
@@ -138,10 +138,15 @@ struct Entity {
 /// Also returns whether a blueprint store was in the file.
 fn decode(path: &Path) -> (BTreeMap<String, Entity>, bool) {
     let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    collect(DecoderApp::decode_lazy(file).map(Result::unwrap))
+}
+
+/// Sorts log messages into the recording store's chunks, by entity path.
+fn collect(msgs: impl IntoIterator<Item = LogMsg>) -> (BTreeMap<String, Entity>, bool) {
     let mut entities: BTreeMap<String, Entity> = BTreeMap::new();
     let mut blueprint = false;
-    for msg in DecoderApp::decode_lazy(file) {
-        let LogMsg::ArrowMsg(store_id, arrow_msg) = msg.unwrap() else {
+    for msg in msgs {
+        let LogMsg::ArrowMsg(store_id, arrow_msg) = msg else {
             continue;
         };
         if !store_id.is_recording() {
@@ -407,4 +412,66 @@ fn a_1500_s_run_is_logged_quickly() {
     );
     let (entities, _) = decode(&path);
     assert_eq!(entities["/plots/errors/lat"].temporal_rows, 30_000);
+}
+
+#[test]
+fn consecutive_batches_log_the_same_rows_as_one() {
+    let map = map();
+    let plan = plan();
+    let scene = SceneInfo {
+        map: &map,
+        plan: &plan,
+        robot_radius: 0.3,
+        tool_radius: 0.2,
+        l: 0.1,
+    };
+    let trace = trace();
+    let (stream, storage) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .enabled(true)
+        .memory()
+        .unwrap();
+    let recorder = Recorder::new(stream);
+    recorder.log_scene(&scene).unwrap();
+    // A live run: ticks, plant samples and sections arrive in batches of one second.
+    let per_tick = PLANT_PER_TICK;
+    for (i, ticks) in trace.ticks.chunks(20).enumerate() {
+        let plant = &trace.plant[i * 20 * per_tick..(i * 20 + ticks.len()) * per_tick];
+        recorder.log_ticks(ticks, plant).unwrap();
+        let t_end = ticks.last().unwrap().t_s;
+        let sections: Vec<_> = trace
+            .sections
+            .iter()
+            .filter(|s| s.start_s <= t_end && s.start_s > t_end - 1.0)
+            .copied()
+            .collect();
+        recorder.log_sections(&sections).unwrap();
+    }
+    recorder.stream().flush_blocking().unwrap();
+    let (entities, _) = collect(storage.take());
+    for series in tick_series_paths() {
+        assert_eq!(
+            entities[&format!("/{series}")].temporal_rows,
+            TICKS,
+            "{series}"
+        );
+    }
+    assert_eq!(entities["/log/sections"].temporal_rows, 4);
+    // The trail continues across batches: the same pieces as one batch gives.
+    let pieces = entities
+        .keys()
+        .filter(|k| k.starts_with("/world/trail/"))
+        .count();
+    let (one_batch, _) = decode(&written().1);
+    let one_batch_pieces = one_batch
+        .keys()
+        .filter(|k| k.starts_with("/world/trail/"))
+        .count();
+    assert_eq!(pieces, one_batch_pieces);
+    // Each piece's style is logged once, however many batches it spans.
+    for (path, entity) in entities
+        .iter()
+        .filter(|(k, _)| k.starts_with("/world/trail/"))
+    {
+        assert_eq!(entity.static_rows, 1, "{path}");
+    }
 }
