@@ -164,7 +164,7 @@ struct TrailRow {
 }
 
 impl Trail {
-    /// Adds a true position; returns the piece states that became due.
+    /// Adds a true position [m] at `t_s` [s]; pushes onto `out` the piece states that became due.
     fn push(&mut self, t_s: f64, x: f64, y: f64, out: &mut Vec<TrailRow>) {
         if let Some([lx, ly]) = self.last
             && (x - lx).hypot(y - ly) < TRAIL_MIN_STEP_M
