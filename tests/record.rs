@@ -402,14 +402,8 @@ fn a_1500_s_run_is_logged_quickly() {
         tool_radius: 0.2,
         l: 0.1,
     };
-    let start = std::time::Instant::now();
+    // Speed is measured by `covtune bench --rrd`, not asserted here (shared machines are noisy).
     write_rrd(&path, &scene, &trace, &metrics()).unwrap();
-    let elapsed = start.elapsed();
-    // About 1.5 s in a debug build (dependencies unoptimised) on 2 cores; generous for CI.
-    assert!(
-        elapsed < std::time::Duration::from_secs(20),
-        "logging took {elapsed:?}"
-    );
     let (entities, _) = decode(&path);
     assert_eq!(entities["/plots/errors/lat"].temporal_rows, 30_000);
 }

@@ -190,29 +190,22 @@ fn hall() -> OccupancyGrid {
 }
 
 #[test]
-fn large_hall_plans_fully_and_quickly_with_both_generators() {
+fn large_hall_plans_fully_with_both_generators() {
     let m = hall();
     for algorithm in [Algorithm::Spiral, Algorithm::Lanes] {
         let c = PlannerConfig {
             algorithm,
             ..cfg(0.125, 0.125, 4.0, 4.0)
         };
-        let t0 = std::time::Instant::now();
+        // Planning speed is measured by `covtune bench`, not asserted in tests.
         let p = plan(&m, &c).expect("plan");
-        let dt = t0.elapsed();
         assert_eq!(p.stats.visited_tiles, p.stats.reachable_tiles);
         assert!(!p.stats.resigned);
-        // Generous bound for unoptimised test builds; release is far below 100 ms.
-        assert!(dt.as_millis() < 1000, "{algorithm:?}: {dt:?}");
-        eprintln!(
-            "{algorithm:?}: {} tiles, {} escapes, {dt:?}",
-            p.stats.free_tiles, p.stats.escapes
-        );
     }
 }
 
 #[test]
-fn cluttered_hall_plans_quickly_with_both_generators() {
+fn cluttered_hall_plans_fully_with_both_generators() {
     // 30 m x 12 m at 0.05 m/px, 0.25 m tiles, ~20 % of the tiles hit by a random obstacle
     // pixel: many escapes, the spiral's worst case.
     let mut m = hall();
@@ -232,15 +225,9 @@ fn cluttered_hall_plans_quickly_with_both_generators() {
             algorithm,
             ..cfg(0.125, 0.125, x0, y0)
         };
-        let t0 = std::time::Instant::now();
         let p = plan(&m, &c).expect("plan");
-        let dt = t0.elapsed();
         assert_eq!(p.stats.visited_tiles, p.stats.reachable_tiles);
-        assert!(dt.as_millis() < 1000, "{algorithm:?}: {dt:?}");
-        eprintln!(
-            "{algorithm:?}: {} free, {} reachable, {} escapes, {dt:?}",
-            p.stats.free_tiles, p.stats.reachable_tiles, p.stats.escapes
-        );
+        assert!(p.stats.escapes > 0);
     }
 }
 
