@@ -16,7 +16,8 @@ pub const OUTPUT_LIMIT: f64 = 10.0;
 pub const WINDUP_LIMIT: f64 = 1000.0;
 /// Upstream's Butterworth constant (an approximation of sqrt(2)).
 const BUTTERWORTH: f64 = 1.414;
-/// Upstream's approximation of 2*pi in its (dead) cutoff formula.
+/// Upstream's approximation of 2*pi in its (dead) cutoff formula, kept for fidelity.
+#[allow(clippy::approx_constant)]
 const TWO_PI_UPSTREAM: f64 = 6.2832;
 
 /// Gains of one loop.
@@ -188,10 +189,11 @@ pub fn filter_constant(cutoff_hz: Option<f64>, dt: f64) -> f64 {
         return 1.0;
     };
     let mut tan_filt = (fc * TWO_PI_UPSTREAM * dt / 2.0).tan();
+    // Upstream's order: a tangent of exactly 0 becomes -0.01.
     if tan_filt <= 0.0 && tan_filt > -0.01 {
         tan_filt = -0.01;
     }
-    if tan_filt >= 0.0 && tan_filt < 0.01 {
+    if (0.0..0.01).contains(&tan_filt) {
         tan_filt = 0.01;
     }
     1.0 / tan_filt
@@ -300,11 +302,7 @@ impl Controller for TrackingPid {
         let effort = effort.map(|u| u.clamp(-OUTPUT_LIMIT, OUTPUT_LIMIT));
 
         let scale_long = if cfg.coupling_ang_long {
-            coupling_scale(
-                e_ang,
-                cfg.dead_zone_yaw_error_cal,
-                cfg.max_yaw_error_cal,
-            )
+            coupling_scale(e_ang, cfg.dead_zone_yaw_error_cal, cfg.max_yaw_error_cal)
         } else {
             1.0
         };

@@ -393,6 +393,20 @@ impl Interpolator {
     }
 }
 
+/// The sections of `path` as the interpolator will build them (yaws read back through a
+/// quaternion), each starting at t = 0; for the `plan` report and progress estimates.
+pub fn schedule(path: &[Pose2], cfg: &InterpConfig) -> Vec<Section> {
+    let poses: Vec<Pose2> = path
+        .iter()
+        .map(|p| Pose2::new(p.x, p.y, crate::geom::yaw_through_quaternion(p.yaw)))
+        .collect();
+    poses
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| Section::new(i, w[0], w[1], 0, cfg))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -426,7 +440,12 @@ mod tests {
         );
         for i in 0..7 {
             let (p, v, w) = s.interpolate(secs(TABLE_T[i]));
-            assert!((p.x - TABLE_S[i]).abs() < 1e-7, "t={} x={}", TABLE_T[i], p.x);
+            assert!(
+                (p.x - TABLE_S[i]).abs() < 1e-7,
+                "t={} x={}",
+                TABLE_T[i],
+                p.x
+            );
             assert!((v - TABLE_V[i]).abs() < 1e-7, "t={} v={}", TABLE_T[i], v);
             assert_eq!(w, 0.0);
         }
@@ -492,7 +511,10 @@ mod tests {
             2_236_067_977
         );
         // The start hop of half a tile diagonally.
-        assert_eq!(duration_of(p(4.0, 4.0), p(4.125, 4.125), &cfg), 1_880_301_546);
+        assert_eq!(
+            duration_of(p(4.0, 4.0), p(4.125, 4.125), &cfg),
+            1_880_301_546
+        );
         // Trapezoid above 0.3125 m: T = 4 L + 1.25.
         assert_eq!(duration_of(p(0.0, 0.0), p(0.5, 0.0), &cfg), 3_250_000_000);
         assert_eq!(duration_of(p(0.0, 0.0), p(0.2, 0.0), &cfg), 2_000_000_000);
@@ -507,7 +529,11 @@ mod tests {
             target_yaw_acc: 0.2,
         };
         // FCPP test values: a 90 degree turn takes pi/2/0.4 + 2 s.
-        let turn = duration_of(Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.0, 0.0, PI / 2.0), &cfg);
+        let turn = duration_of(
+            Pose2::new(0.0, 0.0, 0.0),
+            Pose2::new(0.0, 0.0, PI / 2.0),
+            &cfg,
+        );
         assert!((turn as f64 * 1e-9 - (PI / 2.0 / 0.4 + 2.0)).abs() < 1e-9);
         let both = duration_of(
             Pose2::new(0.0, 0.0, 0.0),
@@ -641,7 +667,10 @@ mod tests {
         let TickOutcome::Published(next) = interp.tick(301 * 20_000) else {
             panic!()
         };
-        assert!((next.v - 0.2 * 0.02).abs() < 1e-12, "restarted from standstill");
+        assert!(
+            (next.v - 0.2 * 0.02).abs() < 1e-12,
+            "restarted from standstill"
+        );
     }
 
     #[test]
@@ -657,18 +686,4 @@ mod tests {
         let (_, _, w) = s.interpolate(secs(1.0));
         assert!(w < 0.0);
     }
-}
-
-/// The sections of `path` as the interpolator will build them (yaws read back through a
-/// quaternion), each starting at t = 0; for the `plan` report and progress estimates.
-pub fn schedule(path: &[Pose2], cfg: &InterpConfig) -> Vec<Section> {
-    let poses: Vec<Pose2> = path
-        .iter()
-        .map(|p| Pose2::new(p.x, p.y, crate::geom::yaw_through_quaternion(p.yaw)))
-        .collect();
-    poses
-        .windows(2)
-        .enumerate()
-        .map(|(i, w)| Section::new(i, w[0], w[1], 0, cfg))
-        .collect()
 }

@@ -91,7 +91,11 @@ fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<
     let name = path
         .file_name()
         .with_context(|| format!("{}: not a file name", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = write(&tmp).and_then(|()| {
         std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
     });
@@ -107,7 +111,12 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
     })
 }
 
-fn run(input: &Input, rrd: Option<&Path>, metrics_out: Option<&Path>, csv: Option<&Path>) -> Result<()> {
+fn run(
+    input: &Input,
+    rrd: Option<&Path>,
+    metrics_out: Option<&Path>,
+    csv: Option<&Path>,
+) -> Result<()> {
     let setup = input.setup()?;
     let total = setup.planned_duration_s();
     let bar = indicatif::ProgressBar::with_draw_target(
@@ -159,21 +168,41 @@ fn plan(input: &Input, format: Format) -> Result<()> {
     let setup = input.setup()?;
     let sections = covtune::interp::schedule(&setup.path, &setup.scenario.interp);
     let duration = |s: &covtune::interp::Section| {
-        format!("{}.{:09}", s.duration_ns / 1_000_000_000, s.duration_ns % 1_000_000_000)
+        format!(
+            "{}.{:09}",
+            s.duration_ns / 1_000_000_000,
+            s.duration_ns % 1_000_000_000
+        )
     };
     let mut out = String::new();
     match format {
         Format::Text => {
             out.push_str(&format!("poses: {}\n", setup.path.len()));
-            out.push_str(&format!("{:>6} {:>12} {:>12} {:>12}\n", "index", "x [m]", "y [m]", "yaw [rad]"));
+            out.push_str(&format!(
+                "{:>6} {:>12} {:>12} {:>12}\n",
+                "index", "x [m]", "y [m]", "yaw [rad]"
+            ));
             for (i, p) in setup.path.iter().enumerate() {
-                out.push_str(&format!("{i:>6} {:>12.6} {:>12.6} {:>12}\n", p.x, p.y, yaw_text(p.yaw)));
+                out.push_str(&format!(
+                    "{i:>6} {:>12.6} {:>12.6} {:>12}\n",
+                    p.x,
+                    p.y,
+                    yaw_text(p.yaw)
+                ));
             }
             out.push_str(&format!("\nsections: {}\n", sections.len()));
             out.push_str(&format!(
                 "{:>6} {:>11} {:>11} {:>12} {:>11} {:>11} {:>12} {:>12} {:>13} {:>16}\n",
-                "index", "from x", "from y", "from yaw", "to x", "to y", "to yaw",
-                "length [m]", "dyaw [rad]", "duration [s]"
+                "index",
+                "from x",
+                "from y",
+                "from yaw",
+                "to x",
+                "to y",
+                "to yaw",
+                "length [m]",
+                "dyaw [rad]",
+                "duration [s]"
             ));
             for s in &sections {
                 out.push_str(&format!(
@@ -195,8 +224,16 @@ fn plan(input: &Input, format: Format) -> Result<()> {
             for s in &sections {
                 out.push_str(&format!(
                     "{},{},{},{},{},{},{},{},{},{}\n",
-                    s.index, s.from.x, s.from.y, s.from.yaw, s.to.x, s.to.y, s.to.yaw, s.length,
-                    s.yaw_change, duration(s)
+                    s.index,
+                    s.from.x,
+                    s.from.y,
+                    s.from.yaw,
+                    s.to.x,
+                    s.to.y,
+                    s.to.yaw,
+                    s.length,
+                    s.yaw_change,
+                    duration(s)
                 ));
             }
         }

@@ -193,7 +193,13 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         .windows(2)
         .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
         .sum();
-    let pct = |n: usize, of: usize| if of == 0 { 0.0 } else { 100.0 * n as f64 / of as f64 };
+    let pct = |n: usize, of: usize| {
+        if of == 0 {
+            0.0
+        } else {
+            100.0 * n as f64 / of as f64
+        }
+    };
     Metrics {
         cross_track_rms_m: rms(cross.iter().copied()),
         cross_track_max_m: cross.iter().copied().fold(0.0, f64::max),

@@ -101,6 +101,7 @@ impl Default {
     }
 }
 
+#[allow(clippy::too_many_arguments)] // a table row, read positionally in SCHEMA
 const fn f(
     section: &'static str,
     key: &'static str,
@@ -128,7 +129,13 @@ const fn f(
     }
 }
 
-const fn gain(key: &'static str, max: f64, default: f64, unit: &'static str, doc: &'static str) -> Param {
+const fn gain(
+    key: &'static str,
+    max: f64,
+    default: f64,
+    unit: &'static str,
+    doc: &'static str,
+) -> Param {
     Param {
         section: "controller",
         key,
@@ -199,7 +206,8 @@ const fn cutoff(key: &'static str, doc: &'static str) -> Param {
 
 use Apply::{Live, Restart};
 
-/// Every setting covtune knows, in display and file order.
+/// Every setting covtune knows, in display and file order. (3.1416 is upstream's cfg limit.)
+#[allow(clippy::approx_constant)]
 pub static SCHEMA: &[Param] = &[
     Param {
         section: "map",
@@ -211,60 +219,483 @@ pub static SCHEMA: &[Param] = &[
         upstream: false,
         doc: "ROS map_server YAML file; relative paths are tried against the preset's folder, the working directory and covtune's own folder",
     },
-    choice("planner", "algorithm", &["spiral", "lanes"], "spiral", "coverage pattern: FCPP's spiral or boustrophedon lanes on the same tile grid"),
-    f("planner", "robot_radius", 0.01, 5.0, 0.5, "m", Restart, true, "robot radius; sets the square collision window of each tile"),
-    f("planner", "tool_radius", 0.01, 5.0, 0.5, "m", Restart, true, "tool radius; the tile (and lane spacing) is one tool diameter"),
-    f("planner", "start_x", -1e4, 1e4, 0.0, "m", Restart, false, "robot start position x in the map frame"),
-    f("planner", "start_y", -1e4, 1e4, 5.0, "m", Restart, false, "robot start position y in the map frame"),
-    f("planner", "start_yaw", -7.0, 7.0, 0.0, "rad", Restart, false, "robot start heading"),
-    b("planner", "unknown_is_free", true, Restart, false, "treat unknown map cells as free (ROS1 FCPP does)"),
-    b("planner", "drop_duplicates", false, Restart, false, "drop consecutive identical poses (FCPP keeps them; each costs one interpolator tick)"),
-    choice("planner", "lane_axis", &["x", "y"], "x", "map axis the boustrophedon lanes run along"),
-    f("interpolator", "target_x_vel", 1e-9, 10.0, 0.5, "m/s", Live, true, "cruise speed of the target along each section"),
-    f("interpolator", "target_x_acc", 1e-9, 100.0, 0.2, "m/s^2", Live, true, "acceleration and deceleration of the target in each section"),
-    f("interpolator", "target_yaw_vel", 1e-9, 10.0, 0.5, "rad/s", Live, true, "cruise yaw rate of the target"),
-    f("interpolator", "target_yaw_acc", 1e-9, 100.0, 0.2, "rad/s^2", Live, true, "yaw acceleration and deceleration of the target"),
-    f("interpolator", "rate", 1.0, 1000.0, 50.0, "Hz", Restart, true, "interpolator timer rate"),
-    f("controller", "l", -10.0, 10.0, 0.5, "m", Live, true, "distance of the control point ahead of base_link; negative tracks backwards"),
-    gain("Kp_long", 5.0, 1.0, "1/s", "P gain on the filtered longitudinal error"),
-    gain("Ki_long", 2.0, 0.0, "1/s^2", "I gain on the integral of the longitudinal error"),
-    gain("Kd_long", 5.0, 0.0, "", "D gain on the filtered longitudinal error rate"),
-    gain("Kp_lat", 10.0, 1.0, "1/s", "P gain on the lateral error (holonomic robots only)"),
-    gain("Ki_lat", 2.0, 0.0, "1/s^2", "I gain on the lateral error (holonomic robots only)"),
-    gain("Kd_lat", 10.0, 0.3, "", "D gain on the lateral error (holonomic robots only)"),
-    gain("Kp_ang", 10.0, 1.0, "1/s", "P gain on the angular (bearing) error"),
+    choice(
+        "planner",
+        "algorithm",
+        &["spiral", "lanes"],
+        "spiral",
+        "coverage pattern: FCPP's spiral or boustrophedon lanes on the same tile grid",
+    ),
+    f(
+        "planner",
+        "robot_radius",
+        0.01,
+        5.0,
+        0.5,
+        "m",
+        Restart,
+        true,
+        "robot radius; sets the square collision window of each tile",
+    ),
+    f(
+        "planner",
+        "tool_radius",
+        0.01,
+        5.0,
+        0.5,
+        "m",
+        Restart,
+        true,
+        "tool radius; the tile (and lane spacing) is one tool diameter",
+    ),
+    f(
+        "planner",
+        "start_x",
+        -1e4,
+        1e4,
+        0.0,
+        "m",
+        Restart,
+        false,
+        "robot start position x in the map frame",
+    ),
+    f(
+        "planner",
+        "start_y",
+        -1e4,
+        1e4,
+        5.0,
+        "m",
+        Restart,
+        false,
+        "robot start position y in the map frame",
+    ),
+    f(
+        "planner",
+        "start_yaw",
+        -7.0,
+        7.0,
+        0.0,
+        "rad",
+        Restart,
+        false,
+        "robot start heading",
+    ),
+    b(
+        "planner",
+        "unknown_is_free",
+        true,
+        Restart,
+        false,
+        "treat unknown map cells as free (ROS1 FCPP does)",
+    ),
+    b(
+        "planner",
+        "drop_duplicates",
+        false,
+        Restart,
+        false,
+        "drop consecutive identical poses (FCPP keeps them; each costs one interpolator tick)",
+    ),
+    choice(
+        "planner",
+        "lane_axis",
+        &["x", "y"],
+        "x",
+        "map axis the boustrophedon lanes run along",
+    ),
+    f(
+        "interpolator",
+        "target_x_vel",
+        1e-9,
+        10.0,
+        0.5,
+        "m/s",
+        Live,
+        true,
+        "cruise speed of the target along each section",
+    ),
+    f(
+        "interpolator",
+        "target_x_acc",
+        1e-9,
+        100.0,
+        0.2,
+        "m/s^2",
+        Live,
+        true,
+        "acceleration and deceleration of the target in each section",
+    ),
+    f(
+        "interpolator",
+        "target_yaw_vel",
+        1e-9,
+        10.0,
+        0.5,
+        "rad/s",
+        Live,
+        true,
+        "cruise yaw rate of the target",
+    ),
+    f(
+        "interpolator",
+        "target_yaw_acc",
+        1e-9,
+        100.0,
+        0.2,
+        "rad/s^2",
+        Live,
+        true,
+        "yaw acceleration and deceleration of the target",
+    ),
+    f(
+        "interpolator",
+        "rate",
+        1.0,
+        1000.0,
+        50.0,
+        "Hz",
+        Restart,
+        true,
+        "interpolator timer rate",
+    ),
+    f(
+        "controller",
+        "l",
+        -10.0,
+        10.0,
+        0.5,
+        "m",
+        Live,
+        true,
+        "distance of the control point ahead of base_link; negative tracks backwards",
+    ),
+    gain(
+        "Kp_long",
+        5.0,
+        1.0,
+        "1/s",
+        "P gain on the filtered longitudinal error",
+    ),
+    gain(
+        "Ki_long",
+        2.0,
+        0.0,
+        "1/s^2",
+        "I gain on the integral of the longitudinal error",
+    ),
+    gain(
+        "Kd_long",
+        5.0,
+        0.0,
+        "",
+        "D gain on the filtered longitudinal error rate",
+    ),
+    gain(
+        "Kp_lat",
+        10.0,
+        1.0,
+        "1/s",
+        "P gain on the lateral error (holonomic robots only)",
+    ),
+    gain(
+        "Ki_lat",
+        2.0,
+        0.0,
+        "1/s^2",
+        "I gain on the lateral error (holonomic robots only)",
+    ),
+    gain(
+        "Kd_lat",
+        10.0,
+        0.3,
+        "",
+        "D gain on the lateral error (holonomic robots only)",
+    ),
+    gain(
+        "Kp_ang",
+        10.0,
+        1.0,
+        "1/s",
+        "P gain on the angular (bearing) error",
+    ),
     gain("Ki_ang", 2.0, 0.0, "1/s^2", "I gain on the angular error"),
     gain("Kd_ang", 10.0, 0.3, "", "D gain on the angular error rate"),
-    b("controller", "feedback_long", true, Live, true, "include the longitudinal P+I+D"),
-    b("controller", "feedback_lat", true, Live, true, "include the lateral P+I+D"),
-    b("controller", "feedback_ang", true, Live, true, "include the angular P+I+D"),
-    b("controller", "feedforward_long", true, Live, true, "upstream flag, no effect: upstream's feedforward is dead code"),
-    b("controller", "feedforward_lat", true, Live, true, "upstream flag, no effect: upstream's feedforward is dead code"),
-    b("controller", "feedforward_ang", false, Live, true, "upstream flag, no effect: upstream's feedforward is dead code"),
-    b("controller", "coupling_ang_long", false, Live, true, "scale the forward command down with the angular error"),
-    f("controller", "dead_zone_yaw_error_cal", 0.0, 3.1416, 0.06, "rad", Live, true, "coupling: angular error below which the forward command is not scaled"),
-    f("controller", "max_yaw_error_cal", 0.0, 3.1416, 0.25, "rad", Live, true, "coupling: angular error at which the forward command is scaled to zero"),
-    f("controller", "controller_timeout", 0.0, 10.0, 0.2, "s", Live, true, "the controller goes idle when its setpoint is older than this"),
-    b("controller", "track_base_link", false, Restart, true, "shift the goal by l along its heading so base_link ends on the path"),
-    b("controller", "holonomic_robot", false, Restart, true, "command a lateral speed from the lateral loop; no sign(l) on the yaw rate"),
-    f("controller", "loop_rate", 1.0, 1000.0, 20.0, "Hz", Restart, true, "controller loop rate"),
-    cutoff("cutoff_frequency_long", "extension: low-pass cutoff of the longitudinal loop; -1 = upstream's fixed filter at a quarter of the loop rate"),
-    cutoff("cutoff_frequency_lat", "extension: low-pass cutoff of the lateral loop; -1 = upstream's fixed filter"),
-    cutoff("cutoff_frequency_ang", "extension: low-pass cutoff of the angular loop; -1 = upstream's fixed filter"),
-    b("controller", "velocity_feedforward", false, Live, false, "extension: add the target's speed and yaw rate to the commands (upstream's feedforward never worked)"),
-    choice("robot", "model", &["ideal", "realistic"], "ideal", "plant: ideal integrates each command on arrival (mobile_robot_simulator); realistic adds lag, limits, latency and noise"),
-    f("robot", "feedback_rate", 1.0, 1000.0, 10.0, "Hz", Restart, false, "rate of the pose feedback (mobile_robot_simulator's TF: 10 Hz)"),
-    f("robot", "feedback_latency", 0.0, 1.0, 0.0, "s", Restart, false, "delay of the pose feedback"),
-    f("robot", "max_vel", 0.01, 10.0, 1.0, "m/s", Restart, false, "realistic plant: forward speed limit"),
-    f("robot", "max_ang_vel", 0.01, 20.0, 2.0, "rad/s", Restart, false, "realistic plant: yaw rate limit"),
-    f("robot", "max_acc", 0.01, 100.0, 1.0, "m/s^2", Restart, false, "realistic plant: forward acceleration limit"),
-    f("robot", "max_ang_acc", 0.01, 200.0, 3.0, "rad/s^2", Restart, false, "realistic plant: yaw acceleration limit"),
-    f("robot", "tau_v", 0.0, 5.0, 0.1, "s", Restart, false, "realistic plant: time constant of the forward-speed lag"),
-    f("robot", "tau_w", 0.0, 5.0, 0.1, "s", Restart, false, "realistic plant: time constant of the yaw-rate lag"),
-    f("robot", "cmd_latency", 0.0, 1.0, 0.0, "s", Restart, false, "realistic plant: delay before a command acts"),
-    f("robot", "cmd_timeout", 0.01, 10.0, 0.5, "s", Restart, false, "realistic plant: the base stops when no command came for this long"),
-    f("robot", "odom_noise_lin", 0.0, 1.0, 0.0, "m/s", Restart, false, "realistic plant: std of white noise on odometry speed"),
-    f("robot", "odom_noise_ang", 0.0, 1.0, 0.0, "rad/s", Restart, false, "realistic plant: std of white noise on odometry yaw rate"),
+    b(
+        "controller",
+        "feedback_long",
+        true,
+        Live,
+        true,
+        "include the longitudinal P+I+D",
+    ),
+    b(
+        "controller",
+        "feedback_lat",
+        true,
+        Live,
+        true,
+        "include the lateral P+I+D",
+    ),
+    b(
+        "controller",
+        "feedback_ang",
+        true,
+        Live,
+        true,
+        "include the angular P+I+D",
+    ),
+    b(
+        "controller",
+        "feedforward_long",
+        true,
+        Live,
+        true,
+        "upstream flag, no effect: upstream's feedforward is dead code",
+    ),
+    b(
+        "controller",
+        "feedforward_lat",
+        true,
+        Live,
+        true,
+        "upstream flag, no effect: upstream's feedforward is dead code",
+    ),
+    b(
+        "controller",
+        "feedforward_ang",
+        false,
+        Live,
+        true,
+        "upstream flag, no effect: upstream's feedforward is dead code",
+    ),
+    b(
+        "controller",
+        "coupling_ang_long",
+        false,
+        Live,
+        true,
+        "scale the forward command down with the angular error",
+    ),
+    f(
+        "controller",
+        "dead_zone_yaw_error_cal",
+        0.0,
+        3.1416,
+        0.06,
+        "rad",
+        Live,
+        true,
+        "coupling: angular error below which the forward command is not scaled",
+    ),
+    f(
+        "controller",
+        "max_yaw_error_cal",
+        0.0,
+        3.1416,
+        0.25,
+        "rad",
+        Live,
+        true,
+        "coupling: angular error at which the forward command is scaled to zero",
+    ),
+    f(
+        "controller",
+        "controller_timeout",
+        0.0,
+        10.0,
+        0.2,
+        "s",
+        Live,
+        true,
+        "the controller goes idle when its setpoint is older than this",
+    ),
+    b(
+        "controller",
+        "track_base_link",
+        false,
+        Restart,
+        true,
+        "shift the goal by l along its heading so base_link ends on the path",
+    ),
+    b(
+        "controller",
+        "holonomic_robot",
+        false,
+        Restart,
+        true,
+        "command a lateral speed from the lateral loop; no sign(l) on the yaw rate",
+    ),
+    f(
+        "controller",
+        "loop_rate",
+        1.0,
+        1000.0,
+        20.0,
+        "Hz",
+        Restart,
+        true,
+        "controller loop rate",
+    ),
+    cutoff(
+        "cutoff_frequency_long",
+        "extension: low-pass cutoff of the longitudinal loop; -1 = upstream's fixed filter at a quarter of the loop rate",
+    ),
+    cutoff(
+        "cutoff_frequency_lat",
+        "extension: low-pass cutoff of the lateral loop; -1 = upstream's fixed filter",
+    ),
+    cutoff(
+        "cutoff_frequency_ang",
+        "extension: low-pass cutoff of the angular loop; -1 = upstream's fixed filter",
+    ),
+    b(
+        "controller",
+        "velocity_feedforward",
+        false,
+        Live,
+        false,
+        "extension: add the target's speed and yaw rate to the commands (upstream's feedforward never worked)",
+    ),
+    choice(
+        "robot",
+        "model",
+        &["ideal", "realistic"],
+        "ideal",
+        "plant: ideal integrates each command on arrival (mobile_robot_simulator); realistic adds lag, limits, latency and noise",
+    ),
+    f(
+        "robot",
+        "feedback_rate",
+        1.0,
+        1000.0,
+        10.0,
+        "Hz",
+        Restart,
+        false,
+        "rate of the pose feedback (mobile_robot_simulator's TF: 10 Hz)",
+    ),
+    f(
+        "robot",
+        "feedback_latency",
+        0.0,
+        1.0,
+        0.0,
+        "s",
+        Restart,
+        false,
+        "delay of the pose feedback",
+    ),
+    f(
+        "robot",
+        "max_vel",
+        0.01,
+        10.0,
+        1.0,
+        "m/s",
+        Restart,
+        false,
+        "realistic plant: forward speed limit",
+    ),
+    f(
+        "robot",
+        "max_ang_vel",
+        0.01,
+        20.0,
+        2.0,
+        "rad/s",
+        Restart,
+        false,
+        "realistic plant: yaw rate limit",
+    ),
+    f(
+        "robot",
+        "max_acc",
+        0.01,
+        100.0,
+        1.0,
+        "m/s^2",
+        Restart,
+        false,
+        "realistic plant: forward acceleration limit",
+    ),
+    f(
+        "robot",
+        "max_ang_acc",
+        0.01,
+        200.0,
+        3.0,
+        "rad/s^2",
+        Restart,
+        false,
+        "realistic plant: yaw acceleration limit",
+    ),
+    f(
+        "robot",
+        "tau_v",
+        0.0,
+        5.0,
+        0.1,
+        "s",
+        Restart,
+        false,
+        "realistic plant: time constant of the forward-speed lag",
+    ),
+    f(
+        "robot",
+        "tau_w",
+        0.0,
+        5.0,
+        0.1,
+        "s",
+        Restart,
+        false,
+        "realistic plant: time constant of the yaw-rate lag",
+    ),
+    f(
+        "robot",
+        "cmd_latency",
+        0.0,
+        1.0,
+        0.0,
+        "s",
+        Restart,
+        false,
+        "realistic plant: delay before a command acts",
+    ),
+    f(
+        "robot",
+        "cmd_timeout",
+        0.01,
+        10.0,
+        0.5,
+        "s",
+        Restart,
+        false,
+        "realistic plant: the base stops when no command came for this long",
+    ),
+    f(
+        "robot",
+        "odom_noise_lin",
+        0.0,
+        1.0,
+        0.0,
+        "m/s",
+        Restart,
+        false,
+        "realistic plant: std of white noise on odometry speed",
+    ),
+    f(
+        "robot",
+        "odom_noise_ang",
+        0.0,
+        1.0,
+        0.0,
+        "rad/s",
+        Restart,
+        false,
+        "realistic plant: std of white noise on odometry yaw rate",
+    ),
     Param {
         section: "robot",
         key: "seed",
@@ -278,12 +709,39 @@ pub static SCHEMA: &[Param] = &[
         upstream: false,
         doc: "seed of the odometry noise",
     },
-    f("sim", "max_time", 1.0, 1e6, 7200.0, "s", Restart, false, "the run stops at this simulated time"),
-    f("sim", "plant_rate", 1000.0, 100_000.0, 1000.0, "Hz", Restart, false, "plant integration rate"),
+    f(
+        "sim",
+        "max_time",
+        1.0,
+        1e6,
+        7200.0,
+        "s",
+        Restart,
+        false,
+        "the run stops at this simulated time",
+    ),
+    f(
+        "sim",
+        "plant_rate",
+        1000.0,
+        100_000.0,
+        1000.0,
+        "Hz",
+        Restart,
+        false,
+        "plant integration rate",
+    ),
 ];
 
 /// The sections, in file order.
-pub const SECTIONS: &[&str] = &["map", "planner", "interpolator", "controller", "robot", "sim"];
+pub const SECTIONS: &[&str] = &[
+    "map",
+    "planner",
+    "interpolator",
+    "controller",
+    "robot",
+    "sim",
+];
 
 /// Index of `section.key` in [`SCHEMA`].
 pub fn find(section: &str, key: &str) -> Option<usize> {
@@ -350,14 +808,22 @@ fn expected(kind: &Kind) -> String {
 fn check(kind: &Kind, value: Value) -> Result<Value, String> {
     let bad = || expected(kind);
     match (kind, value) {
-        (Kind::Float { min, max, .. }, Value::Float(v)) if v.is_finite() && v >= *min && v <= *max => {
+        (Kind::Float { min, max, .. }, Value::Float(v))
+            if v.is_finite() && v >= *min && v <= *max =>
+        {
             Ok(Value::Float(v))
         }
-        (Kind::Float { .. } | Kind::Cutoff { .. }, Value::Int(v)) => check(kind, Value::Float(v as f64)),
-        (Kind::Cutoff { max }, Value::Float(v)) if v == -1.0 || (v > 0.0 && v <= *max) => Ok(Value::Float(v)),
+        (Kind::Float { .. } | Kind::Cutoff { .. }, Value::Int(v)) => {
+            check(kind, Value::Float(v as f64))
+        }
+        (Kind::Cutoff { max }, Value::Float(v)) if v == -1.0 || (v > 0.0 && v <= *max) => {
+            Ok(Value::Float(v))
+        }
         (Kind::Int { min, max }, Value::Int(v)) if v >= *min && v <= *max => Ok(Value::Int(v)),
         (Kind::Bool, Value::Bool(v)) => Ok(Value::Bool(v)),
-        (Kind::Choice(options), Value::Text(v)) if options.contains(&v.as_str()) => Ok(Value::Text(v)),
+        (Kind::Choice(options), Value::Text(v)) if options.contains(&v.as_str()) => {
+            Ok(Value::Text(v))
+        }
         (Kind::File, Value::Text(v)) if !v.is_empty() => Ok(Value::Text(v)),
         _ => Err(bad()),
     }
@@ -395,10 +861,12 @@ impl Preset {
 
     /// Parse and check preset text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, PresetError> {
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| PresetError::Syntax {
-            file: file.to_owned(),
-            message: e.to_string().trim_end().replace('\n', " "),
-        })?;
+        let table: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| PresetError::Syntax {
+                    file: file.to_owned(),
+                    message: e.to_string().trim_end().replace('\n', " "),
+                })?;
         let mut preset = Preset {
             source: file.to_owned(),
             ..Preset::default()
@@ -708,7 +1176,8 @@ impl Preset {
 
     /// The settings as a preset file (every key, in schema order).
     pub fn to_toml(&self) -> String {
-        let mut out = String::from("# covtune preset; keys are upstream's names where upstream has them.\n");
+        let mut out =
+            String::from("# covtune preset; keys are upstream's names where upstream has them.\n");
         for section in SECTIONS {
             out.push_str(&format!("\n[{section}]\n"));
             for (param, value) in SCHEMA.iter().zip(&self.values) {
@@ -754,7 +1223,10 @@ mod tests {
     fn unknown_key_names_file_key_and_the_known_ones() {
         let err = Preset::parse("[controller]\nKp_lng = 2\n", "x.toml").unwrap_err();
         let msg = err.to_string();
-        assert!(msg.contains("x.toml") && msg.contains("controller.Kp_lng") && msg.contains("Kp_long"), "{msg}");
+        assert!(
+            msg.contains("x.toml") && msg.contains("controller.Kp_lng") && msg.contains("Kp_long"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -777,9 +1249,16 @@ mod tests {
     #[test]
     fn unknown_section_and_syntax_errors_name_the_file() {
         let err = Preset::parse("[plant]\nx = 1\n", "p.toml").unwrap_err();
-        assert!(err.to_string().starts_with("p.toml: unknown section [plant]"), "{err}");
+        assert!(
+            err.to_string()
+                .starts_with("p.toml: unknown section [plant]"),
+            "{err}"
+        );
         let err = Preset::parse("[controller\n", "p.toml").unwrap_err();
-        assert!(err.to_string().starts_with("p.toml: not valid TOML"), "{err}");
+        assert!(
+            err.to_string().starts_with("p.toml: not valid TOML"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -282,9 +282,23 @@ mod tests {
     #[test]
     fn ideal_plant_integrates_the_new_command_over_the_past_gap() {
         let mut plant = IdealPlant::new(Pose2::default());
-        plant.command(50_000, Twist { v: 1.0, vy: 0.0, w: 0.0 });
+        plant.command(
+            50_000,
+            Twist {
+                v: 1.0,
+                vy: 0.0,
+                w: 0.0,
+            },
+        );
         assert!((plant.true_pose().x - 0.05).abs() < 1e-15);
-        plant.command(100_000, Twist { v: 0.0, vy: 0.0, w: 1.0 });
+        plant.command(
+            100_000,
+            Twist {
+                v: 0.0,
+                vy: 0.0,
+                w: 1.0,
+            },
+        );
         assert!((plant.true_pose().yaw - 0.05).abs() < 1e-15);
         assert!((plant.true_pose().x - 0.05).abs() < 1e-15);
     }
@@ -292,7 +306,14 @@ mod tests {
     #[test]
     fn ideal_plant_replaces_long_gaps_with_a_tenth_of_a_second() {
         let mut plant = IdealPlant::new(Pose2::default());
-        plant.command(2_000_000, Twist { v: 1.0, vy: 0.0, w: 0.0 });
+        plant.command(
+            2_000_000,
+            Twist {
+                v: 1.0,
+                vy: 0.0,
+                w: 0.0,
+            },
+        );
         assert!((plant.true_pose().x - 0.1).abs() < 1e-15);
     }
 
@@ -305,7 +326,14 @@ mod tests {
             ..RealisticParams::default()
         };
         let mut plant = RealisticPlant::new(Pose2::default(), params);
-        plant.command(0, Twist { v: 1.0, vy: 0.0, w: 0.0 });
+        plant.command(
+            0,
+            Twist {
+                v: 1.0,
+                vy: 0.0,
+                w: 0.0,
+            },
+        );
         for t in 1..=50 {
             plant.advance(t * 1000);
         }
@@ -313,7 +341,11 @@ mod tests {
         for t in 51..=150 {
             plant.advance(t * 1000);
         }
-        assert!((plant.velocity().v - 0.1).abs() < 1e-9, "{}", plant.velocity().v);
+        assert!(
+            (plant.velocity().v - 0.1).abs() < 1e-9,
+            "{}",
+            plant.velocity().v
+        );
     }
 
     #[test]
@@ -324,7 +356,14 @@ mod tests {
             ..RealisticParams::default()
         };
         let mut plant = RealisticPlant::new(Pose2::default(), params);
-        plant.command(0, Twist { v: 0.5, vy: 0.0, w: 0.0 });
+        plant.command(
+            0,
+            Twist {
+                v: 0.5,
+                vy: 0.0,
+                w: 0.0,
+            },
+        );
         for t in 1..=200 {
             plant.advance(t * 1000);
         }
@@ -341,7 +380,14 @@ mod tests {
         };
         let run = || {
             let mut plant = RealisticPlant::new(Pose2::default(), params);
-            plant.command(0, Twist { v: 0.5, vy: 0.0, w: 0.0 });
+            plant.command(
+                0,
+                Twist {
+                    v: 0.5,
+                    vy: 0.0,
+                    w: 0.0,
+                },
+            );
             for t in 1..=1000 {
                 plant.advance(t * 1000);
             }
@@ -362,7 +408,14 @@ mod tests {
             ..RealisticParams::default()
         };
         let mut plant = RealisticPlant::new(Pose2::default(), params);
-        plant.command(0, Twist { v: 0.5, vy: 0.0, w: 0.0 });
+        plant.command(
+            0,
+            Twist {
+                v: 0.5,
+                vy: 0.0,
+                w: 0.0,
+            },
+        );
         for t in 1..=300 {
             plant.advance(t * 1000);
         }

@@ -541,10 +541,11 @@ impl Setup {
                 (crate::plan::plan(&map, &planner).ok(), path)
             }
             None => {
-                let plan = crate::plan::plan(&map, &planner).map_err(|source| SetupError::Plan {
-                    map: map_path.display().to_string(),
-                    source,
-                })?;
+                let plan =
+                    crate::plan::plan(&map, &planner).map_err(|source| SetupError::Plan {
+                        map: map_path.display().to_string(),
+                        source,
+                    })?;
                 let path = plan.poses.clone();
                 (Some(plan), path)
             }

@@ -1,0 +1,359 @@
+//! The headless command line as a user drives it: runs, outputs, determinism, bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn covtune(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_covtune"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("covtune runs")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().expect("utf-8 temp path")
+}
+
+fn metrics(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("metrics written"))
+        .expect("metrics are JSON")
+}
+
+#[test]
+fn run_writes_metrics_csv_and_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json, csv, rrd) = (
+        dir.path().join("m.json"),
+        dir.path().join("t.csv"),
+        dir.path().join("r.rrd"),
+    );
+    let out = covtune(&[
+        "run",
+        "--preset",
+        "presets/default.toml",
+        "--metrics",
+        p(&json),
+        "--csv",
+        p(&csv),
+        "--rrd",
+        p(&rrd),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("coverage_pct") && table.contains('%'),
+        "{table}"
+    );
+
+    let m = metrics(&json);
+    for key in [
+        "cross_track_rms_m",
+        "cross_track_max_m",
+        "cross_track_p95_m",
+        "heading_rms_rad",
+        "heading_max_rad",
+        "lag_mean_m",
+        "lag_max_m",
+        "target_speed_max_mps",
+        "speed_max_mps",
+        "speed_overshoot_pct",
+        "reverse_events",
+        "reverse_time_s",
+        "reverse_distance_m",
+        "jerk_rms_mps3",
+        "angular_jerk_rms_radps3",
+        "saturation_pct",
+        "coverage_pct",
+        "overlap_pct",
+        "path_length_m",
+        "driven_length_m",
+        "completion_time_s",
+        "sections",
+        "zero_length_sections",
+        "completed",
+        "preset",
+        "version",
+    ] {
+        assert!(m.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(m["completed"], true);
+    assert_eq!(m["preset"], "default");
+    assert!(m["coverage_pct"].as_f64().unwrap() > 85.0, "{m}");
+
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), covtune::trace::CSV_HEADER);
+    let first: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(first.len(), 31);
+    assert_eq!(first[0], 0.1, "first command at the third controller tick");
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    // Nothing but the three outputs: temporaries are renamed into place.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);
+}
+
+#[test]
+fn same_preset_gives_identical_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str| -> String {
+        let csv = dir.path().join(name);
+        let out = covtune(&[
+            "run",
+            "--preset",
+            "presets/seed-0.85.toml",
+            "--set",
+            "sim.max_time=300",
+            "--set",
+            "robot.odom_noise_lin=0.01",
+            "--set",
+            "robot.seed=3",
+            "--csv",
+            p(&csv),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        std::fs::read_to_string(csv).unwrap()
+    };
+    let a = run("a.csv");
+    assert!(a.lines().count() > 5000);
+    assert_eq!(a, run("b.csv"));
+}
+
+#[test]
+fn set_overrides_change_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |kp: &str, name: &str| {
+        let json = dir.path().join(name);
+        let out = covtune(&[
+            "run",
+            "--preset",
+            "presets/fcpp-system-test.toml",
+            "--set",
+            &format!("controller.Kp_long={kp}"),
+            "--metrics",
+            p(&json),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        metrics(&json)["lag_mean_m"].as_f64().unwrap()
+    };
+    assert!(run("4", "fast.json") < run("1", "slow.json"));
+}
+
+#[test]
+fn plan_prints_the_seed_log_durations() {
+    let out = covtune(&[
+        "plan",
+        "--preset",
+        "presets/seed-0.25.toml",
+        "--format",
+        "csv",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let durations: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .take(8)
+        .map(|l| l.rsplit(',').next().unwrap())
+        .collect();
+    // The seed document's log: turn to the first tile, hop, turn to the lane, duplicate,
+    // the 28.75 m lane, corner turn, lane change, corner turn.
+    assert_eq!(
+        durations,
+        [
+            "3.963327297",
+            "1.880301546",
+            "7.212389155",
+            "0.000000000",
+            "116.250000000",
+            "5.641592741",
+            "2.236067977",
+            "5.641592741"
+        ]
+    );
+    let json = covtune(&[
+        "plan",
+        "--preset",
+        "presets/default.toml",
+        "--format",
+        "json",
+    ]);
+    let doc: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(
+        doc["sections"].as_array().unwrap().len() + 1,
+        doc["poses"].as_array().unwrap().len()
+    );
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A failing command: non-zero exit, a message containing each of `needles`, and no output.
+fn assert_fails(args: &[&str], needles: &[&str], out_file: &Path) {
+    let out = covtune(args);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let err = stderr(&out);
+    for needle in needles {
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+    }
+    assert!(!out_file.exists(), "{args:?} left {}", out_file.display());
+}
+
+#[test]
+fn bad_presets_are_rejected_with_file_key_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("m.json");
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "[controller]\nKp_long = -1\n",
+            &["controller.Kp_long", "[0, 5]"],
+        ),
+        (
+            "[controller]\nKp_lng = 1\n",
+            &["unknown key controller.Kp_lng", "Kp_long"],
+        ),
+        (
+            "[controller]\ntrack_base_link = \"yes\"\n",
+            &["track_base_link", "true or false"],
+        ),
+        ("[controller\n", &["not valid TOML"]),
+        ("[plant]\n", &["unknown section [plant]"]),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let preset = write(dir.path(), &format!("bad{i}.toml"), text);
+        let mut all = needles.to_vec();
+        let name = format!("bad{i}.toml");
+        all.push(&name);
+        assert_fails(
+            &["run", "--preset", p(&preset), "--metrics", p(&json)],
+            &all,
+            &json,
+        );
+    }
+    assert_fails(
+        &[
+            "run",
+            "--preset",
+            "presets/default.toml",
+            "--set",
+            "controller.Kp_long=9",
+            "--metrics",
+            p(&json),
+        ],
+        &["--set", "controller.Kp_long", "[0, 5]"],
+        &json,
+    );
+    assert_fails(
+        &[
+            "run",
+            "--preset",
+            p(&dir.path().join("missing.toml")),
+            "--metrics",
+            p(&json),
+        ],
+        &["missing.toml", "cannot read"],
+        &json,
+    );
+}
+
+#[test]
+fn bad_maps_are_rejected_naming_the_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("m.json");
+    let map = write(
+        dir.path(),
+        "map.yaml",
+        "image: map.pgm\nresolution: -0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    );
+    let preset = write(
+        dir.path(),
+        "p.toml",
+        &format!("[map]\nfile = {:?}\n", map.to_str().unwrap()),
+    );
+    assert_fails(
+        &["run", "--preset", p(&preset), "--metrics", p(&json)],
+        &["map.yaml", "resolution"],
+        &json,
+    );
+    let preset = write(
+        dir.path(),
+        "q.toml",
+        "[map]\nfile = \"nowhere/none.yaml\"\n",
+    );
+    assert_fails(
+        &["run", "--preset", p(&preset), "--metrics", p(&json)],
+        &["none.yaml"],
+        &json,
+    );
+}
+
+#[test]
+fn bad_path_files_and_starts_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("m.json");
+    let path = write(dir.path(), "path.csv", "x,y,yaw\n0,0,0\n1,zero,0\n");
+    assert_fails(
+        &[
+            "run",
+            "--preset",
+            "presets/default.toml",
+            "--path",
+            p(&path),
+            "--metrics",
+            p(&json),
+        ],
+        &["path.csv:3", "1,zero,0"],
+        &json,
+    );
+    let empty = write(
+        dir.path(),
+        "empty.yaml",
+        "header:\n  frame_id: map\nposes: []\n",
+    );
+    assert_fails(
+        &[
+            "run",
+            "--preset",
+            "presets/default.toml",
+            "--path",
+            p(&empty),
+            "--metrics",
+            p(&json),
+        ],
+        &["empty.yaml", "no poses"],
+        &json,
+    );
+    // A start inside a wall: the planner says where and what to change.
+    assert_fails(
+        &[
+            "run",
+            "--preset",
+            "presets/default.toml",
+            "--set",
+            "planner.start_x=-24.9",
+            "--metrics",
+            p(&json),
+        ],
+        &["planner", "start"],
+        &json,
+    );
+}
+
+#[test]
+fn no_subcommand_prints_help() {
+    let out = covtune(&[]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("run") && text.contains("plan"), "{text}");
+}
