@@ -42,6 +42,8 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
+    /// List every preset key: section, type and range, default, unit, live or restart.
+    Keys,
     /// Time full runs without recording (wall-clock speed of the core).
     Bench {
         #[command(flatten)]
@@ -290,6 +292,38 @@ fn bench(input: &Input, runs: usize) -> Result<()> {
     Ok(())
 }
 
+fn keys() -> Result<()> {
+    use covtune::preset::{Apply, Kind, SCHEMA};
+    let mut out = String::from("| key | type / range | default | unit | applies | upstream | meaning |\n|---|---|---|---|---|---|---|\n");
+    for p in SCHEMA {
+        let kind = match p.kind {
+            Kind::Float { min, max, .. } => format!("number [{min}, {max}]"),
+            Kind::Int { min, max } => format!("integer [{min}, {max}]"),
+            Kind::Bool => "bool".to_owned(),
+            Kind::Choice(options) => options.join(" \\| "),
+            Kind::File => "path".to_owned(),
+            Kind::Cutoff { max } => format!("-1 or (0, {max}]"),
+        };
+        let default = match p.default {
+            covtune::preset::Default::Float(v) => v.to_string(),
+            covtune::preset::Default::Int(v) => v.to_string(),
+            covtune::preset::Default::Bool(v) => v.to_string(),
+            covtune::preset::Default::Text(v) => format!("`{v}`"),
+        };
+        let apply = if p.apply == Apply::Live { "live" } else { "restart" };
+        out.push_str(&format!(
+            "| `{}.{}` | {kind} | {default} | {} | {apply} | {} | {} |\n",
+            p.section,
+            p.key,
+            p.unit,
+            if p.upstream { "yes" } else { "no" },
+            p.doc
+        ));
+    }
+    std::io::stdout().write_all(out.as_bytes())?;
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -305,6 +339,7 @@ fn main() -> ExitCode {
         }) => run(input, rrd.as_deref(), metrics.as_deref(), csv.as_deref()),
         Some(Command::Plan { input, format }) => plan(input, *format),
         Some(Command::Bench { input, runs }) => bench(input, *runs),
+        Some(Command::Keys) => keys(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
