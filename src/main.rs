@@ -268,26 +268,34 @@ fn plan(input: &Input, format: Format) -> Result<()> {
 }
 
 fn bench(input: &Input, runs: usize) -> Result<()> {
-    let setup = input.setup()?;
-    let mut times = Vec::with_capacity(runs);
+    let mut setup_times = Vec::new();
+    let mut run_times = Vec::new();
     let mut simulated = 0.0;
+    let mut name = String::new();
     for _ in 0..runs.max(1) {
         let start = std::time::Instant::now();
+        let setup = input.setup()?;
+        setup_times.push(start.elapsed().as_secs_f64());
+        let start = std::time::Instant::now();
         let trace = setup.run(&mut |_| {});
-        times.push(start.elapsed().as_secs_f64());
+        run_times.push(start.elapsed().as_secs_f64());
         simulated = trace.end_s;
+        name = setup.preset.name();
     }
-    times.sort_by(f64::total_cmp);
-    let median = times[times.len() / 2];
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (setup_median, run_median) = (median(&mut setup_times), median(&mut run_times));
     println!(
-        "{}: {} runs of {:.1} s simulated; wall time min {:.4} s, median {:.4} s, max {:.4} s; {:.0}x real time (median)",
-        setup.preset.name(),
-        times.len(),
+        "{name}: {} runs; map + plan: median {:.4} s; simulation of {:.1} s: min {:.4} s, median {:.4} s, max {:.4} s wall time ({:.0}x real time)",
+        run_times.len(),
+        setup_median,
         simulated,
-        times[0],
-        median,
-        times[times.len() - 1],
-        simulated / median
+        run_times[0],
+        run_median,
+        run_times[run_times.len() - 1],
+        simulated / run_median
     );
     Ok(())
 }
