@@ -4,6 +4,8 @@
 //! observed by [`metrics`] and [`record`], configured by [`preset`]. It is deterministic: an
 //! integer microsecond clock, seeded noise, no wall-clock time.
 
+#[cfg(feature = "viewer")]
+pub mod app;
 pub mod control;
 pub mod geom;
 pub mod interp;

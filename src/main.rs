@@ -20,6 +20,31 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open the desktop tuning app (the default without a subcommand).
+    Gui {
+        /// Preset TOML file to open.
+        #[arg(long, value_name = "FILE", default_value = "presets/default.toml")]
+        preset: PathBuf,
+        /// Stream to an external Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy) instead
+        /// of the embedded one.
+        #[arg(long, value_name = "URL")]
+        connect: Option<String>,
+        /// Also record what is shown to this .rrd file.
+        #[arg(long, value_name = "FILE")]
+        rrd: Option<PathBuf>,
+        /// Start playing at once.
+        #[arg(long)]
+        play: bool,
+        /// Start at this speed [x real time].
+        #[arg(long, value_name = "FACTOR")]
+        speed: Option<f64>,
+        /// Close the window once this much time is simulated [s] (smoke tests, benchmarks).
+        #[arg(long, value_name = "SECONDS")]
+        exit_after: Option<f64>,
+        /// Print the frame rate when the window closes.
+        #[arg(long)]
+        report_fps: bool,
+    },
     /// Run a coverage simulation headless: print the metrics, write recording, JSON and CSV.
     Run {
         #[command(flatten)]
@@ -302,7 +327,9 @@ fn bench(input: &Input, runs: usize) -> Result<()> {
 
 fn keys() -> Result<()> {
     use covtune::preset::{Apply, Kind, SCHEMA};
-    let mut out = String::from("| key | type / range | default | unit | applies | upstream | meaning |\n|---|---|---|---|---|---|---|\n");
+    let mut out = String::from(
+        "| key | type / range | default | unit | applies | upstream | meaning |\n|---|---|---|---|---|---|---|\n",
+    );
     for p in SCHEMA {
         let kind = match p.kind {
             Kind::Float { min, max, .. } => format!("number [{min}, {max}]"),
@@ -318,7 +345,11 @@ fn keys() -> Result<()> {
             covtune::preset::Default::Bool(v) => v.to_string(),
             covtune::preset::Default::Text(v) => format!("`{v}`"),
         };
-        let apply = if p.apply == Apply::Live { "live" } else { "restart" };
+        let apply = if p.apply == Apply::Live {
+            "live"
+        } else {
+            "restart"
+        };
         out.push_str(&format!(
             "| `{}.{}` | {kind} | {default} | {} | {apply} | {} | {} |\n",
             p.section,
@@ -332,13 +363,89 @@ fn keys() -> Result<()> {
     Ok(())
 }
 
+/// Arguments of `covtune gui`.
+#[cfg_attr(not(feature = "viewer"), allow(dead_code))] // a headless build only reports
+struct GuiArgs {
+    preset: PathBuf,
+    connect: Option<String>,
+    rrd: Option<PathBuf>,
+    play: bool,
+    speed: Option<f64>,
+    exit_after: Option<f64>,
+    report_fps: bool,
+}
+
+/// A preset path as given, or, if it does not exist there, in covtune's own folder (so the
+/// built-in default preset is found from any working directory).
+#[cfg(feature = "viewer")]
+fn resolve_preset(path: PathBuf) -> PathBuf {
+    let own = Path::new(env!("CARGO_MANIFEST_DIR")).join(&path);
+    if path.exists() || path.is_absolute() || !own.exists() {
+        path
+    } else {
+        own
+    }
+}
+
+#[cfg(feature = "viewer")]
+fn gui(args: GuiArgs) -> Result<()> {
+    covtune::app::run(covtune::app::GuiOptions {
+        preset: resolve_preset(args.preset),
+        connect: args.connect,
+        rrd: args.rrd,
+        play: args.play,
+        speed: args.speed,
+        exit_after: args.exit_after,
+        report_fps: args.report_fps,
+    })
+}
+
+#[cfg(not(feature = "viewer"))]
+fn gui(_args: GuiArgs) -> Result<()> {
+    anyhow::bail!(
+        "this covtune was built without the `viewer` feature: no desktop app (headless commands only)"
+    )
+}
+
+/// Without a subcommand: the app on the default preset, or help in a headless build.
+fn default_command() -> Result<()> {
+    if cfg!(feature = "viewer") {
+        gui(GuiArgs {
+            preset: PathBuf::from("presets/default.toml"),
+            connect: None,
+            rrd: None,
+            play: true,
+            speed: None,
+            exit_after: None,
+            report_fps: false,
+        })
+    } else {
+        use clap::CommandFactory as _;
+        Cli::command().print_help().map_err(Into::into)
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        None => {
-            use clap::CommandFactory as _;
-            Cli::command().print_help().map_err(Into::into)
-        }
+        None => default_command(),
+        Some(Command::Gui {
+            preset,
+            connect,
+            rrd,
+            play,
+            speed,
+            exit_after,
+            report_fps,
+        }) => gui(GuiArgs {
+            preset: preset.clone(),
+            connect: connect.clone(),
+            rrd: rrd.clone(),
+            play: *play,
+            speed: *speed,
+            exit_after: *exit_after,
+            report_fps: *report_fps,
+        }),
         Some(Command::Run {
             input,
             rrd,

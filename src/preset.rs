@@ -81,6 +81,13 @@ pub struct Param {
     pub doc: &'static str,
 }
 
+impl Param {
+    /// The default, as text.
+    pub fn default_text(&self) -> String {
+        self.default.value().to_string()
+    }
+}
+
 /// A default value that can live in a `static`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Default {

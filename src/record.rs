@@ -30,9 +30,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, PoisonError};
 
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, Grid, Horizontal, Spatial2DView, Tabs, TextDocumentView, TextLogView,
-    TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, Grid, Horizontal, SelectionPanel, Spatial2DView, Tabs,
+    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::{
     Arrows2D, Color, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamError, Scalars,
@@ -286,20 +287,18 @@ pub fn tick_series_paths() -> impl Iterator<Item = &'static str> {
 /// The layout covtune's recordings open with: the map on the left, plots on the right.
 pub fn default_blueprint() -> Blueprint {
     let plot = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
-    let tracking = Vertical::new([
+    // Every plot visible at once, no clicking: a two-column grid next to the map.
+    let plots = Grid::new([
         plot("Linear velocity [m/s]", "plots/linear_velocity").into(),
         plot("Angular velocity [rad/s]", "plots/angular_velocity").into(),
         plot("Errors [m, m, rad]", "plots/errors").into(),
         plot("Coupling scale", "plots/coupling_scale").into(),
-    ])
-    .with_name("Tracking");
-    let pid = Grid::new([
         plot("Longitudinal PID [m/s]", "plots/pid/long").into(),
         plot("Lateral PID [m/s]", "plots/pid/lat").into(),
         plot("Angular PID [rad/s]", "plots/pid/ang").into(),
     ])
-    .with_grid_columns(1)
-    .with_name("PID terms");
+    .with_grid_columns(2)
+    .with_name("Tracking");
     let report = Vertical::new([
         TextDocumentView::new("Metrics")
             .with_origin("metrics/table")
@@ -313,9 +312,17 @@ pub fn default_blueprint() -> Blueprint {
                 .with_origin("/")
                 .with_contents(["/world/**"])
                 .into(),
-            Tabs::new([tracking.into(), pid.into(), report.into()]).into(),
+            Tabs::new([plots.into(), report.into()]).into(),
         ])
         .with_column_shares([0.55, 0.45]),
+    )
+    // Room for the views; the timeline follows the newest data of a live run.
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel(
+        TimePanel::new()
+            .with_timeline(TIMELINE)
+            .with_play_state(PlayState::Following),
     )
 }
 
@@ -638,6 +645,43 @@ impl Recorder {
         self.stream
             .log_static(path, data)
             .map_err(|source| log_error(path, source))
+    }
+
+    /// Logs a pinned baseline run's measured velocities and errors next to the live series
+    /// (`plots/*/baseline*`), so the plots overlay the two runs on `sim_time`.
+    pub fn log_baseline(&self, ticks: &[TickRecord]) -> Result<(), RecordError> {
+        type Column = (&'static str, &'static str, fn(&TickRecord) -> f64);
+        const BASELINE: &[Column] = &[
+            ("plots/linear_velocity/baseline", "baseline measured", |t| {
+                t.v
+            }),
+            (
+                "plots/angular_velocity/baseline",
+                "baseline measured",
+                |t| t.w,
+            ),
+            ("plots/errors/baseline_long", "baseline long", |t| t.e_long),
+            ("plots/errors/baseline_lat", "baseline lat", |t| t.e_lat),
+            ("plots/errors/baseline_ang", "baseline ang", |t| t.e_ang),
+        ];
+        for &(path, name, value) in BASELINE {
+            self.static_(
+                path,
+                &SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([rerun::Color::from_rgb(150, 150, 150)])
+                    .with_widths([1.0]),
+            )?;
+            if ticks.is_empty() {
+                continue;
+            }
+            self.columns(
+                path,
+                TimeColumn::new_duration_secs(TIMELINE, ticks.iter().map(|t| t.t_s)),
+                Scalars::new(ticks.iter().map(value)).columns_of_unit_batches(),
+            )?;
+        }
+        Ok(())
     }
 
     /// `send_columns` on one time column, with the entity named in the error.

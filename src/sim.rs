@@ -206,6 +206,11 @@ impl Sim {
         self.interp.reconfigure(interp);
     }
 
+    /// Change the controller timeout (applies at the next controller tick) [s].
+    pub fn set_controller_timeout(&mut self, timeout_s: f64) {
+        self.scenario.timing.controller_timeout = timeout_s;
+    }
+
     /// Pause or resume the interpolator (upstream's `pause` topic).
     pub fn set_paused(&mut self, paused: bool) {
         self.interp

@@ -351,9 +351,12 @@ fn bad_path_files_and_starts_are_rejected() {
 }
 
 #[test]
-fn no_subcommand_prints_help() {
-    let out = covtune(&[]);
+fn help_lists_the_subcommands() {
+    let out = covtune(&["--help"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("run") && text.contains("plan"), "{text}");
+    assert!(
+        text.contains("run") && text.contains("plan") && text.contains("gui"),
+        "{text}"
+    );
 }

@@ -1,0 +1,65 @@
+//! What-if preview: after a change, the whole run with the edited settings is simulated in the
+//! background and its final metrics are shown next to the live ones.
+
+use std::sync::{Arc, Mutex, mpsc};
+
+use super::panel::Preview;
+use crate::preset::Preset;
+use crate::sim::Setup;
+
+/// A background thread that simulates whole runs; only the newest request counts.
+pub struct Previewer {
+    requests: mpsc::Sender<Preset>,
+    result: Arc<Mutex<(Option<Preset>, Preview)>>,
+}
+
+impl Previewer {
+    /// Start the thread; `repaint` is called when a result is ready.
+    pub fn spawn(repaint: Box<dyn Fn() + Send>) -> Self {
+        let (requests, rx) = mpsc::channel::<Preset>();
+        let result = Arc::new(Mutex::new((None, Preview::None)));
+        let shared = result.clone();
+        std::thread::Builder::new()
+            .name("covtune-preview".to_owned())
+            .spawn(move || {
+                while let Ok(mut preset) = rx.recv() {
+                    // Skip to the newest request.
+                    while let Ok(newer) = rx.try_recv() {
+                        preset = newer;
+                    }
+                    let preview = match Setup::build(preset.clone(), None) {
+                        Ok(setup) => {
+                            let trace = setup.run(&mut |_| {});
+                            Preview::Done(Box::new(setup.metrics(&trace)))
+                        }
+                        Err(e) => Preview::Failed(e.to_string()),
+                    };
+                    if let Ok(mut r) = shared.lock() {
+                        // Publish only if no newer request replaced this one meanwhile.
+                        if r.0.as_ref() == Some(&preset) {
+                            r.1 = preview;
+                        }
+                    }
+                    repaint();
+                }
+            })
+            .ok();
+        Self { requests, result }
+    }
+
+    /// Ask for a preview of `preset` (replaces any pending one).
+    pub fn request(&self, preset: Preset) {
+        if let Ok(mut r) = self.result.lock() {
+            if r.0.as_ref() == Some(&preset) {
+                return;
+            }
+            *r = (Some(preset.clone()), Preview::Pending);
+        }
+        self.requests.send(preset).ok();
+    }
+
+    /// The preview of the newest request.
+    pub fn latest(&self) -> Preview {
+        self.result.lock().map(|r| r.1.clone()).unwrap_or_default()
+    }
+}

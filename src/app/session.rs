@@ -1,0 +1,430 @@
+//! The running simulation behind the GUI: settings, run controls, pacing and what goes to the
+//! viewer. No egui here: the panel produces [`Action`]s, the session carries them out, so the
+//! same logic runs in the worker thread and, synchronously, in tests.
+
+use std::sync::mpsc;
+
+use crate::metrics::Metrics;
+use crate::preset::{Apply, Preset, SCHEMA};
+use crate::record::{Recorder, SceneInfo};
+use crate::sim::{Setup, SetupError, Sim};
+
+/// Simulation speed relative to real time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Speed {
+    /// `n` simulated seconds per wall-clock second.
+    Times(f64),
+    /// As fast as the core runs.
+    Max,
+}
+
+/// The speeds the panel offers.
+pub const SPEEDS: [Speed; 6] = [
+    Speed::Times(1.0),
+    Speed::Times(2.0),
+    Speed::Times(5.0),
+    Speed::Times(10.0),
+    Speed::Times(50.0),
+    Speed::Max,
+];
+
+impl Speed {
+    /// Label for buttons.
+    pub fn label(self) -> String {
+        match self {
+            Speed::Times(f) => format!("{f}x"),
+            Speed::Max => "max".to_owned(),
+        }
+    }
+}
+
+/// What the panel asks the session to do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    /// New settings. Live keys apply at the next tick; a change of any restart key restarts.
+    Settings(Preset),
+    /// Start or continue the run.
+    Play,
+    /// Hold the run (the simulated clock stops; nothing is reset).
+    Pause,
+    /// Advance exactly one controller tick, then hold.
+    Step,
+    /// Restart the run from t = 0 with the current settings.
+    Reset,
+    /// Change the speed.
+    SetSpeed(Speed),
+    /// Keep the current run's metrics and series as the baseline.
+    PinBaseline,
+}
+
+/// Snapshot of the session for the panel.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Status {
+    /// Simulated time [s].
+    pub sim_time_s: f64,
+    /// Planned duration of the whole path [s].
+    pub planned_s: f64,
+    /// Controller ticks so far.
+    pub ticks: usize,
+    /// Whether the run is advancing.
+    pub playing: bool,
+    /// Whether the run has stopped (finished or `max_time`).
+    pub done: bool,
+    /// Speed setting.
+    pub speed: Option<Speed>,
+    /// Metrics of the run so far.
+    pub metrics: Option<Metrics>,
+    /// Pinned baseline metrics.
+    pub baseline: Option<Metrics>,
+    /// Runs started (1 + restarts and resets).
+    pub run_id: u64,
+    /// The last error (a restart that could not be set up), if any.
+    pub error: Option<String>,
+}
+
+/// Where the viewer data goes.
+pub enum Sink {
+    /// Nowhere (tests, headless checks).
+    None,
+    /// A factory for a new recording stream per run (in-process channel, gRPC, ...).
+    Streams(Box<dyn FnMut(u64) -> Option<rerun::RecordingStream> + Send>),
+}
+
+/// The session: settings in force, the simulation, and the viewer feed.
+pub struct Session {
+    preset: Preset,
+    setup: Setup,
+    sim: Sim,
+    playing: bool,
+    speed: Speed,
+    /// Simulated time owed to the run by the pacing [us].
+    budget_us: f64,
+    sink: Sink,
+    recorders: Vec<Recorder>,
+    /// How much of the trace went to the recorders (ticks, plant samples, sections).
+    logged: (usize, usize, usize),
+    run_id: u64,
+    baseline: Option<Metrics>,
+    metrics: Option<Metrics>,
+    error: Option<String>,
+    /// Extra recorders that get every run (e.g. `--rrd FILE`).
+    file_recorder: Option<Recorder>,
+}
+
+impl Session {
+    /// A session on `preset`, paused at t = 0.
+    pub fn new(preset: Preset, sink: Sink) -> Result<Self, SetupError> {
+        let setup = Setup::build(preset.clone(), None)?;
+        let sim = Sim::new(setup.scenario.clone());
+        let mut session = Self {
+            preset,
+            setup,
+            sim,
+            playing: false,
+            speed: Speed::Times(10.0),
+            budget_us: 0.0,
+            sink,
+            recorders: Vec::new(),
+            logged: (0, 0, 0),
+            run_id: 0,
+            baseline: None,
+            metrics: None,
+            error: None,
+            file_recorder: None,
+        };
+        session.open_recording();
+        Ok(session)
+    }
+
+    /// Also record every run into this recorder (the scene is logged on each restart).
+    pub fn set_file_recorder(&mut self, recorder: Recorder) {
+        self.file_recorder = Some(recorder);
+        self.log_scene();
+    }
+
+    /// The settings in force.
+    pub fn preset(&self) -> &Preset {
+        &self.preset
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+
+    /// The run's setup (map, plan, scenario).
+    pub fn setup(&self) -> &Setup {
+        &self.setup
+    }
+
+    /// Whether the run is advancing.
+    pub fn is_playing(&self) -> bool {
+        self.playing
+    }
+
+    /// The speed setting.
+    pub fn speed(&self) -> Speed {
+        self.speed
+    }
+
+    /// Carry out one action.
+    pub fn apply(&mut self, action: Action) {
+        match action {
+            Action::Settings(preset) => self.apply_settings(preset),
+            Action::Play => self.playing = !self.sim.is_done(),
+            Action::Pause => self.playing = false,
+            Action::Step => {
+                self.playing = false;
+                self.sim.step_controller_tick();
+                self.flush();
+            }
+            Action::Reset => {
+                if let Err(e) = self.restart(self.preset.clone()) {
+                    self.error = Some(e.to_string());
+                }
+            }
+            Action::SetSpeed(speed) => self.speed = speed,
+            Action::PinBaseline => self.pin_baseline(),
+        }
+    }
+
+    fn apply_settings(&mut self, preset: Preset) {
+        let restart = SCHEMA
+            .iter()
+            .enumerate()
+            .any(|(i, p)| p.apply == Apply::Restart && preset.value(i) != self.preset.value(i));
+        if restart {
+            if let Err(e) = self.restart(preset) {
+                // Keep the run going on the old settings; the panel shows why.
+                self.error = Some(e.to_string());
+            }
+            return;
+        }
+        let (pid, interp) = (preset.pid(), preset.interp());
+        if pid != self.sim.scenario().pid {
+            self.sim.set_pid(pid);
+        }
+        if interp != self.sim.scenario().interp {
+            self.sim.set_interp(interp);
+        }
+        // controller_timeout is live too: it lives in the scheduler's timing.
+        let timing = preset.timing();
+        if timing.controller_timeout != self.sim.scenario().timing.controller_timeout {
+            self.sim.set_controller_timeout(timing.controller_timeout);
+        }
+        self.setup.preset = preset.clone();
+        self.setup.scenario = self.sim.scenario().clone();
+        self.preset = preset;
+        self.error = None;
+    }
+
+    /// Start a new run (t = 0) with `preset`; the viewer gets a new recording.
+    fn restart(&mut self, preset: Preset) -> Result<(), SetupError> {
+        let setup = Setup::build(preset.clone(), None)?;
+        self.sim = Sim::new(setup.scenario.clone());
+        self.setup = setup;
+        self.preset = preset;
+        self.budget_us = 0.0;
+        self.metrics = None;
+        self.error = None;
+        self.open_recording();
+        Ok(())
+    }
+
+    fn open_recording(&mut self) {
+        self.run_id += 1;
+        self.logged = (0, 0, 0);
+        self.recorders.clear();
+        if let Sink::Streams(factory) = &mut self.sink
+            && let Some(stream) = factory(self.run_id)
+        {
+            self.recorders.push(Recorder::new(stream));
+        }
+        self.log_scene();
+    }
+
+    fn all_recorders(&self) -> impl Iterator<Item = &Recorder> {
+        self.recorders.iter().chain(self.file_recorder.iter())
+    }
+
+    fn log_scene(&self) {
+        let scene = SceneInfo {
+            map: &self.setup.map,
+            plan: &self.setup.path,
+            robot_radius: self.preset.f64("planner", "robot_radius"),
+            tool_radius: self.preset.f64("planner", "tool_radius"),
+            l: self.setup.scenario.pid.l,
+        };
+        for recorder in self.all_recorders() {
+            // A viewer that went away must not stop the simulation.
+            recorder.log_scene(&scene).ok();
+        }
+    }
+
+    /// Send what the run produced since the last flush to the viewer.
+    pub fn flush(&mut self) {
+        let trace = self.sim.trace();
+        let (t0, p0, s0) = self.logged;
+        let (ticks, plant, sections) = (
+            &trace.ticks[t0..],
+            &trace.plant[p0..],
+            &trace.sections[s0..],
+        );
+        if ticks.is_empty() && sections.is_empty() {
+            return;
+        }
+        for recorder in self.all_recorders() {
+            recorder.log_ticks(ticks, plant).ok();
+            recorder.log_sections(sections).ok();
+        }
+        self.logged = (trace.ticks.len(), trace.plant.len(), trace.sections.len());
+    }
+
+    /// Advance the run by `wall_s` seconds of wall-clock time at the current speed, in at most
+    /// `budget` of wall time for the `Max` speed. Returns the simulated seconds advanced.
+    pub fn advance(&mut self, wall_s: f64) -> f64 {
+        if !self.playing || self.sim.is_done() {
+            return 0.0;
+        }
+        let start_us = self.sim.now_us();
+        match self.speed {
+            Speed::Times(factor) => {
+                self.budget_us += wall_s * factor * 1e6;
+                let target = start_us + self.budget_us as i64;
+                while self.sim.now_us() < target && self.sim.step() {}
+                self.budget_us -= (self.sim.now_us() - start_us) as f64;
+            }
+            Speed::Max => {
+                // Bounded chunks keep the worker responsive to commands.
+                let target = start_us + 20_000_000;
+                while self.sim.now_us() < target && self.sim.step() {}
+            }
+        }
+        if self.sim.is_done() {
+            self.playing = false;
+            self.flush();
+            self.update_metrics();
+            if let Some(m) = &self.metrics {
+                for recorder in self.all_recorders() {
+                    recorder.log_metrics(m, self.sim.trace().end_s).ok();
+                }
+            }
+        }
+        (self.sim.now_us() - start_us) as f64 / 1e6
+    }
+
+    /// Recompute the metrics of the run so far.
+    pub fn update_metrics(&mut self) {
+        self.metrics = Some(self.setup.metrics(self.sim.trace()));
+    }
+
+    fn pin_baseline(&mut self) {
+        self.update_metrics();
+        self.baseline = self.metrics.clone();
+        let ticks = &self.sim.trace().ticks;
+        for recorder in self.all_recorders() {
+            recorder.log_baseline(ticks).ok();
+        }
+    }
+
+    /// A snapshot for the panel.
+    pub fn status(&self) -> Status {
+        Status {
+            sim_time_s: self.sim.now_us() as f64 / 1e6,
+            planned_s: self.setup.planned_duration_s(),
+            ticks: self.sim.trace().ticks.len(),
+            playing: self.playing,
+            done: self.sim.is_done(),
+            speed: Some(self.speed),
+            metrics: self.metrics.clone(),
+            baseline: self.baseline.clone(),
+            run_id: self.run_id,
+            error: self.error.clone(),
+        }
+    }
+}
+
+/// A session on its own thread: commands in, status snapshots out. The UI never waits on it.
+pub struct Worker {
+    commands: mpsc::Sender<Action>,
+    status: std::sync::Arc<std::sync::Mutex<Status>>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Start `session` on a thread. `repaint` is called when the status changed.
+    pub fn spawn(mut session: Session, repaint: Box<dyn Fn() + Send>) -> Self {
+        let (commands, rx) = mpsc::channel::<Action>();
+        let status = std::sync::Arc::new(std::sync::Mutex::new(session.status()));
+        let shared = status.clone();
+        let handle = std::thread::Builder::new()
+            .name("covtune-sim".to_owned())
+            .spawn(move || {
+                let mut last = std::time::Instant::now();
+                let mut last_metrics = last;
+                let mut last_flush = last;
+                loop {
+                    // Commands first; an idle session blocks until one arrives.
+                    let wait = if session.is_playing() {
+                        std::time::Duration::from_millis(10)
+                    } else {
+                        std::time::Duration::from_millis(100)
+                    };
+                    match rx.recv_timeout(wait) {
+                        Ok(action) => {
+                            session.apply(action);
+                            while let Ok(action) = rx.try_recv() {
+                                session.apply(action);
+                            }
+                        }
+                        Err(mpsc::RecvTimeoutError::Timeout) => {}
+                        Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                    }
+                    let now = std::time::Instant::now();
+                    let wall = (now - last).as_secs_f64().min(0.1);
+                    last = now;
+                    session.advance(wall);
+                    // Batch what goes to the viewer: ten times a second.
+                    if (now - last_flush).as_secs_f64() >= 0.1 {
+                        session.flush();
+                        last_flush = now;
+                    }
+                    if (now - last_metrics).as_secs_f64() >= 1.0 {
+                        session.update_metrics();
+                        last_metrics = now;
+                    }
+                    if let Ok(mut s) = shared.lock() {
+                        *s = session.status();
+                    }
+                    repaint();
+                }
+            })
+            .ok();
+        Self {
+            commands,
+            status,
+            handle,
+        }
+    }
+
+    /// Send an action (never blocks).
+    pub fn send(&self, action: Action) {
+        self.commands.send(action).ok();
+    }
+
+    /// The latest status.
+    pub fn status(&self) -> Status {
+        self.status.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        // Closing the channel ends the thread's loop.
+        let (dead, _) = mpsc::channel();
+        self.commands = dead;
+        if let Some(handle) = self.handle.take() {
+            handle.join().ok();
+        }
+    }
+}

@@ -1,0 +1,260 @@
+//! The control panel on its own (egui_kittest, no window): every key has a widget, live and
+//! restart settings reach the simulation, run controls behave, presets round-trip.
+#![cfg(feature = "viewer")]
+
+use covtune::app::panel::Panel;
+use covtune::app::session::{Action, Session, Sink, Speed};
+use covtune::preset::{Kind, Preset, SCHEMA};
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT as _, Queryable as _};
+
+fn default_preset() -> Preset {
+    Preset::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/default.toml"))
+        .unwrap()
+}
+
+/// The panel driving a session synchronously, as the app's worker would.
+struct Rig {
+    panel: Panel,
+    session: Session,
+}
+
+impl Rig {
+    fn new() -> Self {
+        let preset = default_preset();
+        Self {
+            panel: Panel::new(preset.clone(), "presets/default.toml"),
+            session: Session::new(preset, Sink::None).unwrap(),
+        }
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui) {
+        self.panel.status = self.session.status();
+        for action in self.panel.ui(ui) {
+            self.session.apply(action);
+        }
+    }
+}
+
+fn harness(height: f32) -> Harness<'static, Rig> {
+    Harness::builder()
+        .with_size(egui::vec2(520.0, height))
+        .build_ui_state(|ui, rig: &mut Rig| rig.ui(ui), Rig::new())
+}
+
+#[test]
+fn every_preset_key_has_a_widget_found_by_its_label() {
+    let mut h = harness(6000.0);
+    h.run();
+    for p in SCHEMA {
+        let widgets: Vec<_> = h
+            .query_all_by_label(p.key)
+            .filter(|n| n.accesskit_node().role() != Role::Label)
+            .collect();
+        assert!(!widgets.is_empty(), "no widget for {}.{}", p.section, p.key);
+        let role = widgets[0].accesskit_node().role();
+        let expected: &[Role] = match p.kind {
+            Kind::Float { .. } | Kind::Cutoff { .. } => &[Role::Slider],
+            Kind::Bool => &[Role::CheckBox],
+            Kind::Int { .. } => &[Role::SpinButton],
+            Kind::Choice(_) => &[Role::ComboBox, Role::Button],
+            Kind::File => &[Role::TextInput],
+        };
+        assert!(expected.contains(&role), "{}: {role:?}", p.key);
+    }
+}
+
+#[test]
+fn a_live_gain_reaches_the_controller_at_the_next_tick() {
+    let mut h = harness(6000.0);
+    h.run();
+    for _ in 0..20 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    let run_before = h.state().session.status().run_id;
+    let slider = h.get_by_label("Kp_long");
+    slider.focus();
+    h.run();
+    h.key_press(egui::Key::ArrowRight);
+    h.run();
+    let kp = h.state().session.sim().scenario().pid.long.kp;
+    assert!(kp > 1.0, "Kp_long moved up: {kp}");
+    assert_eq!(h.state().panel.edited.pid().long.kp, kp);
+    assert_eq!(
+        h.state().session.status().run_id,
+        run_before,
+        "live: no restart"
+    );
+    // The next tick uses it, with the filter histories reset as upstream's reconfigure does.
+    h.state_mut().session.apply(Action::Step);
+    let tick = *h.state().session.sim().trace().ticks.last().unwrap();
+    assert!(
+        (tick.p_long - kp * tick.e_long / 3.414).abs() < 1e-12,
+        "{} vs {}",
+        tick.p_long,
+        kp * tick.e_long / 3.414
+    );
+}
+
+#[test]
+fn a_restart_setting_restarts_the_run() {
+    let mut h = harness(6000.0);
+    h.run();
+    for _ in 0..10 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    assert!(h.state().session.sim().now_us() > 0);
+    let run_before = h.state().session.status().run_id;
+    h.get_by_label("track_base_link").click();
+    h.run();
+    let s = h.state().session.status();
+    assert_eq!(s.run_id, run_before + 1);
+    assert_eq!(h.state().session.sim().now_us(), 0);
+    assert!(h.state().session.sim().scenario().pid.track_base_link);
+}
+
+#[test]
+fn play_pause_step_reset_and_speed_behave() {
+    let mut h = harness(800.0);
+    h.run();
+    h.get_by_label("⏭ Step").click();
+    h.run();
+    assert_eq!(
+        h.state().session.sim().trace().ticks.len(),
+        1,
+        "exactly one tick"
+    );
+    h.get_by_label("⏭ Step").click();
+    h.run();
+    assert_eq!(h.state().session.sim().trace().ticks.len(), 2);
+
+    h.get_by_label("50x").click();
+    h.run();
+    assert_eq!(h.state().session.speed(), Speed::Times(50.0));
+    h.get_by_label("▶ Play").click();
+    h.run();
+    assert!(h.state().session.is_playing());
+    let t0 = h.state().session.sim().now_us();
+    let advanced = h.state_mut().session.advance(0.1);
+    assert!((advanced - 5.0).abs() < 0.01, "50x for 0.1 s: {advanced}");
+    assert!(h.state().session.sim().now_us() > t0);
+
+    h.get_by_label("⏸ Pause").click();
+    h.run();
+    assert!(!h.state().session.is_playing());
+    assert_eq!(
+        h.state_mut().session.advance(0.1),
+        0.0,
+        "paused: no time passes"
+    );
+
+    // Keyboard: space plays, space pauses; 1 picks 1x.
+    h.key_press(egui::Key::Space);
+    h.run();
+    assert!(h.state().session.is_playing());
+    h.key_press(egui::Key::Space);
+    h.run();
+    assert!(!h.state().session.is_playing());
+    h.key_press(egui::Key::Num1);
+    h.run();
+    assert_eq!(h.state().session.speed(), Speed::Times(1.0));
+
+    h.get_by_label("⟲ Reset").click();
+    h.run();
+    assert_eq!(h.state().session.sim().now_us(), 0);
+    assert!(h.state().session.sim().trace().ticks.is_empty());
+}
+
+#[test]
+fn saving_and_loading_a_preset_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mine.toml");
+    let mut h = harness(6000.0);
+    h.run();
+    h.state_mut().panel.preset_path = path.display().to_string();
+    h.get_by_label("coupling_ang_long").click();
+    h.run();
+    h.get_by_label("Save").click();
+    h.run();
+    let saved = Preset::load(&path).unwrap();
+    assert!(saved.pid().coupling_ang_long);
+    assert_eq!(saved.pid(), h.state().panel.edited.pid());
+
+    // A fresh panel loads it back and the session runs it.
+    let mut h = harness(6000.0);
+    h.run();
+    h.state_mut().panel.preset_path = path.display().to_string();
+    h.get_by_label("Load").click();
+    h.run();
+    assert!(h.state().panel.edited.pid().coupling_ang_long);
+    assert!(h.state().session.sim().scenario().pid.coupling_ang_long);
+    assert_eq!(h.state().panel.edited, {
+        let mut p = saved.clone();
+        p.source = h.state().panel.edited.source.clone();
+        p
+    });
+}
+
+#[test]
+fn reset_button_of_a_widget_restores_the_preset_value() {
+    let mut h = harness(6000.0);
+    h.run();
+    h.get_by_label("coupling_ang_long").click();
+    h.run();
+    assert!(h.state().panel.edited.pid().coupling_ang_long);
+    let index = covtune::preset::find("controller", "coupling_ang_long").unwrap();
+    let resets: Vec<_> = h.query_all_by_label("⟲").collect();
+    assert_eq!(resets.len(), SCHEMA.len());
+    // Rows are shown group by group.
+    let order: Vec<usize> = covtune::app::panel::GROUPS
+        .iter()
+        .flat_map(|(title, _)| {
+            (0..SCHEMA.len()).filter(move |&i| covtune::app::panel::group_of(i) == *title)
+        })
+        .collect();
+    let row = order.iter().position(|&i| i == index).unwrap();
+    resets[row].click();
+    h.run();
+    assert!(!h.state().panel.edited.pid().coupling_ang_long);
+    assert!(!h.state().session.sim().scenario().pid.coupling_ang_long);
+}
+
+#[test]
+fn pinning_a_baseline_shows_differences() {
+    let mut h = harness(6000.0);
+    h.run();
+    for _ in 0..100 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.get_by_label("📌 Pin as baseline").click();
+    h.run();
+    let status = h.state().session.status();
+    let baseline = status.baseline.expect("baseline pinned");
+    assert_eq!(Some(&baseline), status.metrics.as_ref());
+    for _ in 0..100 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.state_mut().session.update_metrics();
+    h.run();
+    // The difference column shows a signed change for a metric that moved.
+    let later = h.state().session.status().metrics.unwrap();
+    let delta = later.driven_length_m - baseline.driven_length_m;
+    assert!(delta > 0.0);
+    assert!(h.query_by_label(&format!("{delta:+.4}")).is_some());
+}
+
+/// Small image snapshots of the panel (software wgpu adapter; low thresholds).
+#[test]
+fn control_panel_snapshots() {
+    let mut h = harness(640.0);
+    h.run();
+    h.snapshot("panel_idle");
+    for _ in 0..200 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.state_mut().session.update_metrics();
+    h.get_by_label("📌 Pin as baseline").click();
+    h.run();
+    h.snapshot("panel_with_metrics");
+}

@@ -1,0 +1,26 @@
+//! Text snapshots of the metrics of every shipped preset: any change in behaviour shows up in
+//! review. Update with `INSTA_UPDATE=always cargo test --test metrics_snapshots` (or
+//! `cargo insta review`) after checking that the change is intended.
+
+use covtune::preset::Preset;
+use covtune::sim::Setup;
+
+#[test]
+fn metrics_of_every_shipped_preset() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 4, "{names:?}");
+    for path in names {
+        let preset = Preset::load(&path).unwrap();
+        let name = preset.name();
+        let setup = Setup::build(preset, None).unwrap();
+        let trace = setup.run(&mut |_| {});
+        let metrics = setup.metrics(&trace);
+        insta::assert_snapshot!(format!("metrics_{name}"), metrics.table());
+    }
+}
