@@ -352,7 +352,7 @@ impl Recorder {
             "world/plan/path",
             &LineStrips2D::new([plan.clone()])
                 .with_colors([PLAN])
-                .with_radii([0.01]),
+                .with_radii([-1.0]),
         )?;
         let headings: Vec<[f32; 2]> = scene
             .plan
@@ -363,14 +363,14 @@ impl Recorder {
             "world/plan/poses",
             &Points2D::new(plan.clone())
                 .with_colors([PLAN])
-                .with_radii([0.025]),
+                .with_radii([-2.0]),
         )?;
         self.static_(
             "world/plan/headings",
             &Arrows2D::from_vectors(headings)
                 .with_origins(plan)
                 .with_colors([PLAN])
-                .with_radii([0.005]),
+                .with_radii([-0.75]),
         )?;
 
         // The robot's outline, in the robot frame; `world/robot` carries the pose.
@@ -379,28 +379,29 @@ impl Recorder {
             "world/robot/footprint",
             &LineStrips2D::new([circle(r)])
                 .with_colors([ROBOT])
-                .with_radii([0.01]),
+                .with_radii([-1.5]),
         )?;
         self.static_(
             "world/robot/tool",
             &LineStrips2D::new([circle(scene.tool_radius)])
                 .with_colors([TOOL])
-                .with_radii([0.005]),
+                .with_radii([-1.0]),
         )?;
         self.static_(
             "world/robot/heading",
             &Arrows2D::from_vectors([xy(r.max(scene.l).max(0.1), 0.0)])
                 .with_origins([[0.0, 0.0]])
                 .with_colors([ROBOT])
-                .with_radii([0.015]),
+                .with_radii([-1.5]),
         )?;
 
-        // Styles of the per-tick entities; their positions come per tick.
+        // Styles of the per-tick entities; their positions come per tick. Negative radii are
+        // in UI points, so lines and markers stay visible at any zoom of any map size.
         let point_style = [
-            ("world/carrot", CARROT, 0.04),
-            ("world/control_point", CONTROL_POINT, 0.03),
-            ("world/goal_point", GOAL_POINT, 0.03),
-            ("world/pose_feedback", FEEDBACK, 0.02),
+            ("world/carrot", CARROT, -5.0),
+            ("world/control_point", CONTROL_POINT, -4.0),
+            ("world/goal_point", GOAL_POINT, -4.0),
+            ("world/pose_feedback", FEEDBACK, -3.0),
         ];
         for (path, color, radius) in point_style {
             self.static_(
@@ -414,13 +415,13 @@ impl Recorder {
             "world/carrot/heading",
             &Arrows2D::update_fields()
                 .with_colors([CARROT])
-                .with_radii([0.01]),
+                .with_radii([-1.5]),
         )?;
         self.static_(
             "world/sections/current",
             &LineStrips2D::update_fields()
                 .with_colors([SECTION])
-                .with_radii([0.015]),
+                .with_radii([-2.0]),
         )?;
 
         for &(path, name, color, _) in SERIES {
@@ -528,7 +529,7 @@ impl Recorder {
                     &path,
                     &LineStrips2D::update_fields()
                         .with_colors([TRAIL])
-                        .with_radii([0.01]),
+                        .with_radii([-1.5]),
                 )?;
                 state.trail_pieces_styled = piece + 1;
             }
@@ -582,7 +583,7 @@ impl Recorder {
             "world/sections/starts",
             &Points2D::new(starts)
                 .with_colors([SECTION])
-                .with_radii([0.03]),
+                .with_radii([-1.5]),
         )
     }
 
