@@ -792,6 +792,21 @@ pub enum PresetError {
     Inconsistent { file: String, message: String },
 }
 
+/// The error for a key the schema does not know, listing the keys of its section.
+fn unknown_key(file: &str, section: &str, key: &str) -> PresetError {
+    PresetError::UnknownKey {
+        file: file.to_owned(),
+        section: section.to_owned(),
+        key: key.to_owned(),
+        known: SCHEMA
+            .iter()
+            .filter(|p| p.section == section)
+            .map(|p| p.key)
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
 /// A complete set of settings: every schema entry has a value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Preset {
@@ -893,17 +908,7 @@ impl Preset {
             };
             for (key, raw) in body {
                 let Some(index) = find(section, key) else {
-                    return Err(PresetError::UnknownKey {
-                        file: file.to_owned(),
-                        section: section.clone(),
-                        key: key.clone(),
-                        known: SCHEMA
-                            .iter()
-                            .filter(|p| p.section == section)
-                            .map(|p| p.key)
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    });
+                    return Err(unknown_key(file, section, key));
                 };
                 let param = &SCHEMA[index];
                 let invalid = |expected: String| PresetError::Invalid {
@@ -936,17 +941,7 @@ impl Preset {
                     section: section.to_owned(),
                 });
             }
-            return Err(PresetError::UnknownKey {
-                file,
-                section: section.to_owned(),
-                key: key.to_owned(),
-                known: SCHEMA
-                    .iter()
-                    .filter(|p| p.section == section)
-                    .map(|p| p.key)
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            });
+            return Err(unknown_key(&file, section, key));
         };
         let param = &SCHEMA[index];
         let raw = raw.trim();

@@ -105,6 +105,8 @@ pub struct Session {
     logged: (usize, usize, usize),
     run_id: u64,
     baseline: Option<Metrics>,
+    /// The pinned run's ticks, re-logged into every new recording.
+    baseline_ticks: Vec<crate::trace::TickRecord>,
     metrics: Option<Metrics>,
     error: Option<String>,
     /// Extra recorders that get every run (e.g. `--rrd FILE`).
@@ -128,6 +130,7 @@ impl Session {
             logged: (0, 0, 0),
             run_id: 0,
             baseline: None,
+            baseline_ticks: Vec::new(),
             metrics: None,
             error: None,
             file_recorder: None,
@@ -258,6 +261,9 @@ impl Session {
         for recorder in self.all_recorders() {
             // A viewer that went away must not stop the simulation.
             recorder.log_scene(&scene).ok();
+            if self.baseline.is_some() {
+                recorder.log_baseline(&self.baseline_ticks).ok();
+            }
         }
     }
 
@@ -321,9 +327,9 @@ impl Session {
     fn pin_baseline(&mut self) {
         self.update_metrics();
         self.baseline = self.metrics.clone();
-        let ticks = &self.sim.trace().ticks;
+        self.baseline_ticks = self.sim.trace().ticks.clone();
         for recorder in self.all_recorders() {
-            recorder.log_baseline(ticks).ok();
+            recorder.log_baseline(&self.baseline_ticks).ok();
         }
     }
 
