@@ -72,6 +72,7 @@ fn a_live_gain_reaches_the_controller_at_the_next_tick() {
     for _ in 0..20 {
         h.state_mut().session.apply(Action::Step);
     }
+    h.run();
     let run_before = h.state().session.status().run_id;
     let slider = h.get_by_label("Kp_long");
     slider.focus();
@@ -104,6 +105,8 @@ fn a_restart_setting_restarts_the_run() {
     for _ in 0..10 {
         h.state_mut().session.apply(Action::Step);
     }
+    // Let the panel lay out the metrics that appeared before clicking.
+    h.run();
     assert!(h.state().session.sim().now_us() > 0);
     let run_before = h.state().session.status().run_id;
     h.get_by_label("track_base_link").click();
@@ -227,6 +230,7 @@ fn pinning_a_baseline_shows_differences() {
     for _ in 0..100 {
         h.state_mut().session.apply(Action::Step);
     }
+    h.run();
     h.get_by_label("📌 Pin as baseline").click();
     h.run();
     let status = h.state().session.status();
@@ -257,4 +261,30 @@ fn control_panel_snapshots() {
     h.get_by_label("📌 Pin as baseline").click();
     h.run();
     h.snapshot("panel_with_metrics");
+}
+
+#[test]
+fn the_worker_runs_the_session_on_its_own_thread() {
+    use covtune::app::session::Worker;
+    let session = Session::new(default_preset(), Sink::None).unwrap();
+    let worker = Worker::spawn(session, Box::new(|| {}));
+    worker.send(Action::SetSpeed(Speed::Max));
+    worker.send(Action::Play);
+    let start = std::time::Instant::now();
+    while worker.status().sim_time_s < 100.0 && start.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let status = worker.status();
+    assert!(status.sim_time_s >= 100.0, "{status:?}");
+    assert!(status.playing);
+    worker.send(Action::Pause);
+    let start = std::time::Instant::now();
+    while worker.status().playing && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let held = worker.status().sim_time_s;
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert_eq!(worker.status().sim_time_s, held, "paused: the clock holds");
+    // Metrics of the run so far arrive without asking.
+    assert!(worker.status().metrics.is_some());
 }

@@ -175,11 +175,16 @@ impl Session {
         match action {
             Action::Settings(preset) => self.apply_settings(preset),
             Action::Play => self.playing = !self.sim.is_done(),
-            Action::Pause => self.playing = false,
+            Action::Pause => {
+                self.playing = false;
+                self.flush();
+                self.update_metrics();
+            }
             Action::Step => {
                 self.playing = false;
                 self.sim.step_controller_tick();
                 self.flush();
+                self.update_metrics();
             }
             Action::Reset => {
                 if let Err(e) = self.restart(self.preset.clone()) {
