@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, PoisonError};
 
-use rerun::blueprint::components::{PanelState, PlayState};
+use rerun::blueprint::components::{LoopMode, PanelState, PlayState};
 use rerun::blueprint::{
     Blueprint, BlueprintPanel, Grid, Horizontal, SelectionPanel, Spatial2DView, Tabs,
     TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
@@ -322,7 +322,9 @@ pub fn default_blueprint() -> Blueprint {
     .with_time_panel(
         TimePanel::new()
             .with_timeline(TIMELINE)
-            .with_play_state(PlayState::Following),
+            .with_play_state(PlayState::Following)
+            // Looping would switch following off.
+            .with_loop_mode(LoopMode::Off),
     )
 }
 

@@ -395,8 +395,9 @@ impl Worker {
                     let wall = (now - last).as_secs_f64().min(0.1);
                     last = now;
                     session.advance(wall);
-                    // Batch what goes to the viewer: ten times a second.
-                    if (now - last_flush).as_secs_f64() >= 0.1 {
+                    // Batch what goes to the viewer: four times a second, so a fast run sends
+                    // a few large chunks instead of floods of small ones.
+                    if (now - last_flush).as_secs_f64() >= 0.25 {
                         session.flush();
                         last_flush = now;
                     }
