@@ -116,8 +116,8 @@ fn better_when_lower(key: &str) -> Option<bool> {
     }
 }
 
-fn metric_number(m: &Metrics, key: &str) -> Option<f64> {
-    let json = serde_json::to_value(m).ok()?;
+/// A metric's value as a number (booleans as 0/1), from the metrics as JSON.
+fn metric_number(json: &serde_json::Value, key: &str) -> Option<f64> {
     match &json[key] {
         serde_json::Value::Number(n) => n.as_f64(),
         serde_json::Value::Bool(b) => Some(f64::from(u8::from(*b))),
@@ -310,6 +310,12 @@ impl Panel {
                     _ => None,
                 };
                 let baseline = self.status.baseline.clone();
+                // Serialised once per frame, not once per metric.
+                let live_json = serde_json::to_value(&live).unwrap_or_default();
+                let baseline_json = baseline
+                    .as_ref()
+                    .map(|b| serde_json::to_value(b).unwrap_or_default());
+                let what_if_rows = what_if.as_ref().map(Metrics::rows);
                 egui::Grid::new("metrics").striped(true).show(ui, |ui| {
                     ui.strong("metric");
                     ui.strong("live");
@@ -321,7 +327,7 @@ impl Panel {
                         ui.label(key);
                         ui.label(value);
                         ui.label(unit);
-                        match (&baseline, metric_number(&live, key)) {
+                        match (&baseline_json, metric_number(&live_json, key)) {
                             (Some(b), Some(now)) => {
                                 let before = metric_number(b, key).unwrap_or(now);
                                 diff_label(ui, key, now - before);
@@ -330,20 +336,12 @@ impl Panel {
                                 ui.label("");
                             }
                         }
-                        match &what_if {
-                            Some(w) => {
-                                let text = w
-                                    .rows()
-                                    .into_iter()
-                                    .find(|(k, _, _)| *k == key)
-                                    .map(|(_, v, _)| v)
-                                    .unwrap_or_default();
-                                ui.label(text);
-                            }
-                            None => {
-                                ui.label("");
-                            }
-                        }
+                        let text = what_if_rows
+                            .as_ref()
+                            .and_then(|rows| rows.iter().find(|(k, _, _)| *k == key))
+                            .map(|(_, v, _)| v.as_str())
+                            .unwrap_or("");
+                        ui.label(text);
                         ui.end_row();
                     }
                 });

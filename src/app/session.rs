@@ -111,6 +111,9 @@ pub struct Session {
     error: Option<String>,
     /// Extra recorders that get every run (e.g. `--rrd FILE`).
     file_recorder: Option<Recorder>,
+    /// Planned duration of the path at the current speeds [s]; computed when settings change,
+    /// not on every status snapshot.
+    planned_s: f64,
 }
 
 impl Session {
@@ -134,7 +137,9 @@ impl Session {
             metrics: None,
             error: None,
             file_recorder: None,
+            planned_s: 0.0,
         };
+        session.planned_s = session.setup.planned_duration_s();
         session.open_recording();
         Ok(session)
     }
@@ -222,6 +227,7 @@ impl Session {
         }
         self.setup.preset = preset.clone();
         self.setup.scenario = self.sim.scenario().clone();
+        self.planned_s = self.setup.planned_duration_s();
         self.preset = preset;
         self.error = None;
     }
@@ -230,6 +236,7 @@ impl Session {
     fn restart(&mut self, preset: Preset) -> Result<(), SetupError> {
         let setup = Setup::build(preset.clone(), None)?;
         self.sim = Sim::new(setup.scenario.clone());
+        self.planned_s = setup.planned_duration_s();
         self.setup = setup;
         self.preset = preset;
         self.budget_us = 0.0;
@@ -342,7 +349,7 @@ impl Session {
     pub fn status(&self) -> Status {
         Status {
             sim_time_s: self.sim.now_us() as f64 / 1e6,
-            planned_s: self.setup.planned_duration_s(),
+            planned_s: self.planned_s,
             ticks: self.sim.trace().ticks.len(),
             playing: self.playing,
             done: self.sim.is_done(),
