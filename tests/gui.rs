@@ -288,3 +288,25 @@ fn the_worker_runs_the_session_on_its_own_thread() {
     // Metrics of the run so far arrive without asking.
     assert!(worker.status().metrics.is_some());
 }
+
+#[test]
+fn what_if_preview_gives_the_final_metrics_of_a_whole_run() {
+    use covtune::app::panel::Preview;
+    use covtune::app::preview::Previewer;
+    let mut preset = default_preset();
+    preset.set_from_str("controller.Kp_long=2").unwrap();
+    let previewer = Previewer::spawn(Box::new(|| {}));
+    previewer.request(preset.clone());
+    let start = std::time::Instant::now();
+    let preview = loop {
+        match previewer.latest() {
+            Preview::Pending if start.elapsed().as_secs() < 120 => {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            other => break other,
+        }
+    };
+    let setup = covtune::sim::Setup::build(preset, None).unwrap();
+    let expected = setup.metrics(&setup.run(&mut |_| {}));
+    assert_eq!(preview, Preview::Done(Box::new(expected)));
+}
