@@ -1,20 +1,5 @@
-//! covtune: tune the tracking PID of a coverage robot on a simulated coverage run.
-//!
-//! The core is a one-way pipeline, `map -> plan -> interp -> control -> robot`, wired by [`sim`],
-//! observed by [`metrics`] and [`record`], configured by [`preset`]. It is deterministic: an
-//! integer microsecond clock, seeded noise, no wall-clock time.
+//! covtune's front ends over the simulation core (crate `covtune-core`): the command line
+//! (`src/main.rs`) and the desktop tuning app ([`app`], feature `viewer`), which embeds the
+//! Rerun viewer fed by the recorder of crate `covtune-rerun`.
 
-#[cfg(feature = "viewer")]
 pub mod app;
-pub mod control;
-pub mod geom;
-pub mod interp;
-pub mod map;
-pub mod metrics;
-pub mod pathfile;
-pub mod plan;
-pub mod preset;
-pub mod record;
-pub mod robot;
-pub mod sim;
-pub mod trace;

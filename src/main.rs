@@ -4,11 +4,15 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 
-use covtune::preset::Preset;
-use covtune::sim::Setup;
+use covtune::app::options::GuiOptions;
+use covtune_core::atomic::{AtomicError, write_atomic, write_text};
+use covtune_core::interp::{Section, schedule};
+use covtune_core::preset::{Preset, SCHEMA};
+use covtune_core::setup::Setup;
+use covtune_rerun::{SceneInfo, write_rrd};
 
 /// Tune the tracking PID of a coverage robot on a simulated coverage run.
 #[derive(Parser)]
@@ -21,30 +25,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Open the desktop tuning app (the default without a subcommand).
-    Gui {
-        /// Preset TOML file to open.
-        #[arg(long, value_name = "FILE", default_value = "presets/default.toml")]
-        preset: PathBuf,
-        /// Stream to an external Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy) instead
-        /// of the embedded one.
-        #[arg(long, value_name = "URL")]
-        connect: Option<String>,
-        /// Also record what is shown to this .rrd file.
-        #[arg(long, value_name = "FILE")]
-        rrd: Option<PathBuf>,
-        /// Start playing at once.
-        #[arg(long)]
-        play: bool,
-        /// Start at this speed [x real time].
-        #[arg(long, value_name = "FACTOR")]
-        speed: Option<f64>,
-        /// Close the window once this much time is simulated [s] (smoke tests, benchmarks).
-        #[arg(long, value_name = "SECONDS")]
-        exit_after: Option<f64>,
-        /// Print the frame rate when the window closes.
-        #[arg(long)]
-        report_fps: bool,
-    },
+    Gui(GuiOptions),
     /// Run a coverage simulation headless: print the metrics, write recording, JSON and CSV.
     Run {
         #[command(flatten)]
@@ -109,35 +90,6 @@ impl Input {
     }
 }
 
-/// Write a file through a temporary sibling and a rename, so a failure leaves no half file.
-fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .with_context(|| format!("{}: not a file name", path.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = write(&tmp).and_then(|()| {
-        std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
-    });
-    if result.is_err() {
-        std::fs::remove_file(&tmp).ok();
-    }
-    result
-}
-
-fn write_text(path: &Path, text: &str) -> Result<()> {
-    write_atomic(path, |tmp| {
-        std::fs::write(tmp, text).with_context(|| format!("{}: cannot write", path.display()))
-    })
-}
-
 fn run(
     input: &Input,
     rrd: Option<&Path>,
@@ -166,23 +118,19 @@ fn run(
     }
     if let Some(path) = csv {
         write_atomic(path, |tmp| {
-            let file = std::fs::File::create(tmp)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
-            let mut out = std::io::BufWriter::new(file);
-            trace.write_csv(&mut out)?;
-            out.flush()?;
-            Ok(())
+            let write = || -> std::io::Result<()> {
+                let mut out = std::io::BufWriter::new(std::fs::File::create(tmp)?);
+                trace.write_csv(&mut out)?;
+                out.flush()
+            };
+            write().map_err(|source| AtomicError::Write {
+                path: path.to_owned(),
+                source,
+            })
         })?;
     }
     if let Some(path) = rrd {
-        let scene = covtune::record::SceneInfo {
-            map: &setup.map,
-            plan: &setup.path,
-            robot_radius: setup.preset.f64("planner", "robot_radius"),
-            tool_radius: setup.preset.f64("planner", "tool_radius"),
-            l: setup.scenario.pid.l,
-        };
-        covtune::record::write_rrd(path, &scene, &trace, &metrics)?;
+        write_rrd(path, &SceneInfo::of(&setup), &trace, &metrics)?;
     }
     Ok(())
 }
@@ -193,8 +141,8 @@ fn yaw_text(yaw: f64) -> String {
 
 fn plan(input: &Input, format: Format) -> Result<()> {
     let setup = input.setup()?;
-    let sections = covtune::interp::schedule(&setup.path, &setup.scenario.interp);
-    let duration = |s: &covtune::interp::Section| {
+    let sections = schedule(&setup.path, &setup.scenario.interp);
+    let duration = |s: &Section| {
         format!(
             "{}.{:09}",
             s.duration_ns / 1_000_000_000,
@@ -234,8 +182,9 @@ fn plan(input: &Input, format: Format) -> Result<()> {
             for s in &sections {
                 out.push_str(&format!(
                     "{:>6} {:>11.6} {:>11.6} {:>12} {:>11.6} {:>11.6} {:>12} {:>12.6} {:>13} {:>16}\n",
-                    s.index, s.from.x, s.from.y, yaw_text(s.from.yaw), s.to.x, s.to.y,
-                    yaw_text(s.to.yaw), s.length, yaw_text(s.yaw_change), duration(s)
+                    s.index, s.world_from_start.x, s.world_from_start.y,
+                    yaw_text(s.world_from_start.yaw), s.world_from_end.x, s.world_from_end.y,
+                    yaw_text(s.world_from_end.yaw), s.length, yaw_text(s.yaw_change), duration(s)
                 ));
             }
             let total: i64 = sections.iter().map(|s| s.duration_ns).sum();
@@ -252,12 +201,12 @@ fn plan(input: &Input, format: Format) -> Result<()> {
                 out.push_str(&format!(
                     "{},{},{},{},{},{},{},{},{},{}\n",
                     s.index,
-                    s.from.x,
-                    s.from.y,
-                    s.from.yaw,
-                    s.to.x,
-                    s.to.y,
-                    s.to.yaw,
+                    s.world_from_start.x,
+                    s.world_from_start.y,
+                    s.world_from_start.yaw,
+                    s.world_from_end.x,
+                    s.world_from_end.y,
+                    s.world_from_end.yaw,
                     s.length,
                     s.yaw_change,
                     duration(s)
@@ -273,10 +222,11 @@ fn plan(input: &Input, format: Format) -> Result<()> {
             let sections: Vec<_> = sections
                 .iter()
                 .map(|s| {
+                    let (from, to) = (s.world_from_start, s.world_from_end);
                     serde_json::json!({
                         "index": s.index,
-                        "from": {"x": s.from.x, "y": s.from.y, "yaw": s.from.yaw},
-                        "to": {"x": s.to.x, "y": s.to.y, "yaw": s.to.yaw},
+                        "from": {"x": from.x, "y": from.y, "yaw": from.yaw},
+                        "to": {"x": to.x, "y": to.y, "yaw": to.yaw},
                         "length_m": s.length,
                         "yaw_change_rad": s.yaw_change,
                         "duration_s": duration(s),
@@ -326,36 +276,21 @@ fn bench(input: &Input, runs: usize) -> Result<()> {
 }
 
 fn keys() -> Result<()> {
-    use covtune::preset::{Apply, Kind, SCHEMA};
     let mut out = String::from(
-        "| key | type / range | default | unit | applies | upstream | meaning |\n|---|---|---|---|---|---|---|\n",
+        "| key | type / range | default | unit | applies | origin | meaning |\n|---|---|---|---|---|---|---|\n",
     );
     for p in SCHEMA {
-        let kind = match p.kind {
-            Kind::Float { min, max, .. } => format!("number [{min}, {max}]"),
-            Kind::Int { min, max } => format!("integer [{min}, {max}]"),
-            Kind::Bool => "bool".to_owned(),
-            Kind::Choice(options) => options.join(" \\| "),
-            Kind::File => "path".to_owned(),
-            Kind::Cutoff { max } => format!("-1 or (0, {max}]"),
-        };
-        let default = match p.default {
-            covtune::preset::Default::Float(v) => v.to_string(),
-            covtune::preset::Default::Int(v) => v.to_string(),
-            covtune::preset::Default::Bool(v) => v.to_string(),
-            covtune::preset::Default::Text(v) => format!("`{v}`"),
-        };
-        let apply = if p.apply == Apply::Live {
-            "live"
-        } else {
-            "restart"
+        let default = match p.default.value() {
+            covtune_core::preset::Value::Text(v) => format!("`{v}`"),
+            other => other.to_string(),
         };
         out.push_str(&format!(
-            "| `{}.{}` | {kind} | {default} | {} | {apply} | {} | {} |\n",
-            p.section,
-            p.key,
+            "| `{}` | {} | {default} | {} | {} | {} | {} |\n",
+            p.name(),
+            p.kind.describe(),
             p.unit,
-            if p.upstream { "yes" } else { "no" },
+            p.apply.label(),
+            p.origin.label(),
             p.doc
         ));
     }
@@ -363,45 +298,13 @@ fn keys() -> Result<()> {
     Ok(())
 }
 
-/// Arguments of `covtune gui`.
-#[cfg_attr(not(feature = "viewer"), allow(dead_code))] // a headless build only reports
-struct GuiArgs {
-    preset: PathBuf,
-    connect: Option<String>,
-    rrd: Option<PathBuf>,
-    play: bool,
-    speed: Option<f64>,
-    exit_after: Option<f64>,
-    report_fps: bool,
-}
-
-/// A preset path as given, or, if it does not exist there, in covtune's own folder (so the
-/// built-in default preset is found from any working directory).
 #[cfg(feature = "viewer")]
-fn resolve_preset(path: PathBuf) -> PathBuf {
-    let own = Path::new(env!("CARGO_MANIFEST_DIR")).join(&path);
-    if path.exists() || path.is_absolute() || !own.exists() {
-        path
-    } else {
-        own
-    }
-}
-
-#[cfg(feature = "viewer")]
-fn gui(args: GuiArgs) -> Result<()> {
-    covtune::app::run(covtune::app::GuiOptions {
-        preset: resolve_preset(args.preset),
-        connect: args.connect,
-        rrd: args.rrd,
-        play: args.play,
-        speed: args.speed,
-        exit_after: args.exit_after,
-        report_fps: args.report_fps,
-    })
+fn gui(options: GuiOptions) -> Result<()> {
+    covtune::app::run(options)
 }
 
 #[cfg(not(feature = "viewer"))]
-fn gui(_args: GuiArgs) -> Result<()> {
+fn gui(_options: GuiOptions) -> Result<()> {
     anyhow::bail!(
         "this covtune was built without the `viewer` feature: no desktop app (headless commands only)"
     )
@@ -410,15 +313,7 @@ fn gui(_args: GuiArgs) -> Result<()> {
 /// Without a subcommand: the app on the default preset, or help in a headless build.
 fn default_command() -> Result<()> {
     if cfg!(feature = "viewer") {
-        gui(GuiArgs {
-            preset: PathBuf::from("presets/default.toml"),
-            connect: None,
-            rrd: None,
-            play: true,
-            speed: None,
-            exit_after: None,
-            report_fps: false,
-        })
+        gui(GuiOptions::bare())
     } else {
         use clap::CommandFactory as _;
         Cli::command().print_help().map_err(Into::into)
@@ -429,23 +324,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         None => default_command(),
-        Some(Command::Gui {
-            preset,
-            connect,
-            rrd,
-            play,
-            speed,
-            exit_after,
-            report_fps,
-        }) => gui(GuiArgs {
-            preset: preset.clone(),
-            connect: connect.clone(),
-            rrd: rrd.clone(),
-            play: *play,
-            speed: *speed,
-            exit_after: *exit_after,
-            report_fps: *report_fps,
-        }),
+        Some(Command::Gui(options)) => gui(options.clone()),
         Some(Command::Run {
             input,
             rrd,

@@ -1,4 +1,6 @@
 //! The headless command line as a user drives it: runs, outputs, determinism, bad input.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -87,7 +89,7 @@ fn run_writes_metrics_csv_and_recording() {
 
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), covtune::trace::CSV_HEADER);
+    assert_eq!(lines.next().unwrap(), covtune_core::trace::CSV_HEADER);
     let first: Vec<f64> = lines
         .next()
         .unwrap()

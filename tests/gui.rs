@@ -1,10 +1,12 @@
 //! The control panel on its own (egui_kittest, no window): every key has a widget, live and
 //! restart settings reach the simulation, run controls behave, presets round-trip.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 #![cfg(feature = "viewer")]
 
 use covtune::app::panel::Panel;
 use covtune::app::session::{Action, Session, Sink, Speed};
-use covtune::preset::{Kind, Preset, SCHEMA};
+use covtune_core::preset::{Group, Kind, Preset, SCHEMA, find};
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT as _, Queryable as _};
@@ -52,7 +54,7 @@ fn every_preset_key_has_a_widget_found_by_its_label() {
             .query_all_by_label(p.key)
             .filter(|n| n.accesskit_node().role() != Role::Label)
             .collect();
-        assert!(!widgets.is_empty(), "no widget for {}.{}", p.section, p.key);
+        assert!(!widgets.is_empty(), "no widget for {}", p.name());
         let role = widgets[0].accesskit_node().role();
         let expected: &[Role] = match p.kind {
             Kind::Float { .. } | Kind::Cutoff { .. } => &[Role::Slider],
@@ -81,7 +83,7 @@ fn a_live_gain_reaches_the_controller_at_the_next_tick() {
     h.run();
     let kp = h.state().session.sim().scenario().pid.long.kp;
     assert!(kp > 1.0, "Kp_long moved up: {kp}");
-    assert_eq!(h.state().panel.edited.pid().long.kp, kp);
+    assert_eq!(h.state().panel.edited.settings.pid.long.kp, kp);
     assert_eq!(
         h.state().session.status().run_id,
         run_before,
@@ -181,8 +183,8 @@ fn saving_and_loading_a_preset_round_trips() {
     h.get_by_label("Save").click();
     h.run();
     let saved = Preset::load(&path).unwrap();
-    assert!(saved.pid().coupling_ang_long);
-    assert_eq!(saved.pid(), h.state().panel.edited.pid());
+    assert!(saved.settings.pid.coupling_ang_long);
+    assert_eq!(saved.settings, h.state().panel.edited.settings);
 
     // A fresh panel loads it back and the session runs it.
     let mut h = harness(6000.0);
@@ -190,7 +192,7 @@ fn saving_and_loading_a_preset_round_trips() {
     h.state_mut().panel.preset_path = path.display().to_string();
     h.get_by_label("Load").click();
     h.run();
-    assert!(h.state().panel.edited.pid().coupling_ang_long);
+    assert!(h.state().panel.edited.settings.pid.coupling_ang_long);
     assert!(h.state().session.sim().scenario().pid.coupling_ang_long);
     assert_eq!(h.state().panel.edited, {
         let mut p = saved.clone();
@@ -205,22 +207,62 @@ fn reset_button_of_a_widget_restores_the_preset_value() {
     h.run();
     h.get_by_label("coupling_ang_long").click();
     h.run();
-    assert!(h.state().panel.edited.pid().coupling_ang_long);
-    let index = covtune::preset::find("controller", "coupling_ang_long").unwrap();
+    assert!(h.state().panel.edited.settings.pid.coupling_ang_long);
+    let coupling = find("controller", "coupling_ang_long").unwrap();
     let resets: Vec<_> = h.query_all_by_label("⟲").collect();
     assert_eq!(resets.len(), SCHEMA.len());
-    // Rows are shown group by group.
-    let order: Vec<usize> = covtune::app::panel::GROUPS
+    // Rows are shown group by group, each group in schema order.
+    let order: Vec<String> = Group::ALL
         .iter()
-        .flat_map(|(title, _)| {
-            (0..SCHEMA.len()).filter(move |&i| covtune::app::panel::group_of(i) == *title)
-        })
+        .flat_map(|group| SCHEMA.iter().filter(move |p| p.group == *group))
+        .map(|p| p.name())
         .collect();
-    let row = order.iter().position(|&i| i == index).unwrap();
+    let row = order.iter().position(|n| *n == coupling.name()).unwrap();
     resets[row].click();
     h.run();
-    assert!(!h.state().panel.edited.pid().coupling_ang_long);
+    assert!(!h.state().panel.edited.settings.pid.coupling_ang_long);
     assert!(!h.state().session.sim().scenario().pid.coupling_ang_long);
+}
+
+#[test]
+fn a_refused_setting_is_shown_and_changes_nothing() {
+    let mut h = harness(6000.0);
+    h.run();
+    // Switch the longitudinal cutoff on (2 Hz) ...
+    let set = h.query_all_by_label("set").next().unwrap();
+    set.click();
+    h.run();
+    let cutoff =
+        |h: &Harness<'static, Rig>| h.state().panel.edited.settings.pid.cutoff_frequency[0];
+    assert_eq!(cutoff(&h), Some(2.0));
+    assert!(h.state().panel.setting_error.is_none());
+    // ... then step it up past half the 20 Hz loop rate: the panel refuses the step and says why.
+    h.get_by_role_and_label(Role::Slider, "cutoff_frequency_long")
+        .focus();
+    h.run();
+    for _ in 0..80 {
+        h.key_press(egui::Key::ArrowRight);
+        h.run();
+    }
+    let kept = cutoff(&h).unwrap();
+    assert!(kept > 2.0 && kept < 10.0, "{kept}");
+    let error = h
+        .state()
+        .panel
+        .setting_error
+        .clone()
+        .expect("an error is shown");
+    assert!(
+        error.contains("controller.cutoff_frequency_long")
+            && error.contains("must be below half of controller.loop_rate (10 Hz)"),
+        "{error}"
+    );
+    assert!(h.query_by_label(&error).is_some(), "the error is on screen");
+    // The simulation runs what the panel shows.
+    assert_eq!(
+        h.state().session.sim().scenario().pid.cutoff_frequency[0],
+        Some(kept)
+    );
 }
 
 #[test]
@@ -267,7 +309,7 @@ fn control_panel_snapshots() {
 fn the_worker_runs_the_session_on_its_own_thread() {
     use covtune::app::session::Worker;
     let session = Session::new(default_preset(), Sink::None).unwrap();
-    let worker = Worker::spawn(session, Box::new(|| {}));
+    let worker = Worker::spawn(session, Box::new(|| {})).unwrap();
     worker.send(Action::SetSpeed(Speed::Max));
     worker.send(Action::Play);
     let start = std::time::Instant::now();
@@ -295,7 +337,7 @@ fn what_if_preview_gives_the_final_metrics_of_a_whole_run() {
     use covtune::app::preview::Previewer;
     let mut preset = default_preset();
     preset.set_from_str("controller.Kp_long=2").unwrap();
-    let previewer = Previewer::spawn(Box::new(|| {}));
+    let previewer = Previewer::spawn(Box::new(|| {})).unwrap();
     previewer.request(preset.clone());
     let start = std::time::Instant::now();
     let preview = loop {
@@ -306,7 +348,7 @@ fn what_if_preview_gives_the_final_metrics_of_a_whole_run() {
             other => break other,
         }
     };
-    let setup = covtune::sim::Setup::build(preset, None).unwrap();
+    let setup = covtune_core::setup::Setup::build(preset, None).unwrap();
     let expected = setup.metrics(&setup.run(&mut |_| {}));
     assert_eq!(preview, Preview::Done(Box::new(expected)));
 }

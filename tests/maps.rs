@@ -1,9 +1,11 @@
 //! The maps shipped in `assets/maps/` load through the public map loader with the layout their
 //! generator promises, and regenerating them reproduces the committed files byte for byte.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 
-use covtune::map::{FREE, OCCUPIED, OccupancyGrid};
+use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid};
 
 #[path = "../examples/make_maps.rs"]
 #[allow(dead_code)] // the example's `main` is not called from here

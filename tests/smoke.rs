@@ -1,5 +1,7 @@
 //! The whole app in a real window under Xvfb: it opens on the default preset, runs a few
 //! seconds of simulated time and exits cleanly.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 #![cfg(feature = "viewer")]
 
 use std::process::{Command, Stdio};

@@ -1,10 +1,13 @@
 //! Upstream's system tests reproduced on covtune's own maps and paths, and the seed
 //! document's two observations, judged by the metrics.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use covtune::geom::Pose2;
-use covtune::preset::Preset;
-use covtune::sim::Setup;
-use covtune::trace::Trace;
+use covtune_core::control::PidConfig;
+use covtune_core::geom::Pose2;
+use covtune_core::preset::Preset;
+use covtune_core::setup::Setup;
+use covtune_core::trace::Trace;
 
 fn preset(path: &str) -> Preset {
     Preset::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
@@ -25,17 +28,22 @@ fn zigzag_system_test_keeps_every_error_below_one_metre() {
     p.set_from_str("interpolator.target_x_vel=0.7").unwrap();
     p.set_from_str("interpolator.target_x_acc=100").unwrap();
     let setup = Setup::build(p, Some(&path)).unwrap();
-    assert_eq!(setup.scenario.pid, covtune::control::PidConfig::default());
+    assert_eq!(setup.scenario.pid, PidConfig::default());
     let trace = run(&setup);
     assert!(!trace.ticks.is_empty());
     // The carrot moves within 0.5 s, and so does the robot.
-    assert!(trace.carrot.iter().any(|c| c.t_s <= 0.5 && c.pose.x > 0.0));
+    assert!(
+        trace
+            .carrot
+            .iter()
+            .any(|c| c.t_s <= 0.5 && c.world_from_carrot.x > 0.0)
+    );
     // (The control point starts 0.5 m ahead of the carrot, so the robot first backs up.)
     assert!(
         trace
             .ticks
             .iter()
-            .any(|t| t.t_s <= 1.0 && t.true_pose.x != 0.0)
+            .any(|t| t.t_s <= 1.0 && t.world_from_robot_true.x != 0.0)
     );
     let worst = trace
         .ticks

@@ -4,59 +4,17 @@
 
 use egui::{Color32, RichText, Ui};
 
-use super::session::{Action, SPEEDS, Speed, Status};
-use crate::metrics::Metrics;
-use crate::preset::{Apply, Kind, Preset, SCHEMA, Value};
+use super::session::{Action, SPEEDS, Status};
+use covtune_core::atomic::write_text;
+use covtune_core::metrics::{Better, METRICS, Metrics};
+use covtune_core::preset::{Group, Kind, Param, Preset, SCHEMA, Value};
 
-/// Whether a setting (section, key) belongs to a group.
-pub type GroupFilter = fn(&str, &str) -> bool;
-
-/// Display groups, in order: (title, predicate on section and key).
-pub const GROUPS: &[(&str, GroupFilter)] = &[
-    ("Interpolator", |s, _| s == "interpolator"),
-    ("Controller: longitudinal loop", |s, k| {
-        s == "controller" && k.ends_with("_long") && !k.starts_with("cutoff")
-    }),
-    ("Controller: lateral loop", |s, k| {
-        s == "controller" && k.ends_with("_lat") && !k.starts_with("cutoff")
-    }),
-    ("Controller: angular loop", |s, k| {
-        s == "controller" && k.ends_with("_ang") && !k.starts_with("cutoff")
-    }),
-    ("Coupling", |s, k| {
-        s == "controller"
-            && matches!(
-                k,
-                "coupling_ang_long" | "dead_zone_yaw_error_cal" | "max_yaw_error_cal"
-            )
-    }),
-    ("Filter cutoffs (extension)", |s, k| {
-        s == "controller" && k.starts_with("cutoff")
-    }),
-    ("Extensions", |s, k| {
-        s == "controller" && k == "velocity_feedforward"
-    }),
-    ("Controller node", |s, k| {
-        s == "controller"
-            && matches!(
-                k,
-                "l" | "track_base_link" | "holonomic_robot" | "loop_rate" | "controller_timeout"
-            )
-    }),
-    ("Robot plant", |s, _| s == "robot"),
-    ("Planner and map", |s, _| s == "planner" || s == "map"),
-    ("Simulation", |s, _| s == "sim"),
-];
-
-/// The group title of a schema entry.
-pub fn group_of(index: usize) -> &'static str {
-    let p = &SCHEMA[index];
-    GROUPS
-        .iter()
-        .find(|(_, f)| f(p.section, p.key))
-        .map(|(title, _)| *title)
-        .unwrap_or("Other")
-}
+/// Red of errors and worse metrics.
+const BAD: Color32 = Color32::from_rgb(220, 60, 60);
+/// Green of better metrics.
+const GOOD: Color32 = Color32::from_rgb(60, 170, 80);
+/// Orange of a setting that differs from the loaded preset.
+const CHANGED: Color32 = Color32::from_rgb(230, 160, 40);
 
 /// What-if preview state for the edited settings.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -88,47 +46,16 @@ pub struct Panel {
     pub preview: Preview,
     /// Preset files offered in the picker.
     pub known_presets: Vec<String>,
+    /// Why the last change of a setting was refused, if it was.
+    pub setting_error: Option<String>,
     /// Text of the map path field (applied on Enter or focus loss).
     map_text: String,
-}
-
-/// Metrics where a smaller value is better; `coverage_pct` is the one where larger is better.
-fn better_when_lower(key: &str) -> Option<bool> {
-    match key {
-        "coverage_pct" => Some(false),
-        "cross_track_rms_m"
-        | "cross_track_max_m"
-        | "cross_track_p95_m"
-        | "heading_rms_rad"
-        | "heading_max_rad"
-        | "lag_mean_m"
-        | "lag_max_m"
-        | "speed_overshoot_pct"
-        | "reverse_events"
-        | "reverse_time_s"
-        | "reverse_distance_m"
-        | "jerk_rms_mps3"
-        | "angular_jerk_rms_radps3"
-        | "saturation_pct"
-        | "overlap_pct"
-        | "completion_time_s" => Some(true),
-        _ => None,
-    }
-}
-
-/// A metric's value as a number (booleans as 0/1), from the metrics as JSON.
-fn metric_number(json: &serde_json::Value, key: &str) -> Option<f64> {
-    match &json[key] {
-        serde_json::Value::Number(n) => n.as_f64(),
-        serde_json::Value::Bool(b) => Some(f64::from(u8::from(*b))),
-        _ => None,
-    }
 }
 
 impl Panel {
     /// A panel showing `preset` (loaded from `path`).
     pub fn new(preset: Preset, path: &str) -> Self {
-        let map_text = preset.text("map", "file").to_owned();
+        let map_text = preset.settings.map_file.clone();
         Self {
             edited: preset.clone(),
             loaded: preset,
@@ -137,6 +64,7 @@ impl Panel {
             status: Status::default(),
             preview: Preview::None,
             known_presets: Vec::new(),
+            setting_error: None,
             map_text,
         }
     }
@@ -159,26 +87,27 @@ impl Panel {
                     RichText::new("live: applies at the next tick · restart: restarts the run")
                         .weak(),
                 );
+                if let Some(error) = &self.setting_error {
+                    ui.colored_label(BAD, error);
+                }
                 let mut changed = false;
-                for (title, _) in GROUPS {
-                    egui::CollapsingHeader::new(*title)
+                for group in Group::ALL {
+                    egui::CollapsingHeader::new(group.title())
                         .default_open(true)
                         .show(ui, |ui| {
-                            egui::Grid::new(*title)
+                            egui::Grid::new(group.title())
                                 .num_columns(4)
                                 .striped(true)
                                 .show(ui, |ui| {
-                                    for index in 0..SCHEMA.len() {
-                                        if group_of(index) == *title {
-                                            changed |= self.param_ui(ui, index);
-                                            ui.end_row();
-                                        }
+                                    for param in SCHEMA.iter().filter(|p| p.group == group) {
+                                        changed |= self.param_ui(ui, param);
+                                        ui.end_row();
                                     }
                                 });
                         });
                 }
                 if changed {
-                    actions.push(Action::Settings(self.edited.clone()));
+                    actions.push(Action::Settings(Box::new(self.edited.clone())));
                 }
             });
         actions
@@ -277,8 +206,8 @@ impl Panel {
             s.ticks,
             if s.done { " · finished" } else { "" }
         ));
-        if let Some(error) = &s.error {
-            ui.colored_label(Color32::from_rgb(220, 60, 60), error);
+        for error in [&s.error, &s.recording_error].into_iter().flatten() {
+            ui.colored_label(BAD, error);
         }
     }
 
@@ -296,7 +225,7 @@ impl Panel {
                             ui.label("what-if: simulating…");
                         }
                         Preview::Failed(e) => {
-                            ui.colored_label(Color32::from_rgb(220, 60, 60), e);
+                            ui.colored_label(BAD, e);
                         }
                         _ => {}
                     }
@@ -309,13 +238,7 @@ impl Panel {
                     Preview::Done(m) => Some(m.as_ref().clone()),
                     _ => None,
                 };
-                let baseline = self.status.baseline.clone();
-                // Serialised once per frame, not once per metric.
-                let live_json = serde_json::to_value(&live).unwrap_or_default();
-                let baseline_json = baseline
-                    .as_ref()
-                    .map(|b| serde_json::to_value(b).unwrap_or_default());
-                let what_if_rows = what_if.as_ref().map(Metrics::rows);
+                let baseline = self.status.baseline.as_ref();
                 egui::Grid::new("metrics").striped(true).show(ui, |ui| {
                     ui.strong("metric");
                     ui.strong("live");
@@ -323,25 +246,25 @@ impl Panel {
                     ui.strong("Δ baseline");
                     ui.strong("what-if (end)");
                     ui.end_row();
-                    for (key, value, unit) in live.rows() {
-                        ui.label(key);
-                        ui.label(value);
-                        ui.label(unit);
-                        match (&baseline_json, metric_number(&live_json, key)) {
-                            (Some(b), Some(now)) => {
-                                let before = metric_number(b, key).unwrap_or(now);
-                                diff_label(ui, key, now - before);
+                    for info in METRICS {
+                        let now = info.of(&live);
+                        ui.label(info.key).on_hover_text(info.definition());
+                        ui.label(now.text());
+                        ui.label(info.unit);
+                        match baseline {
+                            Some(b) => {
+                                diff_label(ui, info.better, now.as_f64() - info.of(b).as_f64());
                             }
-                            _ => {
+                            None => {
                                 ui.label("");
                             }
                         }
-                        let text = what_if_rows
-                            .as_ref()
-                            .and_then(|rows| rows.iter().find(|(k, _, _)| *k == key))
-                            .map(|(_, v, _)| v.as_str())
-                            .unwrap_or("");
-                        ui.label(text);
+                        ui.label(
+                            what_if
+                                .as_ref()
+                                .map(|m| info.of(m).text())
+                                .unwrap_or_default(),
+                        );
                         ui.end_row();
                     }
                 });
@@ -383,9 +306,8 @@ impl Panel {
                 ))
                 .id_salt("differences")
                 .show(ui, |ui| {
-                    for (index, value) in diffs {
-                        let p = &SCHEMA[index];
-                        ui.label(format!("{}.{} = {value} {}", p.section, p.key, p.unit));
+                    for (param, value) in diffs {
+                        ui.label(format!("{} = {value} {}", param.name(), param.unit));
                     }
                 });
             });
@@ -395,11 +317,11 @@ impl Panel {
     pub fn load(&mut self, actions: &mut Vec<Action>) {
         match Preset::load(std::path::Path::new(&self.preset_path)) {
             Ok(preset) => {
-                self.map_text = preset.text("map", "file").to_owned();
+                self.map_text = preset.settings.map_file.clone();
                 self.edited = preset.clone();
                 self.loaded = preset.clone();
                 self.message = Some(format!("loaded {}", self.preset_path));
-                actions.push(Action::Settings(preset));
+                actions.push(Action::Settings(Box::new(preset)));
             }
             Err(e) => self.message = Some(e.to_string()),
         }
@@ -408,37 +330,26 @@ impl Panel {
     /// Save the edited settings to the path field (temporary file, then rename).
     pub fn save(&mut self) {
         let path = std::path::PathBuf::from(&self.preset_path);
-        let tmp = path.with_extension("toml.tmp");
-        let result =
-            std::fs::write(&tmp, self.edited.to_toml()).and_then(|()| std::fs::rename(&tmp, &path));
-        self.message = Some(match result {
+        self.message = Some(match write_text(&path, &self.edited.to_toml()) {
             Ok(()) => {
                 self.loaded = self.edited.clone();
                 format!("saved {}", path.display())
             }
-            Err(e) => {
-                std::fs::remove_file(&tmp).ok();
-                format!("{}: cannot write: {e}", path.display())
-            }
+            Err(e) => e.to_string(),
         });
     }
 
     /// One row: label, widget, reset button, live/restart tag. Returns whether it changed.
-    fn param_ui(&mut self, ui: &mut Ui, index: usize) -> bool {
-        let p = &SCHEMA[index];
-        let before = self.edited.value(index).clone();
-        let differs = before != *self.loaded.value(index);
+    fn param_ui(&mut self, ui: &mut Ui, p: &'static Param) -> bool {
+        let before = self.edited.value(p);
+        let loaded = self.loaded.value(p);
         let mut value = before.clone();
-        let color = if differs {
-            Color32::from_rgb(230, 160, 40)
+        let color = if before != loaded {
+            CHANGED
         } else {
             ui.visuals().text_color()
         };
-        let hover = format!(
-            "{}\nupstream default {}",
-            p.doc,
-            SCHEMA[index].default_text()
-        );
+        let hover = format!("{}\nupstream default {}", p.doc, p.default.value());
         if let (Kind::Bool, Value::Bool(v)) = (&p.kind, &mut value) {
             // A checkbox carries its own label (the key) in the first column.
             ui.checkbox(v, RichText::new(p.key).color(color))
@@ -448,37 +359,38 @@ impl Panel {
             let label = ui
                 .label(RichText::new(p.key).color(color))
                 .on_hover_text(hover);
-            self.widget_ui(ui, index, label.id, &mut value);
+            self.widget_ui(ui, p, label.id, &mut value);
         }
         if ui
             .small_button("⟲")
-            .on_hover_text(format!("reset to {}", self.loaded.value(index)))
+            .on_hover_text(format!("reset to {loaded}"))
             .clicked()
         {
-            value = self.loaded.value(index).clone();
-            if let Value::Text(t) = &value
+            if let Value::Text(t) = &loaded
                 && p.kind == Kind::File
             {
                 self.map_text = t.clone();
             }
+            value = loaded;
         }
-        ui.label(
-            RichText::new(match p.apply {
-                Apply::Live => "live",
-                Apply::Restart => "restart",
-            })
-            .small()
-            .weak(),
-        );
-        if value != before && self.edited.set(index, value).is_ok() {
-            return true;
+        ui.label(RichText::new(p.apply.label()).small().weak());
+        if value == before {
+            return false;
         }
-        false
+        match self.edited.set(p, value) {
+            Ok(()) => {
+                self.setting_error = None;
+                true
+            }
+            Err(e) => {
+                self.setting_error = Some(e.to_string());
+                false
+            }
+        }
     }
 
     /// The value widget of a non-boolean setting, labelled by the key label `id`.
-    fn widget_ui(&mut self, ui: &mut Ui, index: usize, id: egui::Id, value: &mut Value) {
-        let p = &SCHEMA[index];
+    fn widget_ui(&mut self, ui: &mut Ui, p: &'static Param, id: egui::Id, value: &mut Value) {
         // Every widget is labelled by the key label in the first column (one label per key).
         match (&p.kind, value) {
             (Kind::Float { min, max, log }, Value::Float(v)) => {
@@ -547,18 +459,15 @@ impl Panel {
     }
 }
 
-fn diff_label(ui: &mut Ui, key: &str, delta: f64) {
+/// A change from the baseline, green when better and red when worse.
+fn diff_label(ui: &mut Ui, better: Better, delta: f64) {
     let text = format!("{delta:+.4}");
-    let color = match better_when_lower(key) {
+    let color = match better {
         _ if delta.abs() < 1e-9 => ui.visuals().weak_text_color(),
-        Some(lower) if (delta < 0.0) == lower => Color32::from_rgb(60, 170, 80),
-        Some(_) => Color32::from_rgb(220, 60, 60),
-        None => ui.visuals().text_color(),
+        Better::Lower if delta < 0.0 => GOOD,
+        Better::Higher if delta > 0.0 => GOOD,
+        Better::Lower | Better::Higher => BAD,
+        Better::Neither => ui.visuals().text_color(),
     };
     ui.colored_label(color, text);
-}
-
-/// Speed labels for tests and the UI.
-pub fn speed_labels() -> Vec<String> {
-    SPEEDS.iter().map(|s: &Speed| s.label()).collect()
 }

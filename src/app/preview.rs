@@ -4,8 +4,8 @@
 use std::sync::{Arc, Mutex, mpsc};
 
 use super::panel::Preview;
-use crate::preset::Preset;
-use crate::sim::Setup;
+use covtune_core::preset::Preset;
+use covtune_core::setup::Setup;
 
 /// A background thread that simulates whole runs; only the newest request counts.
 pub struct Previewer {
@@ -14,8 +14,8 @@ pub struct Previewer {
 }
 
 impl Previewer {
-    /// Start the thread; `repaint` is called when a result is ready.
-    pub fn spawn(repaint: Box<dyn Fn() + Send>) -> Self {
+    /// Starts the thread; `repaint` is called when a result is ready.
+    pub fn spawn(repaint: Box<dyn Fn() + Send>) -> std::io::Result<Self> {
         let (requests, rx) = mpsc::channel::<Preset>();
         let result = Arc::new(Mutex::new((None, Preview::None)));
         let shared = result.clone();
@@ -42,20 +42,22 @@ impl Previewer {
                     }
                     repaint();
                 }
-            })
-            .ok();
-        Self { requests, result }
+            })?;
+        Ok(Self { requests, result })
     }
 
-    /// Ask for a preview of `preset` (replaces any pending one).
+    /// Asks for a preview of `preset` (replaces any pending one).
     pub fn request(&self, preset: Preset) {
-        if let Ok(mut r) = self.result.lock() {
-            if r.0.as_ref() == Some(&preset) {
-                return;
-            }
-            *r = (Some(preset.clone()), Preview::Pending);
+        let Ok(mut r) = self.result.lock() else {
+            return;
+        };
+        if r.0.as_ref() == Some(&preset) {
+            return;
         }
-        self.requests.send(preset).ok();
+        *r = (Some(preset.clone()), Preview::Pending);
+        if self.requests.send(preset).is_err() {
+            r.1 = Preview::Failed("the what-if thread stopped".to_owned());
+        }
     }
 
     /// The preview of the newest request.

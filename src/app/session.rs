@@ -2,12 +2,15 @@
 //! viewer. No egui here: the panel produces [`Action`]s, the session carries them out, so the
 //! same logic runs in the worker thread and, synchronously, in tests.
 
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex, mpsc};
 
-use crate::metrics::Metrics;
-use crate::preset::{Apply, Preset, SCHEMA};
-use crate::record::{Recorder, SceneInfo};
-use crate::sim::{Setup, SetupError, Sim};
+use covtune_core::metrics::Metrics;
+use covtune_core::preset::{Apply, Preset, SCHEMA};
+use covtune_core::setup::{Setup, SetupError};
+use covtune_core::sim::Sim;
+use covtune_core::trace::TickRecord;
+use covtune_rerun::{RecordError, Recorder, SceneInfo};
+use rerun::{RecordingStream, RecordingStreamError};
 
 /// Simulation speed relative to real time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,7 +45,7 @@ impl Speed {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
     /// New settings. Live keys apply at the next tick; a change of any restart key restarts.
-    Settings(Preset),
+    Settings(Box<Preset>),
     /// Start or continue the run.
     Play,
     /// Hold the run (the simulated clock stops; nothing is reset).
@@ -60,9 +63,9 @@ pub enum Action {
 /// Snapshot of the session for the panel.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Status {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub sim_time_s: f64,
-    /// Planned duration of the whole path [s].
+    /// Planned duration of the whole path \[s\].
     pub planned_s: f64,
     /// Controller ticks so far.
     pub ticks: usize,
@@ -80,14 +83,21 @@ pub struct Status {
     pub run_id: u64,
     /// The last error (a restart that could not be set up), if any.
     pub error: Option<String>,
+    /// The first failure to send the run to the viewer (or the `--rrd` file), if any: the run
+    /// goes on, but what is shown is incomplete.
+    pub recording_error: Option<String>,
 }
+
+/// Makes the recording stream of run `n` (in-process channel, gRPC, ...).
+pub type StreamFactory =
+    Box<dyn FnMut(u64) -> Result<RecordingStream, RecordingStreamError> + Send>;
 
 /// Where the viewer data goes.
 pub enum Sink {
     /// Nowhere (tests, headless checks).
     None,
-    /// A factory for a new recording stream per run (in-process channel, gRPC, ...).
-    Streams(Box<dyn FnMut(u64) -> Option<rerun::RecordingStream> + Send>),
+    /// A new recording stream per run.
+    Streams(StreamFactory),
 }
 
 /// The session: settings in force, the simulation, and the viewer feed.
@@ -97,21 +107,21 @@ pub struct Session {
     sim: Sim,
     playing: bool,
     speed: Speed,
-    /// Simulated time owed to the run by the pacing [us].
+    /// Simulated time owed to the run by the pacing \[us\].
     budget_us: f64,
     sink: Sink,
-    recorders: Vec<Recorder>,
-    /// How much of the trace went to the recorders (ticks, plant samples, sections).
+    /// The current run's recording, if the sink gives one.
+    recorder: Option<Recorder>,
+    /// How much of the trace went to the recorder (ticks, plant samples, sections).
     logged: (usize, usize, usize),
     run_id: u64,
     baseline: Option<Metrics>,
     /// The pinned run's ticks, re-logged into every new recording.
-    baseline_ticks: Vec<crate::trace::TickRecord>,
+    baseline_ticks: Vec<TickRecord>,
     metrics: Option<Metrics>,
     error: Option<String>,
-    /// Extra recorders that get every run (e.g. `--rrd FILE`).
-    file_recorder: Option<Recorder>,
-    /// Planned duration of the path at the current speeds [s]; computed when settings change,
+    recording_error: Option<String>,
+    /// Planned duration of the path at the current speeds \[s\]; computed when settings change,
     /// not on every status snapshot.
     planned_s: f64,
 }
@@ -129,14 +139,14 @@ impl Session {
             speed: Speed::Times(10.0),
             budget_us: 0.0,
             sink,
-            recorders: Vec::new(),
+            recorder: None,
             logged: (0, 0, 0),
             run_id: 0,
             baseline: None,
             baseline_ticks: Vec::new(),
             metrics: None,
             error: None,
-            file_recorder: None,
+            recording_error: None,
             planned_s: 0.0,
         };
         session.planned_s = session.setup.planned_duration_s();
@@ -144,25 +154,9 @@ impl Session {
         Ok(session)
     }
 
-    /// Also record every run into this recorder (the scene is logged on each restart).
-    pub fn set_file_recorder(&mut self, recorder: Recorder) {
-        self.file_recorder = Some(recorder);
-        self.log_scene();
-    }
-
-    /// The settings in force.
-    pub fn preset(&self) -> &Preset {
-        &self.preset
-    }
-
     /// The simulation.
     pub fn sim(&self) -> &Sim {
         &self.sim
-    }
-
-    /// The run's setup (map, plan, scenario).
-    pub fn setup(&self) -> &Setup {
-        &self.setup
     }
 
     /// Whether the run is advancing.
@@ -178,7 +172,7 @@ impl Session {
     /// Carry out one action.
     pub fn apply(&mut self, action: Action) {
         match action {
-            Action::Settings(preset) => self.apply_settings(preset),
+            Action::Settings(preset) => self.apply_settings(*preset),
             Action::Play => self.playing = !self.sim.is_done(),
             Action::Pause => {
                 self.playing = false;
@@ -204,8 +198,7 @@ impl Session {
     fn apply_settings(&mut self, preset: Preset) {
         let restart = SCHEMA
             .iter()
-            .enumerate()
-            .any(|(i, p)| p.apply == Apply::Restart && preset.value(i) != self.preset.value(i));
+            .any(|p| p.apply == Apply::Restart && preset.value(p) != self.preset.value(p));
         if restart {
             if let Err(e) = self.restart(preset) {
                 // Keep the run going on the old settings; the panel shows why.
@@ -213,17 +206,17 @@ impl Session {
             }
             return;
         }
-        let (pid, interp) = (preset.pid(), preset.interp());
-        if pid != self.sim.scenario().pid {
-            self.sim.set_pid(pid);
+        let new = &preset.settings;
+        if new.pid != self.sim.scenario().pid {
+            self.sim.set_pid(new.pid);
         }
-        if interp != self.sim.scenario().interp {
-            self.sim.set_interp(interp);
+        if new.interp != self.sim.scenario().interp {
+            self.sim.set_interp(new.interp);
         }
         // controller_timeout is live too: it lives in the scheduler's timing.
-        let timing = preset.timing();
-        if timing.controller_timeout != self.sim.scenario().timing.controller_timeout {
-            self.sim.set_controller_timeout(timing.controller_timeout);
+        let timeout = new.timing.controller_timeout;
+        if timeout != self.sim.scenario().timing.controller_timeout {
+            self.sim.set_controller_timeout(timeout);
         }
         self.setup.preset = preset.clone();
         self.setup.scenario = self.sim.scenario().clone();
@@ -249,33 +242,30 @@ impl Session {
     fn open_recording(&mut self) {
         self.run_id += 1;
         self.logged = (0, 0, 0);
-        self.recorders.clear();
-        if let Sink::Streams(factory) = &mut self.sink
-            && let Some(stream) = factory(self.run_id)
-        {
-            self.recorders.push(Recorder::new(stream));
-        }
-        self.log_scene();
-    }
-
-    fn all_recorders(&self) -> impl Iterator<Item = &Recorder> {
-        self.recorders.iter().chain(self.file_recorder.iter())
-    }
-
-    fn log_scene(&self) {
-        let scene = SceneInfo {
-            map: &self.setup.map,
-            plan: &self.setup.path,
-            robot_radius: self.preset.f64("planner", "robot_radius"),
-            tool_radius: self.preset.f64("planner", "tool_radius"),
-            l: self.setup.scenario.pid.l,
-        };
-        for recorder in self.all_recorders() {
-            // A viewer that went away must not stop the simulation.
-            recorder.log_scene(&scene).ok();
-            if self.baseline.is_some() {
-                recorder.log_baseline(&self.baseline_ticks).ok();
+        self.recorder = None;
+        if let Sink::Streams(factory) = &mut self.sink {
+            match factory(self.run_id) {
+                Ok(stream) => self.recorder = Some(Recorder::new(stream)),
+                Err(e) => self.report(Err(e)),
             }
+        }
+        let result: Result<(), RecordError> = self.recorder.as_ref().map_or(Ok(()), |recorder| {
+            recorder.log_scene(&SceneInfo::of(&self.setup))?;
+            if self.baseline.is_some() {
+                recorder.log_baseline(&self.baseline_ticks)?;
+            }
+            Ok(())
+        });
+        self.report(result);
+    }
+
+    /// Keeps the first recording failure for the panel. The simulation goes on: a viewer
+    /// that went away must not stop the run.
+    fn report(&mut self, result: Result<(), impl std::fmt::Display>) {
+        if let Err(e) = result
+            && self.recording_error.is_none()
+        {
+            self.recording_error = Some(format!("recording: {e}"));
         }
     }
 
@@ -291,11 +281,12 @@ impl Session {
         if ticks.is_empty() && sections.is_empty() {
             return;
         }
-        for recorder in self.all_recorders() {
-            recorder.log_ticks(ticks, plant).ok();
-            recorder.log_sections(sections).ok();
-        }
+        let result: Result<(), RecordError> = self.recorder.as_ref().map_or(Ok(()), |recorder| {
+            recorder.log_ticks(ticks, plant)?;
+            recorder.log_sections(sections)
+        });
         self.logged = (trace.ticks.len(), trace.plant.len(), trace.sections.len());
+        self.report(result);
     }
 
     /// Advance the run by `wall_s` seconds of wall-clock time at the current speed, in at most
@@ -322,10 +313,9 @@ impl Session {
             self.playing = false;
             self.flush();
             self.update_metrics();
-            if let Some(m) = &self.metrics {
-                for recorder in self.all_recorders() {
-                    recorder.log_metrics(m, self.sim.trace().end_s).ok();
-                }
+            if let (Some(m), Some(recorder)) = (&self.metrics, &self.recorder) {
+                let result = recorder.log_metrics(m, self.sim.trace().end_s);
+                self.report(result);
             }
         }
         (self.sim.now_us() - start_us) as f64 / 1e6
@@ -340,8 +330,9 @@ impl Session {
         self.update_metrics();
         self.baseline = self.metrics.clone();
         self.baseline_ticks = self.sim.trace().ticks.clone();
-        for recorder in self.all_recorders() {
-            recorder.log_baseline(&self.baseline_ticks).ok();
+        if let Some(recorder) = &self.recorder {
+            let result = recorder.log_baseline(&self.baseline_ticks);
+            self.report(result);
         }
     }
 
@@ -358,6 +349,7 @@ impl Session {
             baseline: self.baseline.clone(),
             run_id: self.run_id,
             error: self.error.clone(),
+            recording_error: self.recording_error.clone(),
         }
     }
 }
@@ -365,15 +357,15 @@ impl Session {
 /// A session on its own thread: commands in, status snapshots out. The UI never waits on it.
 pub struct Worker {
     commands: mpsc::Sender<Action>,
-    status: std::sync::Arc<std::sync::Mutex<Status>>,
+    status: Arc<Mutex<Status>>,
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Worker {
-    /// Start `session` on a thread. `repaint` is called when the status changed.
-    pub fn spawn(mut session: Session, repaint: Box<dyn Fn() + Send>) -> Self {
+    /// Starts `session` on a thread. `repaint` is called when the status changed.
+    pub fn spawn(mut session: Session, repaint: Box<dyn Fn() + Send>) -> std::io::Result<Self> {
         let (commands, rx) = mpsc::channel::<Action>();
-        let status = std::sync::Arc::new(std::sync::Mutex::new(session.status()));
+        let status = Arc::new(Mutex::new(session.status()));
         let shared = status.clone();
         let handle = std::thread::Builder::new()
             .name("covtune-sim".to_owned())
@@ -417,18 +409,23 @@ impl Worker {
                     }
                     repaint();
                 }
-            })
-            .ok();
-        Self {
+            })?;
+        Ok(Self {
             commands,
             status,
-            handle,
-        }
+            handle: Some(handle),
+        })
     }
 
-    /// Send an action (never blocks).
+    /// Sends an action (never blocks). If the simulation thread has stopped, the status says
+    /// so instead.
     pub fn send(&self, action: Action) {
-        self.commands.send(action).ok();
+        if self.commands.send(action).is_err()
+            && let Ok(mut s) = self.status.lock()
+        {
+            s.playing = false;
+            s.error = Some("the simulation thread stopped; restart covtune".to_owned());
+        }
     }
 
     /// The latest status.
@@ -443,7 +440,9 @@ impl Drop for Worker {
         let (dead, _) = mpsc::channel();
         self.commands = dead;
         if let Some(handle) = self.handle.take() {
-            handle.join().ok();
+            // A panic in the thread was printed by the panic hook when it happened; the app
+            // is closing, so there is no one left to tell.
+            let _ = handle.join();
         }
     }
 }

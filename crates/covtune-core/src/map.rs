@@ -16,15 +16,15 @@ pub const UNKNOWN: i8 = -1;
 /// An occupancy grid in map_server's layout: row 0 is the **bottom** row of the image (lowest y).
 #[derive(Clone, Debug, PartialEq)]
 pub struct OccupancyGrid {
-    /// Number of columns (image width) [cells].
+    /// Number of columns (image width) \[cells\].
     pub width: usize,
-    /// Number of rows (image height) [cells].
+    /// Number of rows (image height) \[cells\].
     pub height: usize,
     /// Cell edge length [m/cell]. Typical 0.05.
     pub resolution: f64,
-    /// World position of the lower-left corner of cell (0, 0) [m].
+    /// World position of the lower-left corner of cell (0, 0) \[m\].
     pub origin_x: f64,
-    /// World position of the lower-left corner of cell (0, 0) [m].
+    /// World position of the lower-left corner of cell (0, 0) \[m\].
     pub origin_y: f64,
     /// Cell values, row-major from the bottom row: 0 free, 100 occupied, -1 unknown,
     /// 1..=99 in `scale` mode; raw grey values in `raw` mode.
@@ -37,7 +37,7 @@ impl OccupancyGrid {
         self.data[iy * self.width + ix]
     }
 
-    /// World coordinates of the centre of cell (`ix`, `iy`) [m].
+    /// World coordinates of the centre of cell (`ix`, `iy`) \[m\].
     pub fn cell_center(&self, ix: usize, iy: usize) -> (f64, f64) {
         (
             self.origin_x + (ix as f64 + 0.5) * self.resolution,
@@ -45,7 +45,7 @@ impl OccupancyGrid {
         )
     }
 
-    /// The cell containing world point (`x`, `y`) [m], or `None` outside the map.
+    /// The cell containing world point (`x`, `y`) \[m\], or `None` outside the map.
     pub fn cell_at(&self, x: f64, y: f64) -> Option<(usize, usize)> {
         let fx = ((x - self.origin_x) / self.resolution).floor();
         let fy = ((y - self.origin_y) / self.resolution).floor();
@@ -55,12 +55,12 @@ impl OccupancyGrid {
         Some((fx as usize, fy as usize))
     }
 
-    /// Map extent along x [m].
+    /// Map extent along x \[m\].
     pub fn size_x(&self) -> f64 {
         self.width as f64 * self.resolution
     }
 
-    /// Map extent along y [m].
+    /// Map extent along y \[m\].
     pub fn size_y(&self) -> f64 {
         self.height as f64 * self.resolution
     }
@@ -86,9 +86,9 @@ pub struct MapMetadata {
     pub image: PathBuf,
     /// Cell edge length [m/cell]. Must be > 0; typical 0.05.
     pub resolution: f64,
-    /// World x of the lower-left corner of the image (`origin[0]`) [m].
+    /// World x of the lower-left corner of the image (`origin[0]`) \[m\].
     pub origin_x: f64,
-    /// World y of the lower-left corner of the image (`origin[1]`) [m].
+    /// World y of the lower-left corner of the image (`origin[1]`) \[m\].
     pub origin_y: f64,
     /// Whether white means occupied and black free.
     pub negate: bool,
@@ -443,6 +443,7 @@ impl MapMetadata {
 fn number(v: &Value) -> Option<f64> {
     match v {
         Value::Number(n) => n.as_f64(),
+        // Not a number: `None`, which the caller reports naming the key.
         Value::String(s) => s.trim().parse().ok(),
         _ => None,
     }

@@ -83,7 +83,7 @@ pub enum PathFileError {
 ///
 /// CSV rules: blank lines and lines starting with `#` are skipped, fields may carry surrounding
 /// whitespace, and the first data line may be a header whose fields start with `x`, `y` and
-/// `yaw` (e.g. `x,y,yaw` or `x [m], y [m], yaw [rad]`).
+/// `yaw` (e.g. `x,y,yaw` or `x \[m\], y \[m\], yaw \[rad\]`).
 pub fn read_path(path: &Path) -> Result<Vec<Pose2>, PathFileError> {
     let ext = path
         .extension()
@@ -143,6 +143,7 @@ fn parse_csv(text: &str, path: &Path) -> Result<Vec<Pose2>, PathFileError> {
                 fields.len()
             )));
         }
+        // A field that is not a number is `None`, reported below with the line.
         let nums: Vec<Option<f64>> = fields.iter().map(|f| f.parse::<f64>().ok()).collect();
         match nums[..] {
             [Some(x), Some(y), Some(yaw)] => {

@@ -7,8 +7,7 @@ use std::collections::VecDeque;
 use super::spiral::{Flat, SpiralResult, flatten};
 
 /// The map axis lanes run along.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LaneAxis {
     /// Lanes along x; the sweep steps in y.
     #[default]

@@ -11,31 +11,34 @@
 //!
 //! The run stops when the interpolator has finished, the controller has gone idle
 //! (`controller_timeout` after the last setpoint) and the plant is at rest, or at `max_time`.
+//!
+//! The scheduler knows the stages by their types only; [`crate::setup`] builds a [`Scenario`]
+//! from a preset.
 
 use std::collections::VecDeque;
 
 use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
 use crate::geom::Pose2;
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
-use crate::robot::{IdealPlant, Plant, PlantModel, RealisticParams, RealisticPlant, Twist};
+use crate::robot::{Plant, PlantConfig, Twist};
 use crate::trace::{CarrotSample, PlantSample, SectionRecord, TickRecord, Trace};
 
 /// Rates, latencies and limits of the scheduler.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timing {
-    /// Interpolator rate [Hz]. Upstream `~rate` 50.
+    /// Interpolator rate \[Hz\]. Upstream `~rate` 50.
     pub interp_rate: f64,
-    /// Controller loop rate [Hz]. Upstream `loop_rate` 20.
+    /// Controller loop rate \[Hz\]. Upstream `loop_rate` 20.
     pub loop_rate: f64,
-    /// The controller goes idle when its setpoint is older than this [s]. Upstream 0.2.
+    /// The controller goes idle when its setpoint is older than this \[s\]. Upstream 0.2.
     pub controller_timeout: f64,
-    /// Pose feedback rate [Hz]. mobile_robot_simulator publishes TF at 10 Hz.
+    /// Pose feedback rate \[Hz\]. mobile_robot_simulator publishes TF at 10 Hz.
     pub feedback_rate: f64,
-    /// Delay of the pose feedback [s].
+    /// Delay of the pose feedback \[s\]. Default 0; typical localisation delays 0.05..0.2.
     pub feedback_latency: f64,
-    /// Plant integration rate [Hz], >= 1000.
+    /// Plant integration rate \[Hz\], >= 1000. Default 1000.
     pub plant_rate: f64,
-    /// The run stops at this simulated time [s].
+    /// The run stops at this simulated time \[s\]. Default 7200.
     pub max_time: f64,
 }
 
@@ -62,10 +65,8 @@ pub struct Scenario {
     pub interp: InterpConfig,
     /// Controller settings.
     pub pid: PidConfig,
-    /// Plant model.
-    pub plant: PlantModel,
-    /// Parameters of the realistic plant.
-    pub realistic: RealisticParams,
+    /// The plant.
+    pub plant: PlantConfig,
     /// Scheduler settings.
     pub timing: Timing,
 }
@@ -119,10 +120,7 @@ impl Sim {
     pub fn new(scenario: Scenario) -> Self {
         let t = scenario.timing;
         let start = scenario.path.first().copied().unwrap_or_default();
-        let plant: Box<dyn Plant> = match scenario.plant {
-            PlantModel::Ideal => Box::new(IdealPlant::new(start)),
-            PlantModel::Realistic => Box::new(RealisticPlant::new(start, scenario.realistic)),
-        };
+        let plant = scenario.plant.build(start);
         let interp_us = period_us(t.interp_rate);
         let loop_us = period_us(t.loop_rate);
         let feedback_us = period_us(t.feedback_rate);
@@ -157,7 +155,7 @@ impl Sim {
         }
     }
 
-    /// Simulated time [us].
+    /// Simulated time \[us\].
     pub fn now_us(&self) -> i64 {
         self.now_us
     }
@@ -206,7 +204,7 @@ impl Sim {
         self.interp.reconfigure(interp);
     }
 
-    /// Change the controller timeout (applies at the next controller tick) [s].
+    /// Change the controller timeout (applies at the next controller tick) \[s\].
     pub fn set_controller_timeout(&mut self, timeout_s: f64) {
         self.scenario.timing.controller_timeout = timeout_s;
     }
@@ -229,11 +227,10 @@ impl Sim {
             self.plant.advance(t);
         }
         if t % TRACE_PERIOD_US == 0 {
-            let pose = self.plant.true_pose();
             let vel = self.plant.velocity();
             self.trace.plant.push(PlantSample {
                 t_s: t as f64 / 1e6,
-                pose,
+                world_from_robot: self.plant.true_pose(),
                 v: vel.v,
                 vy: vel.vy,
                 w: vel.w,
@@ -271,7 +268,7 @@ impl Sim {
         while self.step() && self.trace.ticks.len() == n {}
     }
 
-    /// Run to the end, reporting progress (simulated time [s]) every simulated second.
+    /// Run to the end, reporting progress (simulated time \[s\]) every simulated second.
     pub fn run(&mut self, progress: &mut dyn FnMut(f64)) {
         let mut next_report = 1_000_000;
         while self.step() {
@@ -294,8 +291,8 @@ impl Sim {
             self.trace.sections.push(SectionRecord {
                 index: section.index,
                 start_s: section.start_ns as f64 / 1e9,
-                from: section.from,
-                to: section.to,
+                world_from_start: section.world_from_start,
+                world_from_end: section.world_from_end,
                 length_m: section.length,
                 yaw_change_rad: section.yaw_change,
                 duration_s: section.duration_s(),
@@ -305,7 +302,7 @@ impl Sim {
         if let TickOutcome::Published(setpoint) = outcome {
             self.trace.carrot.push(CarrotSample {
                 t_s: t as f64 / 1e6,
-                pose: setpoint.pose,
+                world_from_carrot: setpoint.world_from_carrot,
                 v: setpoint.v,
                 w: setpoint.w,
             });
@@ -349,13 +346,13 @@ impl Sim {
             return;
         }
         // No pose yet is upstream's TF lookup failure: skip the update.
-        let Some(pose) = self.feedback else {
+        let Some(world_from_robot_feedback) = self.feedback else {
             return;
         };
         let dt = dt_us as f64 / 1e6;
         let out = self.controller.update(&ControlInput {
-            robot: pose,
-            goal: goal.pose,
+            world_from_robot: world_from_robot_feedback,
+            world_from_goal: goal.world_from_carrot,
             goal_v: goal.v,
             goal_w: goal.w,
             dt,
@@ -373,9 +370,9 @@ impl Sim {
         self.trace.ticks.push(TickRecord {
             t_s: t as f64 / 1e6,
             dt_s: dt,
-            pose,
-            true_pose: self.plant.true_pose(),
-            goal: goal.pose,
+            world_from_robot_feedback,
+            world_from_robot_true: self.plant.true_pose(),
+            world_from_goal: goal.world_from_carrot,
             goal_v: goal.v,
             goal_w: goal.w,
             e_long: long.error,
@@ -396,8 +393,8 @@ impl Sim {
             w_cmd: out.w,
             v: vel.v,
             w: vel.w,
-            control_point: out.control_point,
-            goal_point: out.goal_point,
+            control_point_in_world: out.control_point_in_world,
+            goal_point_in_world: out.goal_point_in_world,
             saturated: out.saturated,
         });
     }
@@ -407,13 +404,17 @@ impl Sim {
 mod tests {
     use super::*;
 
-    fn straight(plant: PlantModel) -> Scenario {
+    use crate::robot::PlantModel;
+
+    fn straight(model: PlantModel) -> Scenario {
         Scenario {
             path: vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
             interp: InterpConfig::default(),
             pid: PidConfig::default(),
-            plant,
-            realistic: RealisticParams::default(),
+            plant: PlantConfig {
+                model,
+                ..PlantConfig::default()
+            },
             timing: Timing::default(),
         }
     }
@@ -430,7 +431,7 @@ mod tests {
         // The setpoint used at 100 ms is the one taken in at 50 ms (published at 40 ms).
         let carrot_40ms = sim.trace().carrot[2];
         assert!((carrot_40ms.t_s - 0.04).abs() < 1e-12);
-        assert_eq!(first.goal, carrot_40ms.pose);
+        assert_eq!(first.world_from_goal, carrot_40ms.world_from_carrot);
     }
 
     #[test]
@@ -445,7 +446,7 @@ mod tests {
             assert!(a.completed, "{plant:?}");
             // Carrot mode: the control point, l = 0.5 m ahead, chases the goal; the controller
             // goes idle 0.2 s after the carrot stops, with the lag not quite gone.
-            let end = a.plant.last().unwrap().pose;
+            let end = a.plant.last().unwrap().world_from_robot;
             assert!((end.x - 4.5).abs() < 0.2, "{plant:?} {end:?}");
             assert_eq!(a, run(plant));
         }
@@ -498,108 +499,5 @@ mod tests {
         // The first update after the idle time sees the whole waiting time as dt.
         let resumed = sim.trace().ticks[ticks];
         assert!(resumed.dt_s > 1.0, "{}", resumed.dt_s);
-    }
-}
-
-/// A run put together from a preset: map, path (planned or from a file) and scenario.
-pub struct Setup {
-    /// The settings.
-    pub preset: crate::preset::Preset,
-    /// The map.
-    pub map: crate::map::OccupancyGrid,
-    /// The coverage plan (also built for a path file, with the start on the file's first pose,
-    /// so that coverage can be measured; `None` if that start is not plannable).
-    pub plan: Option<crate::plan::Plan>,
-    /// The path the interpolator runs.
-    pub path: Vec<Pose2>,
-    /// The scenario for [`Sim::new`].
-    pub scenario: Scenario,
-}
-
-/// Why a run could not be put together.
-#[derive(Debug, thiserror::Error)]
-pub enum SetupError {
-    #[error(transparent)]
-    Map(#[from] crate::map::MapError),
-    #[error("planner ({map}): {source}")]
-    Plan {
-        map: String,
-        source: crate::plan::PlanError,
-    },
-    #[error(transparent)]
-    PathFile(#[from] crate::pathfile::PathFileError),
-}
-
-impl Setup {
-    /// Load the map, plan (or read `path_file`) and build the scenario.
-    pub fn build(
-        preset: crate::preset::Preset,
-        path_file: Option<&std::path::Path>,
-    ) -> Result<Self, SetupError> {
-        let map_path = preset.map_path();
-        let map = crate::map::OccupancyGrid::load(&map_path)?;
-        let mut planner = preset.planner();
-        let (plan, path) = match path_file {
-            Some(file) => {
-                let path = crate::pathfile::read_path(file)?;
-                planner.start = path[0];
-                (crate::plan::plan(&map, &planner).ok(), path)
-            }
-            None => {
-                let plan =
-                    crate::plan::plan(&map, &planner).map_err(|source| SetupError::Plan {
-                        map: map_path.display().to_string(),
-                        source,
-                    })?;
-                let path = plan.poses.clone();
-                (Some(plan), path)
-            }
-        };
-        let scenario = Scenario {
-            path: path.clone(),
-            interp: preset.interp(),
-            pid: preset.pid(),
-            plant: preset.plant(),
-            realistic: preset.realistic(),
-            timing: preset.timing(),
-        };
-        Ok(Self {
-            preset,
-            map,
-            plan,
-            path,
-            scenario,
-        })
-    }
-
-    /// Run the scenario to the end.
-    pub fn run(&self, progress: &mut dyn FnMut(f64)) -> Trace {
-        let mut sim = Sim::new(self.scenario.clone());
-        sim.run(progress);
-        sim.into_trace()
-    }
-
-    /// The metrics of a finished run of this setup.
-    pub fn metrics(&self, trace: &Trace) -> crate::metrics::Metrics {
-        crate::metrics::compute(&crate::metrics::MetricsInput {
-            trace,
-            path: &self.path,
-            area: self.plan.as_ref().map(|p| (&self.map, &p.grid)),
-            tool_radius: self.preset.f64("planner", "tool_radius"),
-            unknown_is_free: self.preset.bool("planner", "unknown_is_free"),
-            target_x_vel: self.scenario.interp.target_x_vel,
-            preset: self.preset.name(),
-        })
-    }
-
-    /// Total planned duration of the path: the sum of the section durations plus one
-    /// interpolator tick per section (each section starts on the tick after the previous
-    /// one ends) [s].
-    pub fn planned_duration_s(&self) -> f64 {
-        let tick = 1.0 / self.scenario.timing.interp_rate;
-        crate::interp::schedule(&self.path, &self.scenario.interp)
-            .iter()
-            .map(|s| s.duration_s() + tick)
-            .sum()
     }
 }

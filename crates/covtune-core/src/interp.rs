@@ -49,11 +49,11 @@ pub struct AxisProfile {
     pub distance: f64,
     /// Acceleration [m/s^2 or rad/s^2].
     pub acc: f64,
-    /// Acceleration time [s].
+    /// Acceleration time \[s\].
     pub t_acc: f64,
     /// Distance covered while accelerating [m or rad].
     pub d_acc: f64,
-    /// Cruise time [s].
+    /// Cruise time \[s\].
     pub t_cruise: f64,
     /// Cruise distance [m or rad].
     pub d_cruise: f64,
@@ -92,7 +92,7 @@ impl AxisProfile {
         }
     }
 
-    /// Duration of the profile [s].
+    /// Duration of the profile \[s\].
     pub fn duration(&self) -> f64 {
         2.0 * self.t_acc + self.t_cruise
     }
@@ -136,13 +136,14 @@ impl AxisProfile {
 pub struct Section {
     /// Index of the pose pair in the path (section `i` runs from pose `i` to pose `i + 1`).
     pub index: usize,
-    /// Start pose; its yaw is what upstream reads back from the pose's quaternion [m, m, rad].
-    pub from: Pose2,
-    /// End pose [m, m, rad].
-    pub to: Pose2,
-    /// Straight-line length [m].
+    /// Start pose in the map frame; its yaw is what upstream reads back from the pose's
+    /// quaternion [m, m, rad].
+    pub world_from_start: Pose2,
+    /// End pose in the map frame [m, m, rad].
+    pub world_from_end: Pose2,
+    /// Straight-line length \[m\].
     pub length: f64,
-    /// Yaw change, wrapped into [-pi, pi) [rad].
+    /// Yaw change, wrapped into [-pi, pi) \[rad\].
     pub yaw_change: f64,
     /// Translation profile.
     pub translation: AxisProfile,
@@ -150,13 +151,20 @@ pub struct Section {
     pub rotation: AxisProfile,
     /// Start time [ns of simulated time].
     pub start_ns: i64,
-    /// Duration, truncated to whole nanoseconds as `rospy.Duration` [ns].
+    /// Duration, truncated to whole nanoseconds as `rospy.Duration` \[ns\].
     pub duration_ns: i64,
 }
 
 impl Section {
     /// The section from `from` to `to` starting at `start_ns`.
-    pub fn new(index: usize, from: Pose2, to: Pose2, start_ns: i64, cfg: &InterpConfig) -> Self {
+    pub fn new(
+        index: usize,
+        world_from_start: Pose2,
+        world_from_end: Pose2,
+        start_ns: i64,
+        cfg: &InterpConfig,
+    ) -> Self {
+        let (from, to) = (world_from_start, world_from_end);
         let dx = to.x - from.x;
         let dy = to.y - from.y;
         let length = (dx * dx + dy * dy).sqrt();
@@ -166,8 +174,8 @@ impl Section {
         let duration = translation.duration().max(rotation.duration());
         Self {
             index,
-            from,
-            to,
+            world_from_start,
+            world_from_end,
             length,
             yaw_change,
             translation,
@@ -177,12 +185,12 @@ impl Section {
         }
     }
 
-    /// End time [ns].
+    /// End time \[ns\].
     pub fn end_ns(&self) -> i64 {
         self.start_ns + self.duration_ns
     }
 
-    /// Planned duration [s] (the truncated nanoseconds).
+    /// Planned duration \[s\] (the truncated nanoseconds).
     pub fn duration_s(&self) -> f64 {
         self.duration_ns as f64 / 1e9
     }
@@ -200,12 +208,13 @@ impl Section {
         };
         let theta = self.yaw_change.abs();
         let r_yaw = if theta == 0.0 { 1.0 } else { s_yaw / theta };
-        let pose = Pose2::new(
-            self.from.x + (self.to.x - self.from.x) * r_x,
-            self.from.y + (self.to.y - self.from.y) * r_x,
-            self.from.yaw + self.yaw_change * r_yaw,
+        let (from, to) = (self.world_from_start, self.world_from_end);
+        let world_from_carrot = Pose2::new(
+            from.x + (to.x - from.x) * r_x,
+            from.y + (to.y - from.y) * r_x,
+            from.yaw + self.yaw_change * r_yaw,
         );
-        (pose, w_x, sign(self.yaw_change) * w_yaw)
+        (world_from_carrot, w_x, sign(self.yaw_change) * w_yaw)
     }
 }
 
@@ -223,8 +232,9 @@ fn sign(v: f64) -> f64 {
 /// A carrot published by the interpolator (upstream's `traj_point`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Setpoint {
-    /// Carrot pose, yaw wrapped into (-pi, pi] as the controller reads it [m, m, rad].
-    pub pose: Pose2,
+    /// Carrot pose in the map frame, yaw wrapped into (-pi, pi] as the controller reads it
+    /// [m, m, rad].
+    pub world_from_carrot: Pose2,
     /// Speed along the section (`velocity.linear.x`) [m/s].
     pub v: f64,
     /// Yaw rate (`velocity.angular.z`) [rad/s].
@@ -279,19 +289,9 @@ impl Interpolator {
         }
     }
 
-    /// The settings in force.
-    pub fn config(&self) -> &InterpConfig {
-        &self.cfg
-    }
-
     /// Whether `trajectory_finished` has been published.
     pub fn is_finished(&self) -> bool {
         self.finished
-    }
-
-    /// Whether the interpolator is paused.
-    pub fn is_paused(&self) -> bool {
-        self.paused
     }
 
     /// The section in progress, if any.
@@ -302,11 +302,6 @@ impl Interpolator {
     /// Sections started so far, in order (restarts from pause or re-tuning are not included).
     pub fn started_sections(&self) -> &[Section] {
         &self.started
-    }
-
-    /// Number of pose pairs in the path.
-    pub fn section_count(&self) -> usize {
-        self.poses.len().saturating_sub(1)
     }
 
     /// The most recently published carrot.
@@ -340,9 +335,9 @@ impl Interpolator {
         let Some(section) = self.current.as_mut() else {
             return TickOutcome::Idle;
         };
-        let (pose, v, w) = section.interpolate(now_ns);
+        let (carrot, v, w) = section.interpolate(now_ns);
         let setpoint = Setpoint {
-            pose: Pose2::new(pose.x, pose.y, normalize_angle(pose.yaw)),
+            world_from_carrot: Pose2::new(carrot.x, carrot.y, normalize_angle(carrot.yaw)),
             v,
             w,
             stamp_us: now_us,
@@ -382,11 +377,10 @@ impl Interpolator {
         };
         // The latest sub-goal keeps its interpolated (unwrapped) yaw; the wrap of the new yaw
         // change makes the representation irrelevant.
-        let from = latest.pose;
         self.current = Some(Section::new(
             section.index,
-            from,
-            section.to,
+            latest.world_from_carrot,
+            section.world_from_end,
             start_ns,
             &self.cfg,
         ));
@@ -640,7 +634,11 @@ mod tests {
             panic!("resumed interpolator publishes");
         };
         // Resume time = now - 1/rate: one tick into a fresh profile from the frozen carrot.
-        assert!((after.pose.x - (before.pose.x + 0.5 * 0.2 * 0.02 * 0.02)).abs() < 1e-12);
+        assert!(
+            (after.world_from_carrot.x - (before.world_from_carrot.x + 0.5 * 0.2 * 0.02 * 0.02))
+                .abs()
+                < 1e-12
+        );
         assert!((after.v - 0.2 * 0.02).abs() < 1e-12);
     }
 
@@ -663,7 +661,7 @@ mod tests {
         });
         let section = interp.current().unwrap();
         assert_eq!(section.start_ns, before.stamp_us * 1000);
-        assert_eq!(section.from.x, before.pose.x);
+        assert_eq!(section.world_from_start.x, before.world_from_carrot.x);
         let TickOutcome::Published(next) = interp.tick(301 * 20_000) else {
             panic!()
         };

@@ -1,43 +1,50 @@
 //! What a simulated run leaves behind: one record per controller tick, the plant's true pose at
 //! a finer rate, the carrot at the interpolator's rate and the section schedule. Produced by
-//! [`crate::sim`], read by [`crate::metrics`], [`crate::record`] and the CSV writer.
+//! [`crate::sim`], read by [`crate::metrics`], the Rerun recorder (crate `covtune-rerun`) and
+//! the CSV writer. Every pose and point is in the `world` (map) frame.
 
-use crate::geom::Pose2;
+use crate::geom::{Point2, Pose2};
 
 /// One controller tick that computed a command (the CSV row). All terms are after their gains.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TickRecord {
-    /// Simulated time of the tick [s].
+    /// Simulated time of the tick \[s\].
     pub t_s: f64,
-    /// Interval the controller used (time since its previous update) [s].
+    /// Interval the controller used (time since its previous update) \[s\].
     pub dt_s: f64,
-    /// Pose the controller used (pose feedback, possibly stale or noisy) [m, m, rad].
-    pub pose: Pose2,
-    /// The plant's true pose at the tick [m, m, rad].
-    pub true_pose: Pose2,
+    /// Robot pose the controller used (pose feedback, possibly stale or noisy) [m, m, rad].
+    pub world_from_robot_feedback: Pose2,
+    /// The plant's true robot pose at the tick [m, m, rad].
+    pub world_from_robot_true: Pose2,
     /// The setpoint (carrot) the controller used [m, m, rad].
-    pub goal: Pose2,
+    pub world_from_goal: Pose2,
     /// The setpoint's speed along its section [m/s].
     pub goal_v: f64,
     /// The setpoint's yaw rate [rad/s].
     pub goal_w: f64,
-    /// Longitudinal error of the control point [m].
+    /// Longitudinal error of the control point \[m\].
     pub e_long: f64,
-    /// Lateral error of the control point [m].
+    /// Lateral error of the control point \[m\].
     pub e_lat: f64,
-    /// Angular (bearing) error [rad].
+    /// Angular (bearing) error \[rad\].
     pub e_ang: f64,
-    /// Proportional, integral and derivative terms of the longitudinal loop [m/s].
+    /// Proportional term of the longitudinal loop [m/s].
     pub p_long: f64,
+    /// Integral term of the longitudinal loop [m/s].
     pub i_long: f64,
+    /// Derivative term of the longitudinal loop [m/s].
     pub d_long: f64,
-    /// Proportional, integral and derivative terms of the lateral loop [m/s].
+    /// Proportional term of the lateral loop [m/s].
     pub p_lat: f64,
+    /// Integral term of the lateral loop [m/s].
     pub i_lat: f64,
+    /// Derivative term of the lateral loop [m/s].
     pub d_lat: f64,
-    /// Proportional, integral and derivative terms of the angular loop [rad/s].
+    /// Proportional term of the angular loop [rad/s].
     pub p_ang: f64,
+    /// Integral term of the angular loop [rad/s].
     pub i_ang: f64,
+    /// Derivative term of the angular loop [rad/s].
     pub d_ang: f64,
     /// Angle-to-speed coupling scale on the longitudinal command, 0..=1.
     pub scale_long: f64,
@@ -51,10 +58,11 @@ pub struct TickRecord {
     pub v: f64,
     /// The plant's yaw rate at the tick [rad/s].
     pub w: f64,
-    /// The robot's control point, `l` ahead of base_link [m].
-    pub control_point: [f64; 2],
-    /// The goal point the control point is steered to (shifted by `l` with track_base_link) [m].
-    pub goal_point: [f64; 2],
+    /// The robot's control point, `l` ahead of base_link (from the pose feedback) \[m\].
+    pub control_point_in_world: Point2<f64>,
+    /// The point the control point is steered to (the goal, shifted by `l` along its heading
+    /// with `track_base_link`) \[m\].
+    pub goal_point_in_world: Point2<f64>,
     /// Whether a longitudinal or angular output hit its +-10 clamp on this tick.
     pub saturated: bool,
 }
@@ -62,10 +70,10 @@ pub struct TickRecord {
 /// The plant's true state, sampled at the plant's integration rate.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantSample {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub t_s: f64,
-    /// True pose [m, m, rad].
-    pub pose: Pose2,
+    /// True robot pose [m, m, rad].
+    pub world_from_robot: Pose2,
     /// True forward speed [m/s].
     pub v: f64,
     /// True lateral speed (holonomic robots) [m/s].
@@ -77,10 +85,10 @@ pub struct PlantSample {
 /// The carrot as the interpolator published it, one per interpolator tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CarrotSample {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub t_s: f64,
     /// Carrot pose [m, m, rad].
-    pub pose: Pose2,
+    pub world_from_carrot: Pose2,
     /// Speed along the section [m/s].
     pub v: f64,
     /// Yaw rate [rad/s].
@@ -92,17 +100,17 @@ pub struct CarrotSample {
 pub struct SectionRecord {
     /// Index of the section (pose pair) in the path.
     pub index: usize,
-    /// Simulated time the section started [s].
+    /// Simulated time the section started \[s\].
     pub start_s: f64,
     /// Start pose [m, m, rad] (yaw as the interpolator read it).
-    pub from: Pose2,
+    pub world_from_start: Pose2,
     /// End pose [m, m, rad].
-    pub to: Pose2,
-    /// Straight-line length [m].
+    pub world_from_end: Pose2,
+    /// Straight-line length \[m\].
     pub length_m: f64,
-    /// Wrapped yaw change [rad].
+    /// Wrapped yaw change \[rad\].
     pub yaw_change_rad: f64,
-    /// Planned duration [s], truncated to whole nanoseconds as upstream's `rospy.Duration`.
+    /// Planned duration \[s\], truncated to whole nanoseconds as upstream's `rospy.Duration`.
     pub duration_s: f64,
 }
 
@@ -117,7 +125,7 @@ pub struct Trace {
     pub carrot: Vec<CarrotSample>,
     /// Sections in the order they started.
     pub sections: Vec<SectionRecord>,
-    /// Simulated time at which the run stopped [s].
+    /// Simulated time at which the run stopped \[s\].
     pub end_s: f64,
     /// Whether the path was finished and the robot settled before `max_time`.
     pub completed: bool,
@@ -134,15 +142,15 @@ impl Trace {
             let values = [
                 t.t_s,
                 t.dt_s,
-                t.pose.x,
-                t.pose.y,
-                t.pose.yaw,
-                t.true_pose.x,
-                t.true_pose.y,
-                t.true_pose.yaw,
-                t.goal.x,
-                t.goal.y,
-                t.goal.yaw,
+                t.world_from_robot_feedback.x,
+                t.world_from_robot_feedback.y,
+                t.world_from_robot_feedback.yaw,
+                t.world_from_robot_true.x,
+                t.world_from_robot_true.y,
+                t.world_from_robot_true.yaw,
+                t.world_from_goal.x,
+                t.world_from_goal.y,
+                t.world_from_goal.yaw,
                 t.goal_v,
                 t.goal_w,
                 t.e_long,

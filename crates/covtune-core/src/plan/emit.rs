@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 use super::grid::TileGrid;
 use crate::geom::Pose2;
 
-/// Distance below which the start counts as already on the first point, per axis [m]
+/// Distance below which the start counts as already on the first point, per axis \[m\]
 /// (FCPP: `100 * FLT_EPSILON`).
 pub const START_TOLERANCE: f64 = 100.0 * f32::EPSILON as f64;
 

@@ -20,8 +20,7 @@ use crate::map::OccupancyGrid;
 use spiral::Flat;
 
 /// Which generator orders the tiles.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Algorithm {
     /// FCPP's spiral with best-first escapes (`spiral_stc`), as upstream plans.
     #[default]
@@ -31,18 +30,18 @@ pub enum Algorithm {
 }
 
 /// Planner settings. Changing any of them restarts the run.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PlannerConfig {
     /// Which generator orders the tiles.
     pub algorithm: Algorithm,
-    /// Robot radius: half the side of the square collision window [m]. FCPP default 0.5;
+    /// Robot radius: half the side of the square collision window \[m\]. FCPP default 0.5;
     /// typical 0.15..0.5.
     pub robot_radius: f64,
-    /// Tool radius: half the tile size, floored to whole map cells [m]. FCPP default 0.5;
+    /// Tool radius: half the tile size, floored to whole map cells \[m\]. FCPP default 0.5;
     /// typical 0.1..0.5.
     pub tool_radius: f64,
-    /// Robot start pose in the map frame [m, m, rad].
+    /// Robot start pose in the map frame [m, m, rad]. Default (0, 5, 0): inside covtune's
+    /// default map, the hall.
     pub start: Pose2,
     /// Whether unknown map cells (-1) count as free, as ROS1 FCPP reads them (only values
     /// > 65 block). Default true.
@@ -59,7 +58,7 @@ impl Default for PlannerConfig {
             algorithm: Algorithm::Spiral,
             robot_radius: 0.5,
             tool_radius: 0.5,
-            start: Pose2::default(),
+            start: Pose2::new(0.0, 5.0, 0.0),
             unknown_is_free: true,
             drop_duplicates: false,
             lane_axis: LaneAxis::X,
@@ -70,11 +69,11 @@ impl Default for PlannerConfig {
 /// Counters describing a plan.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PlanStats {
-    /// Tiles that are not blocked [tiles].
+    /// Tiles that are not blocked \[tiles\].
     pub free_tiles: usize,
-    /// Free tiles 4-connected to the start tile [tiles].
+    /// Free tiles 4-connected to the start tile \[tiles\].
     pub reachable_tiles: usize,
-    /// Distinct tiles the cell sequence visits [tiles].
+    /// Distinct tiles the cell sequence visits \[tiles\].
     pub visited_tiles: usize,
     /// FCPP's `visited_counter` (cell-list entries minus one per escape attempt).
     pub visited_counter: usize,
@@ -105,9 +104,9 @@ pub enum PlanError {
     /// The map has no cells.
     #[error("the map is empty ({width} x {height} cells): load a map with at least one cell")]
     EmptyMap {
-        /// Map width [cells].
+        /// Map width \[cells\].
         width: usize,
-        /// Map height [cells].
+        /// Map height \[cells\].
         height: usize,
     },
     /// The map's data does not match its size.
@@ -115,9 +114,9 @@ pub enum PlanError {
     DataSize {
         /// Number of values in the data.
         len: usize,
-        /// Map width [cells].
+        /// Map width \[cells\].
         width: usize,
-        /// Map height [cells].
+        /// Map height \[cells\].
         height: usize,
     },
     /// The map resolution is not a positive finite number.
@@ -128,17 +127,17 @@ pub enum PlanError {
     Radius {
         /// Which setting: `robot_radius` or `tool_radius`.
         name: &'static str,
-        /// The value given [m].
+        /// The value given \[m\].
         value: f64,
     },
     /// The start pose is not finite.
     #[error("start pose ({x}, {y}, {yaw}) is not finite")]
     StartNotFinite {
-        /// Start x [m].
+        /// Start x \[m\].
         x: f64,
-        /// Start y [m].
+        /// Start y \[m\].
         y: f64,
-        /// Start yaw [rad].
+        /// Start yaw \[rad\].
         yaw: f64,
     },
     /// The start position lies outside the map.
@@ -147,17 +146,17 @@ pub enum PlanError {
          y {min_y}..{max_y} m: move the start inside the map"
     )]
     StartOutsideMap {
-        /// Start x [m].
+        /// Start x \[m\].
         x: f64,
-        /// Start y [m].
+        /// Start y \[m\].
         y: f64,
-        /// Map lower x bound [m].
+        /// Map lower x bound \[m\].
         min_x: f64,
-        /// Map lower y bound [m].
+        /// Map lower y bound \[m\].
         min_y: f64,
-        /// Map upper x bound [m].
+        /// Map upper x bound \[m\].
         max_x: f64,
-        /// Map upper y bound [m].
+        /// Map upper y bound \[m\].
         max_y: f64,
     },
     /// The start tile is blocked.
@@ -167,15 +166,15 @@ pub enum PlanError {
          robot_radius"
     )]
     StartBlocked {
-        /// Start x [m].
+        /// Start x \[m\].
         x: f64,
-        /// Start y [m].
+        /// Start y \[m\].
         y: f64,
         /// Tile column.
         ix: usize,
         /// Tile row.
         iy: usize,
-        /// Side of the square robot window [m].
+        /// Side of the square robot window \[m\].
         window: f64,
         /// " or unknown cell" when unknown cells block, else empty.
         unknown: &'static str,

@@ -12,22 +12,22 @@ const FLOOR_EPS: f64 = 1e-9;
 /// The coarse grid of tiles, one tool diameter wide, aligned to the map origin.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TileGrid {
-    /// Number of tile columns (along x) [tiles].
+    /// Number of tile columns (along x) \[tiles\].
     pub cols: usize,
-    /// Number of tile rows (along y) [tiles].
+    /// Number of tile rows (along y) \[tiles\].
     pub rows: usize,
-    /// Tile edge length [m]: `nodeSize * resolution`. Typical 0.25..1.0.
+    /// Tile edge length \[m\]: `nodeSize * resolution`. Typical 0.25..1.0.
     pub tile_size: f64,
-    /// World x of the lower-left corner of tile (0, 0) [m]; the map origin.
+    /// World x of the lower-left corner of tile (0, 0) \[m\]; the map origin.
     pub origin_x: f64,
-    /// World y of the lower-left corner of tile (0, 0) [m]; the map origin.
+    /// World y of the lower-left corner of tile (0, 0) \[m\]; the map origin.
     pub origin_y: f64,
     /// Whether each tile is blocked, row-major from the bottom row: index `iy * cols + ix`.
     pub blocked: Vec<bool>,
 }
 
 impl TileGrid {
-    /// World coordinates of the centre of tile (`ix`, `iy`) [m], as FCPP places its waypoints:
+    /// World coordinates of the centre of tile (`ix`, `iy`) \[m\], as FCPP places its waypoints:
     /// `ix * tile + origin + tile / 2`.
     pub fn tile_center(&self, ix: usize, iy: usize) -> (f64, f64) {
         (
@@ -41,7 +41,7 @@ impl TileGrid {
         ix >= self.cols || iy >= self.rows || self.blocked[iy * self.cols + ix]
     }
 
-    /// The tile containing world point (`x`, `y`) [m]: `floor((p - origin) / tile)`, clamped
+    /// The tile containing world point (`x`, `y`) \[m\]: `floor((p - origin) / tile)`, clamped
     /// into the grid (FCPP clamps to `floor(width_px / tile_m)`, mixing units; we clamp to the
     /// last tile instead).
     pub fn tile_at(&self, x: f64, y: f64) -> (usize, usize) {
@@ -64,15 +64,6 @@ impl TileGrid {
     /// Number of tiles that are not blocked.
     pub fn free_tiles(&self) -> usize {
         self.blocked.iter().filter(|b| !**b).count()
-    }
-
-    /// The blocked flags as nested rows (`[row][col]`, row 0 at the bottom), the layout of the
-    /// grid-level functions and of FCPP's unit tests.
-    pub fn to_rows(&self) -> Vec<Vec<bool>> {
-        self.blocked
-            .chunks(self.cols.max(1))
-            .map(<[bool]>::to_vec)
-            .collect()
     }
 }
 

@@ -7,8 +7,12 @@
 //! backward difference, the I term the raw error. On a differential-drive robot the lateral loop
 //! is computed but unused: the yaw rate is `sign(l)` times the angular loop, whose error is the
 //! *bearing* from base_link to the goal point.
+//!
+//! Where each setting acts: the gains are read in [`TrackingPid::update`] (`kp` on the filtered
+//! error, `ki` on the integral, `kd` on the filtered error rate); [`Controller::reconfigure`] is
+//! how a live change arrives (upstream's dynamic-reconfigure callback).
 
-use crate::geom::{Pose2, normalize_angle};
+use crate::geom::{Isometry2, Point2, Pose2, normalize_angle};
 
 /// Clamp on each loop's summed effort (upstream hard-codes +-10).
 pub const OUTPUT_LIMIT: f64 = 10.0;
@@ -23,11 +27,11 @@ const TWO_PI_UPSTREAM: f64 = 6.2832;
 /// Gains of one loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gains {
-    /// Proportional gain on the filtered error [1/s for long/lat, 1/s for ang].
+    /// Proportional gain on the filtered error [1/s]. Typical 0.5..4.
     pub kp: f64,
-    /// Integral gain on the raw error integral [1/s^2].
+    /// Integral gain on the raw error integral [1/s^2]. Typical 0..0.5.
     pub ki: f64,
-    /// Derivative gain on the filtered error rate [dimensionless].
+    /// Derivative gain on the filtered error rate \[dimensionless\]. Typical 0..1.
     pub kd: f64,
 }
 
@@ -35,7 +39,7 @@ pub struct Gains {
 /// covtune's two documented extensions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PidConfig {
-    /// Distance of the control point ahead of base_link [m]. Default 0.5, range [-10, 10];
+    /// Distance of the control point ahead of base_link \[m\]. Default 0.5, range [-10, 10];
     /// negative tracks backwards.
     pub l: f64,
     /// Longitudinal gains. Defaults 1 / 0 / 0.
@@ -51,16 +55,16 @@ pub struct PidConfig {
     pub feedforward: [bool; 3],
     /// Scale the forward command down with the angular error. Default false.
     pub coupling_ang_long: bool,
-    /// Angular error below which the coupling does not scale [rad]. Default 0.06.
+    /// Angular error below which the coupling does not scale \[rad\]. Default 0.06.
     pub dead_zone_yaw_error_cal: f64,
-    /// Angular error at which the coupling scales the forward command to 0 [rad]. Default 0.25.
+    /// Angular error at which the coupling scales the forward command to 0 \[rad\]. Default 0.25.
     pub max_yaw_error_cal: f64,
     /// Shift the goal by `l` along its heading so that base_link ends on the goal. Default false.
     pub track_base_link: bool,
     /// Output a lateral velocity from the lateral loop and no `sign(l)` on the yaw rate.
     pub holonomic_robot: bool,
-    /// Extension: per-loop low-pass cutoff (long, lat, ang) [Hz]; `None` is upstream's c = 1,
-    /// a cutoff at a quarter of the loop rate.
+    /// Extension: per-loop low-pass cutoff (long, lat, ang) \[Hz\]; `None` (a preset's -1) is
+    /// upstream's c = 1, a cutoff at a quarter of the loop rate.
     pub cutoff_frequency: [Option<f64>; 3],
     /// Extension: add the carrot's speed and yaw rate to the efforts (upstream's feedforward
     /// is dead code). Default false.
@@ -103,14 +107,14 @@ impl Default for PidConfig {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlInput {
     /// base_link pose in the map frame, as the controller sees it [m, m, rad].
-    pub robot: Pose2,
-    /// The setpoint (carrot) pose [m, m, rad].
-    pub goal: Pose2,
+    pub world_from_robot: Pose2,
+    /// The setpoint (carrot) pose in the map frame [m, m, rad].
+    pub world_from_goal: Pose2,
     /// The setpoint's speed along its section [m/s] (read only by the feedforward extension).
     pub goal_v: f64,
     /// The setpoint's yaw rate [rad/s] (read only by the feedforward extension).
     pub goal_w: f64,
-    /// Time since the previous update [s].
+    /// Time since the previous update \[s\].
     pub dt: f64,
 }
 
@@ -119,11 +123,11 @@ pub struct ControlInput {
 pub struct LoopTerms {
     /// Raw error [m or rad].
     pub error: f64,
-    /// Proportional term.
+    /// Proportional term [m/s, or rad/s for the angular loop].
     pub p: f64,
-    /// Integral term.
+    /// Integral term [m/s, or rad/s].
     pub i: f64,
-    /// Derivative term.
+    /// Derivative term [m/s, or rad/s].
     pub d: f64,
 }
 
@@ -140,10 +144,10 @@ pub struct ControlOutput {
     pub terms: [LoopTerms; 3],
     /// Coupling scale applied to the forward command, 0..=1.
     pub scale_long: f64,
-    /// The robot's control point [m].
-    pub control_point: [f64; 2],
-    /// The point the control point is steered to [m].
-    pub goal_point: [f64; 2],
+    /// The robot's control point in the map frame \[m\].
+    pub control_point_in_world: Point2<f64>,
+    /// The point the control point is steered to, in the map frame \[m\].
+    pub goal_point_in_world: Point2<f64>,
     /// Whether a used effort hit its clamp.
     pub saturated: bool,
 }
@@ -215,11 +219,6 @@ impl TrackingPid {
         }
     }
 
-    /// The settings in force.
-    pub fn config(&self) -> &PidConfig {
-        &self.cfg
-    }
-
     /// The three integrals (long, lat, ang) [error * s].
     pub fn integrals(&self) -> [f64; 3] {
         [
@@ -234,26 +233,27 @@ impl Controller for TrackingPid {
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let cfg = &self.cfg;
         let l = cfg.l;
-        let robot = input.robot;
-        let (sin_r, cos_r) = robot.yaw.sin_cos();
-        let control_point = [robot.x + l * cos_r, robot.y + l * sin_r];
-        let goal_point = if cfg.track_base_link {
-            let (sin_g, cos_g) = input.goal.yaw.sin_cos();
-            [input.goal.x + l * cos_g, input.goal.y + l * sin_g]
+        let world_from_robot = input.world_from_robot.isometry();
+        // The control point: the robot frame moved `l` forward.
+        let ahead = Point2::new(l, 0.0);
+        let control_point_in_world = world_from_robot * ahead;
+        let goal_point_in_world = if cfg.track_base_link {
+            input.world_from_goal.isometry() * ahead
         } else {
-            [input.goal.x, input.goal.y]
+            input.world_from_goal.position()
         };
 
-        // error = control_point^-1 * goal: the goal point in the robot's axes, from the CP.
-        let dx = goal_point[0] - control_point[0];
-        let dy = goal_point[1] - control_point[1];
-        let e_long = cos_r * dx + sin_r * dy;
-        let e_lat = -sin_r * dx + cos_r * dy;
+        // Upstream's `error = control_point.inverseTimes(goal)`: the goal point in the control
+        // point's frame (tf subtracts the origins, then rotates, as nalgebra's inverse
+        // transform does).
+        let world_from_control_point =
+            Isometry2::from_parts(control_point_in_world.into(), world_from_robot.rotation);
+        let goal_in_control_point =
+            world_from_control_point.inverse_transform_point(&goal_point_in_world);
+        let (e_long, e_lat) = (goal_in_control_point.x, goal_in_control_point.y);
         // The angular error is the bearing from base_link (not the CP) to the goal point.
-        let bx = goal_point[0] - robot.x;
-        let by = goal_point[1] - robot.y;
-        let goal_in_robot = [cos_r * bx + sin_r * by, -sin_r * bx + cos_r * by];
-        let mut bearing = goal_in_robot[1].atan2(goal_in_robot[0]);
+        let goal_in_robot = world_from_robot.inverse_transform_point(&goal_point_in_world);
+        let mut bearing = goal_in_robot.y.atan2(goal_in_robot.x);
         if l < 0.0 {
             bearing = -(bearing + std::f64::consts::PI);
         }
@@ -319,8 +319,8 @@ impl Controller for TrackingPid {
             w,
             terms,
             scale_long,
-            control_point,
-            goal_point,
+            control_point_in_world,
+            goal_point_in_world,
             saturated,
         }
     }
@@ -369,10 +369,10 @@ mod tests {
         pose.yaw += out.w * DT;
     }
 
-    fn input(robot: Pose2, goal: Pose2) -> ControlInput {
+    fn input(world_from_robot: Pose2, world_from_goal: Pose2) -> ControlInput {
         ControlInput {
-            robot,
-            goal,
+            world_from_robot,
+            world_from_goal,
             goal_v: 0.0,
             goal_w: 0.0,
             dt: DT,

@@ -163,16 +163,6 @@ fn lanes_cover_a_room_in_straight_lanes_one_tile_apart() {
     assert_eq!(p.stats.visited_tiles, 8);
 }
 
-#[test]
-fn config_deserializes_lowercase_names() {
-    let c: PlannerConfig =
-        serde_json::from_str(r#"{"algorithm": "lanes", "lane_axis": "y"}"#).expect("json");
-    assert_eq!(c.algorithm, Algorithm::Lanes);
-    assert_eq!(c.lane_axis, LaneAxis::Y);
-    assert_eq!(c.robot_radius, 0.5);
-    assert!(c.unknown_is_free);
-}
-
 /// A 30 m x 12 m hall at 0.05 m/px with a border wall and rows of pillars.
 fn hall() -> OccupancyGrid {
     let (w, h) = (600, 240);

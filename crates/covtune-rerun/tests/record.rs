@@ -1,18 +1,20 @@
 //! Writes a recording of a synthetic straight-line run with `write_rrd`, decodes the file with
 //! Rerun's own decoder and checks what is in it.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use covtune::geom::Pose2;
-use covtune::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
-use covtune::metrics::Metrics;
-use covtune::record::{RecordError, Recorder, SceneInfo, tick_series_paths, write_rrd};
-use covtune::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use covtune_core::geom::{Point2, Pose2};
+use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
+use covtune_core::metrics::Metrics;
+use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use covtune_rerun::{RecordError, Recorder, SceneInfo, tick_series_paths, write_rrd};
 use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
-/// Controller period of the synthetic run [s].
+/// Controller period of the synthetic run \[s\].
 const DT: f64 = 0.05;
 /// Number of controller ticks of the synthetic run.
 const TICKS: usize = 400;
@@ -54,9 +56,9 @@ fn trace() -> Trace {
             TickRecord {
                 t_s,
                 dt_s: DT,
-                pose,
-                true_pose: pose,
-                goal: Pose2::new(x + 0.02, 0.0, 0.0),
+                world_from_robot_feedback: pose,
+                world_from_robot_true: pose,
+                world_from_goal: Pose2::new(x + 0.02, 0.0, 0.0),
                 goal_v: SPEED,
                 v_cmd: SPEED + 0.01,
                 v: SPEED,
@@ -65,8 +67,8 @@ fn trace() -> Trace {
                 p_long: 0.02,
                 p_lat: -0.01,
                 scale_long: 1.0,
-                control_point: [x + 0.1, 0.01],
-                goal_point: [x + 0.12, 0.0],
+                control_point_in_world: Point2::new(x + 0.1, 0.01),
+                goal_point_in_world: Point2::new(x + 0.12, 0.0),
                 ..TickRecord::default()
             }
         })
@@ -76,7 +78,7 @@ fn trace() -> Trace {
             let t_s = i as f64 * DT / PLANT_PER_TICK as f64;
             PlantSample {
                 t_s,
-                pose: Pose2::new(SPEED * t_s, 0.01, 0.0),
+                world_from_robot: Pose2::new(SPEED * t_s, 0.01, 0.0),
                 v: SPEED,
                 ..PlantSample::default()
             }
@@ -86,8 +88,8 @@ fn trace() -> Trace {
         .map(|i| SectionRecord {
             index: i,
             start_s: i as f64 * 5.0,
-            from: Pose2::new(i as f64 * 2.0, 0.0, 0.0),
-            to: Pose2::new((i + 1) as f64 * 2.0, 0.0, 0.0),
+            world_from_start: Pose2::new(i as f64 * 2.0, 0.0, 0.0),
+            world_from_end: Pose2::new((i + 1) as f64 * 2.0, 0.0, 0.0),
             length_m: 2.0,
             yaw_change_rad: 0.0,
             duration_s: 5.0,
@@ -107,6 +109,16 @@ fn plan() -> Vec<Pose2> {
     (0..=4)
         .map(|i| Pose2::new(i as f64 * 2.0, 0.0, 0.0))
         .collect()
+}
+
+fn scene<'a>(map: &'a OccupancyGrid, plan: &'a [Pose2]) -> SceneInfo<'a> {
+    SceneInfo {
+        map,
+        plan,
+        robot_radius: 0.3,
+        tool_radius: 0.2,
+        l: 0.1,
+    }
 }
 
 fn metrics() -> Metrics {
@@ -185,13 +197,7 @@ fn written() -> (tempfile::TempDir, std::path::PathBuf) {
     let path = dir.path().join("run.rrd");
     let map = map();
     let plan = plan();
-    let scene = SceneInfo {
-        map: &map,
-        plan: &plan,
-        robot_radius: 0.3,
-        tool_radius: 0.2,
-        l: 0.1,
-    };
+    let scene = scene(&map, &plan);
     write_rrd(&path, &scene, &trace(), &metrics()).unwrap();
     (dir, path)
 }
@@ -310,13 +316,7 @@ fn unwritable_path_fails_naming_it_and_leaves_no_file() {
     let path = blocker.join("run.rrd");
     let map = map();
     let plan = plan();
-    let scene = SceneInfo {
-        map: &map,
-        plan: &plan,
-        robot_radius: 0.3,
-        tool_radius: 0.2,
-        l: 0.1,
-    };
+    let scene = scene(&map, &plan);
     let err = write_rrd(&path, &scene, &trace(), &metrics()).unwrap_err();
     assert!(matches!(err, RecordError::Create { .. }), "{err:?}");
     assert!(
@@ -339,15 +339,15 @@ fn failed_rename_names_the_path_and_removes_the_temporary_file() {
     std::fs::write(path.join("keep"), b"x").unwrap();
     let map = map();
     let plan = plan();
-    let scene = SceneInfo {
-        map: &map,
-        plan: &plan,
-        robot_radius: 0.3,
-        tool_radius: 0.2,
-        l: 0.1,
-    };
+    let scene = scene(&map, &plan);
     let err = write_rrd(&path, &scene, &trace(), &metrics()).unwrap_err();
-    assert!(matches!(err, RecordError::Io { .. }), "{err:?}");
+    assert!(
+        matches!(
+            err,
+            RecordError::File(covtune_core::atomic::AtomicError::Rename { .. })
+        ),
+        "{err:?}"
+    );
     assert!(
         err.to_string().contains(&path.display().to_string()),
         "{err}"
@@ -360,7 +360,7 @@ fn failed_rename_names_the_path_and_removes_the_temporary_file() {
 }
 
 #[test]
-fn a_1500_s_run_is_logged_quickly() {
+fn a_1500_s_run_is_logged_in_full() {
     // 30 000 controller ticks at 20 Hz and the plant at 100 Hz, as a 1500 s run has.
     let ticks: Vec<TickRecord> = (0..30_000)
         .map(|i| {
@@ -368,9 +368,9 @@ fn a_1500_s_run_is_logged_quickly() {
             let pose = Pose2::new((t_s * 0.2).sin() * 5.0, (t_s * 0.3).cos() * 3.0, t_s);
             TickRecord {
                 t_s,
-                pose,
-                true_pose: pose,
-                goal: pose,
+                world_from_robot_feedback: pose,
+                world_from_robot_true: pose,
+                world_from_goal: pose,
                 ..TickRecord::default()
             }
         })
@@ -380,7 +380,7 @@ fn a_1500_s_run_is_logged_quickly() {
             let t_s = i as f64 * 0.01;
             PlantSample {
                 t_s,
-                pose: Pose2::new((t_s * 0.2).sin() * 5.0, (t_s * 0.3).cos() * 3.0, t_s),
+                world_from_robot: Pose2::new((t_s * 0.2).sin() * 5.0, (t_s * 0.3).cos() * 3.0, t_s),
                 ..PlantSample::default()
             }
         })
@@ -395,14 +395,8 @@ fn a_1500_s_run_is_logged_quickly() {
     let path = dir.path().join("long.rrd");
     let map = map();
     let plan = plan();
-    let scene = SceneInfo {
-        map: &map,
-        plan: &plan,
-        robot_radius: 0.3,
-        tool_radius: 0.2,
-        l: 0.1,
-    };
-    // Speed is measured by `covtune bench --rrd`, not asserted here (shared machines are noisy).
+    let scene = scene(&map, &plan);
+    // Only completeness is asserted: speed is not tested on shared, noisy machines.
     write_rrd(&path, &scene, &trace, &metrics()).unwrap();
     let (entities, _) = decode(&path);
     assert_eq!(entities["/plots/errors/lat"].temporal_rows, 30_000);
@@ -412,13 +406,7 @@ fn a_1500_s_run_is_logged_quickly() {
 fn consecutive_batches_log_the_same_rows_as_one() {
     let map = map();
     let plan = plan();
-    let scene = SceneInfo {
-        map: &map,
-        plan: &plan,
-        robot_radius: 0.3,
-        tool_radius: 0.2,
-        l: 0.1,
-    };
+    let scene = scene(&map, &plan);
     let trace = trace();
     let (stream, storage) = rerun::RecordingStreamBuilder::new("covtune-test")
         .enabled(true)

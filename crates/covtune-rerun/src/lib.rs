@@ -1,4 +1,5 @@
-//! Observer of the pipeline: turns a run's [`Trace`] and [`Metrics`] into a Rerun recording.
+//! covtune's Rerun recording: turns a run's [`Trace`] and [`Metrics`] (from `covtune-core`)
+//! into a Rerun recording, with the layout covtune's recordings open with.
 //!
 //! A [`Recorder`] wraps any [`rerun::RecordingStream`]: a file (see [`write_rrd`]), a viewer
 //! spawned or connected over gRPC, or an in-process channel for a live GUI. The scene (map, plan,
@@ -26,8 +27,9 @@
 //! back shows the trail as it was then, while the data stays linear in the run length
 //! (`n * TRAIL_PIECE_VERTICES / (2 * TRAIL_EMIT_EVERY)` vertices rather than `n^2 / 2`).
 
+#![warn(missing_docs)]
+
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use rerun::blueprint::components::{LoopMode, PanelState, PlayState};
@@ -36,14 +38,17 @@ use rerun::blueprint::{
     TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::{
-    Arrows2D, Color, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamError, Scalars,
-    SeriesLines, SeriesPoints, TextDocument, TextLog, TimeColumn, Transform3D,
+    Arrows2D, Color, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder,
+    RecordingStreamError, Scalars, SeriesLines, SeriesPoints, TextDocument, TextLog, TimeColumn,
+    Transform3D,
 };
 
-use crate::geom::{Pose2, quaternion_from_yaw};
-use crate::map::OccupancyGrid;
-use crate::metrics::Metrics;
-use crate::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use covtune_core::atomic::{AtomicError, AtomicFile};
+use covtune_core::geom::{Pose2, quaternion_from_yaw};
+use covtune_core::map::OccupancyGrid;
+use covtune_core::metrics::{METRICS, Metrics};
+use covtune_core::setup::Setup;
+use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
 
 /// Name of the duration timeline everything temporal is logged on (simulated time).
 pub const TIMELINE: &str = "sim_time";
@@ -51,7 +56,7 @@ pub const TIMELINE: &str = "sim_time";
 /// Application id of covtune's recordings (the viewer keys stored layouts by it).
 pub const APPLICATION_ID: &str = "covtune";
 
-/// Smallest distance between two trail vertices [m]: the plant runs much faster than the robot
+/// Smallest distance between two trail vertices \[m\]: the plant runs much faster than the robot
 /// moves, so closer samples add data without adding detail.
 pub const TRAIL_MIN_STEP_M: f64 = 0.02;
 
@@ -71,12 +76,36 @@ pub struct SceneInfo<'a> {
     pub map: &'a OccupancyGrid,
     /// The planned coverage path, in the map frame [m, m, rad].
     pub plan: &'a [Pose2],
-    /// Radius of the robot's footprint [m]. Typical 0.2..0.5.
+    /// Radius of the robot's footprint \[m\]. Typical 0.2..0.5.
     pub robot_radius: f64,
-    /// Radius of the coverage tool [m]. Typical 0.1..0.5.
+    /// Radius of the coverage tool \[m\]. Typical 0.1..0.5.
     pub tool_radius: f64,
-    /// Distance of the control point ahead of base_link [m]. Typical 0..0.5.
+    /// Distance of the control point ahead of base_link \[m\]. Typical 0..0.5.
     pub l: f64,
+}
+
+impl<'a> SceneInfo<'a> {
+    /// The scene of a run set up from a preset.
+    pub fn of(setup: &'a Setup) -> Self {
+        let planner = &setup.preset.settings.planner;
+        Self {
+            map: &setup.map,
+            plan: &setup.path,
+            robot_radius: planner.robot_radius,
+            tool_radius: planner.tool_radius,
+            l: setup.scenario.pid.l,
+        }
+    }
+}
+
+/// The builder of every covtune recording stream: covtune's application id, the
+/// [`default_blueprint`], and `recording_id` if given (the app gives each run its own).
+pub fn stream_builder(recording_id: Option<String>) -> RecordingStreamBuilder {
+    let builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint());
+    match recording_id {
+        Some(id) => builder.recording_id(id),
+        None => builder,
+    }
 }
 
 /// Errors from writing a recording. Each names what failed: the file, or the entity path.
@@ -98,20 +127,10 @@ pub enum RecordError {
         /// What Rerun reported.
         source: rerun::sink::SinkFlushError,
     },
-    /// The finished recording could not be moved into place.
-    #[error("{}: cannot move the finished recording into place: {source}", path.display())]
-    Io {
-        /// The file the user asked for.
-        path: PathBuf,
-        /// What the file system reported.
-        source: std::io::Error,
-    },
-    /// The path names no file (it ends in `..` or is a root).
-    #[error("{}: not a file path", path.display())]
-    NotAFile {
-        /// The path as given.
-        path: PathBuf,
-    },
+    /// The recording could not be put in place (a path that names no file, a failed
+    /// rename).
+    #[error(transparent)]
+    File(#[from] AtomicError),
     /// Logging one entity failed (serialisation or chunk construction).
     #[error("logging {entity}: {source}")]
     Log {
@@ -120,9 +139,6 @@ pub enum RecordError {
         /// What Rerun reported.
         source: RecordingStreamError,
     },
-    /// The metrics could not be read back as key/value pairs.
-    #[error("tabulating the metrics: {0}")]
-    Metrics(#[from] serde_json::Error),
 }
 
 /// Logs a run into a Rerun recording stream. See the module docs for the layout.
@@ -138,7 +154,7 @@ struct BatchState {
     trail: Trail,
     /// Number of trail pieces whose style has been logged.
     trail_pieces_styled: usize,
-    /// Start points of every section logged so far [m].
+    /// Start points of every section logged so far \[m\].
     section_starts: Vec<[f32; 2]>,
 }
 
@@ -147,13 +163,13 @@ struct BatchState {
 struct Trail {
     /// Index of the current piece (its entity is `world/trail/{piece:04}`).
     piece: usize,
-    /// Vertices of the current piece [m].
+    /// Vertices of the current piece \[m\].
     vertices: Vec<[f32; 2]>,
     /// Vertices added since the current piece was last logged.
     unsent: usize,
-    /// Time of the newest vertex [s].
+    /// Time of the newest vertex \[s\].
     last_t_s: f64,
-    /// The newest vertex, full precision [m].
+    /// The newest vertex, full precision \[m\].
     last: Option<[f64; 2]>,
 }
 
@@ -165,7 +181,7 @@ struct TrailRow {
 }
 
 impl Trail {
-    /// Adds a true position [m] at `t_s` [s]; pushes onto `out` the piece states that became due.
+    /// Adds a true position \[m\] at `t_s` \[s\]; pushes onto `out` the piece states that became due.
     fn push(&mut self, t_s: f64, x: f64, y: f64, out: &mut Vec<TrailRow>) {
         if let Some([lx, ly]) = self.last
             && (x - lx).hypot(y - ly) < TRAIL_MIN_STEP_M
@@ -451,11 +467,14 @@ impl Recorder {
             // The robot at its true pose; footprint and heading follow as children.
             let translations: Vec<[f32; 3]> = ticks
                 .iter()
-                .map(|t| [t.true_pose.x as f32, t.true_pose.y as f32, 0.0])
+                .map(|t| {
+                    let p = t.world_from_robot_true;
+                    [p.x as f32, p.y as f32, 0.0]
+                })
                 .collect();
             let rotations: Vec<[f32; 4]> = ticks
                 .iter()
-                .map(|t| quaternion_from_yaw(t.true_pose.yaw).map(|c| c as f32))
+                .map(|t| quaternion_from_yaw(t.world_from_robot_true.yaw).map(|c| c as f32))
                 .collect();
             self.columns(
                 "world/robot",
@@ -473,21 +492,30 @@ impl Recorder {
                     Points2D::new(ticks.iter().map(f)).columns_of_unit_batches(),
                 )
             };
-            points("world/carrot", |t| xy(t.goal.x, t.goal.y))?;
-            points("world/control_point", |t| {
-                xy(t.control_point[0], t.control_point[1])
+            points("world/carrot", |t| {
+                xy(t.world_from_goal.x, t.world_from_goal.y)
             })?;
-            points("world/goal_point", |t| xy(t.goal_point[0], t.goal_point[1]))?;
-            points("world/pose_feedback", |t| xy(t.pose.x, t.pose.y))?;
+            points("world/control_point", |t| {
+                xy(t.control_point_in_world.x, t.control_point_in_world.y)
+            })?;
+            points("world/goal_point", |t| {
+                xy(t.goal_point_in_world.x, t.goal_point_in_world.y)
+            })?;
+            points("world/pose_feedback", |t| {
+                xy(t.world_from_robot_feedback.x, t.world_from_robot_feedback.y)
+            })?;
             self.columns(
                 "world/carrot/heading",
                 times(),
-                Arrows2D::from_vectors(
+                Arrows2D::from_vectors(ticks.iter().map(|t| {
+                    let yaw = t.world_from_goal.yaw;
+                    xy(0.15 * yaw.cos(), 0.15 * yaw.sin())
+                }))
+                .with_origins(
                     ticks
                         .iter()
-                        .map(|t| xy(0.15 * t.goal.yaw.cos(), 0.15 * t.goal.yaw.sin())),
+                        .map(|t| xy(t.world_from_goal.x, t.world_from_goal.y)),
                 )
-                .with_origins(ticks.iter().map(|t| xy(t.goal.x, t.goal.y)))
                 .columns_of_unit_batches(),
             )?;
 
@@ -511,13 +539,13 @@ impl Recorder {
         let mut rows = Vec::new();
         if plant.is_empty() {
             for t in ticks {
-                state
-                    .trail
-                    .push(t.t_s, t.true_pose.x, t.true_pose.y, &mut rows);
+                let p = t.world_from_robot_true;
+                state.trail.push(t.t_s, p.x, p.y, &mut rows);
             }
         } else {
             for s in plant {
-                state.trail.push(s.t_s, s.pose.x, s.pose.y, &mut rows);
+                let p = s.world_from_robot;
+                state.trail.push(s.t_s, p.x, p.y, &mut rows);
             }
         }
         // A live view should show the trail up to the end of the batch.
@@ -565,20 +593,21 @@ impl Recorder {
         self.columns(
             "world/sections/current",
             times(),
-            LineStrips2D::new(
-                sections
-                    .iter()
-                    .map(|s| vec![xy(s.from.x, s.from.y), xy(s.to.x, s.to.y)]),
-            )
+            LineStrips2D::new(sections.iter().map(|s| {
+                let (a, b) = (s.world_from_start, s.world_from_end);
+                vec![xy(a.x, a.y), xy(b.x, b.y)]
+            }))
             .with_labels(sections.iter().map(|s| format!("s{}", s.index)))
             .columns_of_unit_batches(),
         )?;
 
         let starts = {
             let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
-            state
-                .section_starts
-                .extend(sections.iter().map(|s| xy(s.from.x, s.from.y)));
+            state.section_starts.extend(
+                sections
+                    .iter()
+                    .map(|s| xy(s.world_from_start.x, s.world_from_start.y)),
+            );
             state.section_starts.clone()
         };
         self.static_(
@@ -589,33 +618,25 @@ impl Recorder {
         )
     }
 
-    /// Logs the metrics at time `t_s` [s]: each numeric metric as a scalar under
+    /// Logs the metrics at time `t_s` \[s\]: each numeric metric as a scalar under
     /// `metrics/<key>` (booleans as 0/1), and the whole table as markdown at `metrics/table`.
     pub fn log_metrics(&self, metrics: &Metrics, t_s: f64) -> Result<(), RecordError> {
-        let entries = metric_entries(metrics)?;
         let time = || TimeColumn::new_duration_secs(TIMELINE, [t_s]);
-        for (key, value) in &entries {
-            let number = match value {
-                serde_json::Value::Number(n) => n.as_f64(),
-                serde_json::Value::Bool(b) => Some(f64::from(u8::from(*b))),
-                _ => None,
-            };
-            if let Some(number) = number {
-                let path = format!("metrics/{key}");
-                // One value per run: a line would need two points, a marker shows one.
-                self.static_(&path, &SeriesPoints::new().with_names([key.as_str()]))?;
-                self.columns(
-                    &path,
-                    time(),
-                    Scalars::single(number).columns_of_unit_batches(),
-                )?;
-            }
+        for info in METRICS {
+            let path = format!("metrics/{}", info.key);
+            // One value per run: a line would need two points, a marker shows one.
+            self.static_(&path, &SeriesPoints::new().with_names([info.key]))?;
+            self.columns(
+                &path,
+                time(),
+                Scalars::single(info.of(metrics).as_f64()).columns_of_unit_batches(),
+            )?;
         }
         self.columns(
             "metrics/table",
             time(),
             TextDocument::update_fields()
-                .with_many_text([metrics_markdown(&entries)])
+                .with_many_text([metrics_markdown(metrics)])
                 .with_many_media_type([rerun::MediaType::markdown()])
                 .columns_of_unit_batches(),
         )
@@ -707,53 +728,19 @@ impl Recorder {
 /// Writes a whole run to an `.rrd` file at `path`, with [`default_blueprint`].
 ///
 /// The recording goes to a temporary file next to `path` that is renamed into place only once
-/// everything has been written, so `path` never holds a half-written recording; on failure the
-/// temporary file is removed and the error names `path`.
+/// everything has been written and flushed, so `path` never holds a half-written recording; on
+/// failure the temporary file is removed and the error names `path`.
 pub fn write_rrd(
     path: &Path,
     scene: &SceneInfo,
     trace: &Trace,
     metrics: &Metrics,
 ) -> Result<(), RecordError> {
-    let Some(file_name) = path.file_name() else {
-        return Err(RecordError::NotAFile {
-            path: path.to_owned(),
-        });
-    };
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(file_name);
-    // Process id and a counter: two writes of the same path never share a temporary file.
-    static WRITES: AtomicU64 = AtomicU64::new(0);
-    let n = WRITES.fetch_add(1, Ordering::Relaxed);
-    tmp_name.push(format!(".{}-{n}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-
-    let result = write_rrd_to(&tmp, path, scene, trace, metrics).and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|source| RecordError::Io {
-            path: path.to_owned(),
-            source,
-        })
-    });
-    if result.is_err() {
-        // Nothing to report if it was never created; the original error is the one that matters.
-        std::fs::remove_file(&tmp).ok();
-    }
-    result
-}
-
-/// Writes the recording to `tmp`; errors name `path`, the file the user asked for.
-fn write_rrd_to(
-    tmp: &Path,
-    path: &Path,
-    scene: &SceneInfo,
-    trace: &Trace,
-    metrics: &Metrics,
-) -> Result<(), RecordError> {
-    let stream = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
+    let file = AtomicFile::new(path)?;
+    let stream = stream_builder(None)
         // An explicitly requested file is written even when RERUN=off is set.
         .enabled(true)
-        .with_blueprint(default_blueprint())
-        .save(tmp)
+        .save(file.tmp_path())
         .map_err(|source| RecordError::Create {
             path: path.to_owned(),
             source,
@@ -772,7 +759,7 @@ fn write_rrd_to(
         })?;
     // Dropping the last handle closes the file sink, which writes the footer.
     drop(recorder);
-    Ok(())
+    Ok(file.commit()?)
 }
 
 fn log_error(path: &str, source: RecordingStreamError) -> RecordError {
@@ -782,12 +769,12 @@ fn log_error(path: &str, source: RecordingStreamError) -> RecordError {
     }
 }
 
-/// A point of the map frame as Rerun takes it [m].
+/// A point of the map frame as Rerun takes it \[m\].
 fn xy(x: f64, y: f64) -> [f32; 2] {
     [x as f32, y as f32]
 }
 
-/// A closed polygon approximating a circle of `radius` [m] about the origin.
+/// A closed polygon approximating a circle of `radius` \[m\] about the origin.
 fn circle(radius: f64) -> Vec<[f32; 2]> {
     (0..=CIRCLE_SEGMENTS)
         .map(|i| {
@@ -813,58 +800,28 @@ fn section_text(s: &SectionRecord) -> String {
     format!(
         "section {}: ({:.3}, {:.3}) -> ({:.3}, {:.3}) m, length {:.3} m, turn {:.1} deg, planned {:.3} s",
         s.index,
-        s.from.x,
-        s.from.y,
-        s.to.x,
-        s.to.y,
+        s.world_from_start.x,
+        s.world_from_start.y,
+        s.world_from_end.x,
+        s.world_from_end.y,
         s.length_m,
         s.yaw_change_rad.to_degrees(),
         s.duration_s
     )
 }
 
-/// The metrics as (key, value) pairs, in the order of the struct's fields (the JSON order).
-fn metric_entries(metrics: &Metrics) -> Result<Vec<(String, serde_json::Value)>, RecordError> {
-    let json = serde_json::to_string(metrics)?;
-    Ok(serde_json::from_str::<OrderedEntries>(&json)?.0)
-}
-
-/// A JSON object read as a list of entries, keeping their order (a `serde_json::Map` sorts).
-struct OrderedEntries(Vec<(String, serde_json::Value)>);
-
-impl<'de> serde::Deserialize<'de> for OrderedEntries {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        struct Visitor;
-        impl<'de> serde::de::Visitor<'de> for Visitor {
-            type Value = OrderedEntries;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a JSON object")
-            }
-            fn visit_map<A: serde::de::MapAccess<'de>>(
-                self,
-                mut map: A,
-            ) -> Result<OrderedEntries, A::Error> {
-                let mut entries = Vec::new();
-                while let Some(entry) = map.next_entry()? {
-                    entries.push(entry);
-                }
-                Ok(OrderedEntries(entries))
-            }
-        }
-        deserializer.deserialize_map(Visitor)
-    }
-}
-
-/// The metrics as a two-column markdown table.
-fn metrics_markdown(entries: &[(String, serde_json::Value)]) -> String {
+/// The metrics as a two-column markdown table, in [`METRICS`] order, then preset and version.
+fn metrics_markdown(metrics: &Metrics) -> String {
     let mut md = String::from("| metric | value |\n|---|---|\n");
-    for (key, value) in entries {
-        let value = match value {
-            serde_json::Value::String(s) => s.clone(),
-            other => other.to_string(),
-        };
-        md.push_str(&format!("| `{key}` | {value} |\n"));
+    for info in METRICS {
+        md.push_str(&format!(
+            "| `{}` | {} |\n",
+            info.key,
+            info.of(metrics).text()
+        ));
     }
+    md.push_str(&format!("| `preset` | {} |\n", metrics.preset));
+    md.push_str(&format!("| `version` | {} |\n", metrics.version));
     md
 }
 
@@ -882,11 +839,18 @@ mod tests {
     }
 
     #[test]
-    fn metric_entries_keep_field_order() {
-        let entries = metric_entries(&Metrics::default()).unwrap();
-        assert_eq!(entries[0].0, "cross_track_rms_m");
-        assert_eq!(entries[1].0, "cross_track_max_m");
-        assert_eq!(entries.last().unwrap().0, "version");
+    fn metrics_markdown_has_a_row_per_metric_in_table_order() {
+        let md = metrics_markdown(&Metrics {
+            cross_track_rms_m: 0.25,
+            sections: 12,
+            preset: "hall".to_owned(),
+            ..Metrics::default()
+        });
+        let rows: Vec<&str> = md.lines().skip(2).collect();
+        assert_eq!(rows.len(), METRICS.len() + 2);
+        assert_eq!(rows[0], "| `cross_track_rms_m` | 0.2500 |");
+        assert!(rows.contains(&"| `sections` | 12 |"));
+        assert_eq!(rows[rows.len() - 2], "| `preset` | hall |");
     }
 
     #[test]

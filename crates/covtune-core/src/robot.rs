@@ -5,7 +5,7 @@
 //! latency, a first-order velocity lag, acceleration and speed limits, a command timeout and
 //! optional seeded odometry noise, integrated on the simulator's fine clock.
 
-use crate::geom::Pose2;
+use crate::geom::{Pose2, UnitComplex, Vector2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -41,19 +41,19 @@ pub struct RealisticParams {
     pub max_acc: f64,
     /// Yaw acceleration limit [rad/s^2]. Typical 1..10.
     pub max_ang_acc: f64,
-    /// Time constant of the forward-speed lag [s]; 0 disables the lag. Typical 0.05..0.3.
+    /// Time constant of the forward-speed lag \[s\]; 0 disables the lag. Typical 0.05..0.3.
     pub tau_v: f64,
-    /// Time constant of the yaw-rate lag [s]; 0 disables the lag.
+    /// Time constant of the yaw-rate lag \[s\]; 0 disables the lag.
     pub tau_w: f64,
-    /// Delay between a command being sent and the base acting on it [s].
+    /// Delay between a command being sent and the base acting on it \[s\].
     pub cmd_latency: f64,
-    /// The base stops (targets zero) when no command arrived for this long [s].
+    /// The base stops (targets zero) when no command arrived for this long \[s\].
     pub cmd_timeout: f64,
     /// Standard deviation of white noise on the odometry's forward speed [m/s].
     pub odom_noise_lin: f64,
     /// Standard deviation of white noise on the odometry's yaw rate [rad/s].
     pub odom_noise_ang: f64,
-    /// Seed of the odometry noise.
+    /// Seed of the odometry noise (same seed, same noise) [-].
     pub seed: u64,
 }
 
@@ -75,6 +75,25 @@ impl Default for RealisticParams {
     }
 }
 
+/// The plant a run simulates: the model, and the realistic model's parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct PlantConfig {
+    /// Which model.
+    pub model: PlantModel,
+    /// Parameters of [`PlantModel::Realistic`] (unused by the ideal plant).
+    pub realistic: RealisticParams,
+}
+
+impl PlantConfig {
+    /// A plant of this configuration at `start`, at rest, at t = 0.
+    pub fn build(&self, start: Pose2) -> Box<dyn Plant> {
+        match self.model {
+            PlantModel::Ideal => Box::new(IdealPlant::new(start)),
+            PlantModel::Realistic => Box::new(RealisticPlant::new(start, self.realistic)),
+        }
+    }
+}
+
 /// A simulated base: commands in, true pose and odometry out.
 pub trait Plant: Send {
     /// A command sent at simulated time `t_us`.
@@ -89,12 +108,19 @@ pub trait Plant: Send {
     fn velocity(&self) -> Twist;
 }
 
+impl Twist {
+    /// The translational velocity in the map frame of a base heading along `yaw` [m/s].
+    fn linear_in_world(&self, yaw: f64) -> Vector2<f64> {
+        UnitComplex::new(yaw) * Vector2::new(self.v, self.vy)
+    }
+}
+
 /// Explicit Euler with the heading from before the step, as mobile_robot_simulator.
-fn euler(pose: &mut Pose2, v: Twist, dt: f64) {
-    let (s, c) = pose.yaw.sin_cos();
-    pose.x += (v.v * c - v.vy * s) * dt;
-    pose.y += (v.v * s + v.vy * c) * dt;
-    pose.yaw += v.w * dt;
+fn euler(world_from_robot: &mut Pose2, v: Twist, dt: f64) {
+    let linear_in_world = v.linear_in_world(world_from_robot.yaw);
+    world_from_robot.x += linear_in_world.x * dt;
+    world_from_robot.y += linear_in_world.y * dt;
+    world_from_robot.yaw += v.w * dt;
 }
 
 /// mobile_robot_simulator: a command is integrated when it arrives, over the time since the
@@ -156,7 +182,7 @@ pub struct RealisticPlant {
     pose: Pose2,
     odom: Pose2,
     velocity: Twist,
-    /// Commands not yet acting: (time they take effect [us], command).
+    /// Commands not yet acting: (time they take effect \[us\], command).
     pending: std::collections::VecDeque<(i64, Twist)>,
     target: Twist,
     last_cmd_us: Option<i64>,
@@ -239,11 +265,10 @@ impl Plant for RealisticPlant {
             vy: 0.5 * (before.vy + self.velocity.vy),
             w: 0.5 * (before.w + self.velocity.w),
         };
-        let mut mid = self.pose;
-        mid.yaw += 0.5 * mean.w * dt;
-        let (s, c) = mid.yaw.sin_cos();
-        self.pose.x += (mean.v * c - mean.vy * s) * dt;
-        self.pose.y += (mean.v * s + mean.vy * c) * dt;
+        let mid_yaw = self.pose.yaw + 0.5 * mean.w * dt;
+        let linear_in_world = mean.linear_in_world(mid_yaw);
+        self.pose.x += linear_in_world.x * dt;
+        self.pose.y += linear_in_world.y * dt;
         self.pose.yaw += mean.w * dt;
 
         let mut measured = mean;
@@ -253,11 +278,10 @@ impl Plant for RealisticPlant {
         if p.odom_noise_ang > 0.0 {
             measured.w += p.odom_noise_ang * self.gaussian();
         }
-        let mut odom_mid = self.odom;
-        odom_mid.yaw += 0.5 * measured.w * dt;
-        let (s, c) = odom_mid.yaw.sin_cos();
-        self.odom.x += (measured.v * c - measured.vy * s) * dt;
-        self.odom.y += (measured.v * s + measured.vy * c) * dt;
+        let odom_mid_yaw = self.odom.yaw + 0.5 * measured.w * dt;
+        let linear_in_odom = measured.linear_in_world(odom_mid_yaw);
+        self.odom.x += linear_in_odom.x * dt;
+        self.odom.y += linear_in_odom.y * dt;
         self.odom.yaw += measured.w * dt;
         self.now_us = t_us;
     }

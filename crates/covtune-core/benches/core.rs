@@ -1,0 +1,77 @@
+//! Speed of the core, on the default preset (the hall, FCPP's spiral, upstream's defaults):
+//! a whole coverage run, planning the hall, and one controller tick.
+//! `cargo bench -p covtune-core`; the README states the numbers.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use covtune_core::control::{ControlInput, Controller, PidConfig, TrackingPid};
+use covtune_core::geom::Pose2;
+use covtune_core::map::OccupancyGrid;
+use covtune_core::plan::plan;
+use covtune_core::preset::Preset;
+use covtune_core::setup::Setup;
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn default_setup() -> Setup {
+    match Setup::build(Preset::default(), None) {
+        Ok(setup) => setup,
+        Err(e) => panic!("the default preset does not set up: {e}"),
+    }
+}
+
+fn whole_default_run(c: &mut Criterion) {
+    let setup = default_setup();
+    let mut group = c.benchmark_group("run");
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(10));
+    group.bench_function(
+        "default preset, whole coverage run (1160 s simulated)",
+        |b| {
+            b.iter(|| black_box(setup.run(&mut |_| {})));
+        },
+    );
+    group.finish();
+}
+
+fn planning_the_hall(c: &mut Criterion) {
+    let preset = Preset::default();
+    let map = match OccupancyGrid::load(&preset.map_path()) {
+        Ok(map) => map,
+        Err(e) => panic!("{e}"),
+    };
+    let cfg = preset.settings.planner.clone();
+    c.bench_function("plan the hall (spiral, 1 m tiles)", |b| {
+        b.iter(|| black_box(plan(black_box(&map), &cfg)));
+    });
+    c.bench_function("load the hall map", |b| {
+        b.iter(|| black_box(OccupancyGrid::load(&preset.map_path())));
+    });
+}
+
+fn one_controller_tick(c: &mut Criterion) {
+    let mut pid = TrackingPid::new(PidConfig::default());
+    let mut input = ControlInput {
+        world_from_robot: Pose2::new(1.0, 2.0, 0.3),
+        world_from_goal: Pose2::new(1.6, 2.1, 0.25),
+        goal_v: 0.5,
+        goal_w: 0.0,
+        dt: 0.05,
+    };
+    c.bench_function("one tracking_pid update", |b| {
+        b.iter(|| {
+            // Move the robot a little so the filters see a changing error.
+            input.world_from_robot.x += 1e-6;
+            black_box(pid.update(black_box(&input)))
+        });
+    });
+}
+
+criterion_group!(
+    benches,
+    whole_default_run,
+    planning_the_hall,
+    one_controller_tick
+);
+criterion_main!(benches);

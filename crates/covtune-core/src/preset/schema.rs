@@ -1,0 +1,1315 @@
+//! The schema: one row per setting, as data. A row says where the setting lives in a preset
+//! (section and key, upstream's name where upstream has the parameter), its type and range, its
+//! default, unit, when a change applies, the group the app shows it in, whether it is
+//! upstream's, covtune's extension of upstream's behaviour or a setting of the simulated world,
+//! what it does, and which field of [`Settings`] holds it.
+//!
+//! To add a key: add the typed field (with its unit and default) to the stage's config, then
+//! one row here. `typed_defaults_equal_schema_defaults` checks the two defaults agree.
+
+use std::fmt;
+
+use super::{DEFAULT_MAP_FILE, Settings};
+use crate::plan::{Algorithm, LaneAxis};
+use crate::robot::PlantModel;
+
+/// A TOML section (table) of a preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Section {
+    /// `[map]`: the occupancy map.
+    Map,
+    /// `[planner]`: the coverage planner and the robot's start.
+    Planner,
+    /// `[interpolator]`: tracking_pid's path interpolator.
+    Interpolator,
+    /// `[controller]`: tracking_pid's controller and its node.
+    Controller,
+    /// `[robot]`: the simulated base and its pose feedback.
+    Robot,
+    /// `[sim]`: the scheduler.
+    Sim,
+}
+
+impl Section {
+    /// Every section, in file order.
+    pub const ALL: [Section; 6] = [
+        Section::Map,
+        Section::Planner,
+        Section::Interpolator,
+        Section::Controller,
+        Section::Robot,
+        Section::Sim,
+    ];
+
+    /// The section's name in a preset file.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Section::Map => "map",
+            Section::Planner => "planner",
+            Section::Interpolator => "interpolator",
+            Section::Controller => "controller",
+            Section::Robot => "robot",
+            Section::Sim => "sim",
+        }
+    }
+
+    /// The section called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Section> {
+        Section::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+/// The group a setting is shown in by the app.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Group {
+    /// The interpolator's speeds and rate.
+    Interpolator,
+    /// Gains and switches of the longitudinal loop.
+    LongitudinalLoop,
+    /// Gains and switches of the lateral loop.
+    LateralLoop,
+    /// Gains and switches of the angular loop.
+    AngularLoop,
+    /// The angle-to-speed coupling.
+    Coupling,
+    /// covtune's per-loop filter cutoffs.
+    FilterCutoffs,
+    /// covtune's other controller extensions.
+    Extensions,
+    /// The controller node: control point, modes, rate, timeout.
+    ControllerNode,
+    /// The simulated base and its pose feedback.
+    RobotPlant,
+    /// The map, the planner and the start pose.
+    PlannerAndMap,
+    /// The scheduler.
+    Simulation,
+}
+
+impl Group {
+    /// Every group, in display order.
+    pub const ALL: [Group; 11] = [
+        Group::Interpolator,
+        Group::LongitudinalLoop,
+        Group::LateralLoop,
+        Group::AngularLoop,
+        Group::Coupling,
+        Group::FilterCutoffs,
+        Group::Extensions,
+        Group::ControllerNode,
+        Group::RobotPlant,
+        Group::PlannerAndMap,
+        Group::Simulation,
+    ];
+
+    /// The group's title.
+    pub const fn title(self) -> &'static str {
+        match self {
+            Group::Interpolator => "Interpolator",
+            Group::LongitudinalLoop => "Controller: longitudinal loop",
+            Group::LateralLoop => "Controller: lateral loop",
+            Group::AngularLoop => "Controller: angular loop",
+            Group::Coupling => "Coupling",
+            Group::FilterCutoffs => "Filter cutoffs (extension)",
+            Group::Extensions => "Extensions",
+            Group::ControllerNode => "Controller node",
+            Group::RobotPlant => "Robot plant",
+            Group::PlannerAndMap => "Planner and map",
+            Group::Simulation => "Simulation",
+        }
+    }
+}
+
+/// Where a setting comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Origin {
+    /// A parameter of upstream's code (tracking_pid, full_coverage_path_planner), with
+    /// upstream's name and default.
+    Upstream,
+    /// covtune's option on upstream's behaviour; its default is upstream's behaviour.
+    Extension,
+    /// A setting of the simulated world (map file, start pose, plant, scheduler).
+    Simulation,
+}
+
+impl Origin {
+    /// The origin in one word, for tables.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Origin::Upstream => "upstream",
+            Origin::Extension => "extension",
+            Origin::Simulation => "simulation",
+        }
+    }
+}
+
+/// When a change takes effect.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Apply {
+    /// At the next tick of the running simulation.
+    Live,
+    /// The run restarts.
+    Restart,
+}
+
+impl Apply {
+    /// `live` or `restart`, for tables and tags.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Apply::Live => "live",
+            Apply::Restart => "restart",
+        }
+    }
+}
+
+/// The type and allowed values of a setting.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// A number in [min, max]; `log` asks for a logarithmic slider.
+    Float {
+        /// Smallest allowed value, in the setting's unit.
+        min: f64,
+        /// Largest allowed value, in the setting's unit.
+        max: f64,
+        /// Whether a slider should be logarithmic (gains).
+        log: bool,
+    },
+    /// A whole number in [min, max].
+    Int {
+        /// Smallest allowed value.
+        min: i64,
+        /// Largest allowed value.
+        max: i64,
+    },
+    /// `true` or `false`.
+    Bool,
+    /// One of a fixed set of words.
+    Choice(&'static [&'static str]),
+    /// A file path.
+    File,
+    /// A cutoff frequency \[Hz\]: -1 (unset: upstream's fixed filter) or a value in (0, max].
+    Cutoff {
+        /// Largest allowed frequency \[Hz\].
+        max: f64,
+    },
+}
+
+impl Kind {
+    /// A number in [`min`, `max`], on a linear slider.
+    pub const fn float(min: f64, max: f64) -> Kind {
+        Kind::Float {
+            min,
+            max,
+            log: false,
+        }
+    }
+
+    /// A number in [`min`, `max`], on a logarithmic slider (gains).
+    pub const fn log_float(min: f64, max: f64) -> Kind {
+        Kind::Float {
+            min,
+            max,
+            log: true,
+        }
+    }
+
+    /// The type and range in words: the "expected ..." of error messages and the type column
+    /// of `covtune keys`.
+    pub fn describe(&self) -> String {
+        match self {
+            Kind::Float { min, max, .. } => format!("a number in [{min}, {max}]"),
+            Kind::Int { min, max } => format!("an integer in [{min}, {max}]"),
+            Kind::Bool => "true or false".to_owned(),
+            Kind::Choice(options) => format!("one of {}", options.join(", ")),
+            Kind::File => "a file path (string)".to_owned(),
+            Kind::Cutoff { max } => format!("-1 (unset) or a frequency in (0, {max}]"),
+        }
+    }
+
+    /// `value` if it is of this kind and in range (a whole number becomes a float where a float
+    /// is asked for); `None` otherwise.
+    pub fn check(&self, value: Value) -> Option<Value> {
+        match (self, value) {
+            (Kind::Float { min, max, .. }, Value::Float(v))
+                if v.is_finite() && v >= *min && v <= *max =>
+            {
+                Some(Value::Float(v))
+            }
+            (Kind::Float { .. } | Kind::Cutoff { .. }, Value::Int(v)) => {
+                self.check(Value::Float(v as f64))
+            }
+            (Kind::Cutoff { max }, Value::Float(v)) if v == -1.0 || (v > 0.0 && v <= *max) => {
+                Some(Value::Float(v))
+            }
+            (Kind::Int { min, max }, Value::Int(v)) if v >= *min && v <= *max => {
+                Some(Value::Int(v))
+            }
+            (Kind::Bool, Value::Bool(v)) => Some(Value::Bool(v)),
+            (Kind::Choice(options), Value::Text(v)) if options.contains(&v.as_str()) => {
+                Some(Value::Text(v))
+            }
+            (Kind::File, Value::Text(v)) if !v.is_empty() => Some(Value::Text(v)),
+            _ => None,
+        }
+    }
+}
+
+/// A setting's value.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    /// A number, in the setting's unit.
+    Float(f64),
+    /// A whole number.
+    Int(i64),
+    /// A switch.
+    Bool(bool),
+    /// A word of a choice, or a path.
+    Text(String),
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Float(v) => write!(f, "{v}"),
+            Value::Int(v) => write!(f, "{v}"),
+            Value::Bool(v) => write!(f, "{v}"),
+            Value::Text(v) => write!(f, "{v:?}"),
+        }
+    }
+}
+
+/// A default value, as a `static` row can hold it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Literal {
+    /// A number, in the setting's unit.
+    Float(f64),
+    /// A whole number.
+    Int(i64),
+    /// A switch.
+    Bool(bool),
+    /// A word of a choice, or a path.
+    Text(&'static str),
+}
+
+impl Literal {
+    /// The literal as a [`Value`].
+    pub fn value(self) -> Value {
+        match self {
+            Literal::Float(v) => Value::Float(v),
+            Literal::Int(v) => Value::Int(v),
+            Literal::Bool(v) => Value::Bool(v),
+            Literal::Text(v) => Value::Text(v.to_owned()),
+        }
+    }
+}
+
+/// Which field of [`Settings`] holds a setting: a reader and a writer of that typed field.
+/// A writer returns false for a value the field cannot hold (a word outside a choice).
+#[derive(Clone, Copy)]
+enum Field {
+    Float(fn(&Settings) -> f64, fn(&mut Settings, f64)),
+    Int(fn(&Settings) -> i64, fn(&mut Settings, i64) -> bool),
+    Bool(fn(&Settings) -> bool, fn(&mut Settings, bool)),
+    Text(fn(&Settings) -> &str, fn(&mut Settings, &str) -> bool),
+}
+
+/// The reader and writer of a plain field: `field!(Float: pid.long.kp)`.
+macro_rules! field {
+    ($variant:ident: $($path:tt)+) => {
+        Field::$variant(|s| s.$($path)+, |s, v| s.$($path)+ = v)
+    };
+}
+
+/// The reader and writer of a choice field (an enum implementing [`Choice`]).
+macro_rules! choice_field {
+    ($($path:tt)+) => {
+        Field::Text(|s| s.$($path)+.name(), |s, v| set_choice(&mut s.$($path)+, v))
+    };
+}
+
+/// The reader and writer of a cutoff field: `None` reads and writes as -1.
+macro_rules! cutoff_field {
+    ($($path:tt)+) => {
+        Field::Float(
+            |s| s.$($path)+.unwrap_or(CUTOFF_UNSET),
+            |s, v| s.$($path)+ = (v != CUTOFF_UNSET).then_some(v),
+        )
+    };
+}
+
+/// The value of an unset cutoff frequency in a preset \[Hz\].
+pub const CUTOFF_UNSET: f64 = -1.0;
+
+/// One setting of the schema.
+pub struct Param {
+    /// TOML section (table).
+    pub section: Section,
+    /// Key within the section; the upstream parameter name where one exists.
+    pub key: &'static str,
+    /// Type and range.
+    pub kind: Kind,
+    /// Default: upstream's, where upstream has the setting.
+    pub default: Literal,
+    /// Unit, for display ("" for none).
+    pub unit: &'static str,
+    /// When a change applies.
+    pub apply: Apply,
+    /// Where the app shows the setting.
+    pub group: Group,
+    /// Upstream's parameter, covtune's extension or a setting of the simulation.
+    pub origin: Origin,
+    /// What the setting does.
+    pub doc: &'static str,
+    field: Field,
+}
+
+impl fmt::Debug for Param {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Param({})", self.name())
+    }
+}
+
+impl Param {
+    /// `section.key`, as `--set` and error messages write it.
+    pub fn name(&self) -> String {
+        format!("{}.{}", self.section.name(), self.key)
+    }
+
+    /// The setting's value in `settings`.
+    pub fn get(&self, settings: &Settings) -> Value {
+        match self.field {
+            Field::Float(get, _) => Value::Float(get(settings)),
+            Field::Int(get, _) => Value::Int(get(settings)),
+            Field::Bool(get, _) => Value::Bool(get(settings)),
+            Field::Text(get, _) => Value::Text(get(settings).to_owned()),
+        }
+    }
+
+    /// Writes `value` into `settings`. Returns false, and changes nothing, when `value` does not
+    /// fit the field. Ranges are not checked here: see [`Kind::check`].
+    pub(super) fn put(&self, settings: &mut Settings, value: &Value) -> bool {
+        match (self.field, value) {
+            (Field::Float(_, set), Value::Float(v)) => set(settings, *v),
+            (Field::Int(_, set), Value::Int(v)) => return set(settings, *v),
+            (Field::Bool(_, set), Value::Bool(v)) => set(settings, *v),
+            (Field::Text(_, set), Value::Text(v)) => return set(settings, v),
+            _ => return false,
+        }
+        true
+    }
+}
+
+/// A setting whose value is one of a few words.
+trait Choice: Copy + PartialEq + 'static {
+    /// Every value, in the order of [`Choice::NAMES`].
+    const ALL: &'static [Self];
+    /// The words, in the order of [`Choice::ALL`].
+    const NAMES: &'static [&'static str];
+
+    /// The word for this value.
+    fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .zip(Self::NAMES)
+            .find(|(v, _)| **v == self)
+            .map_or("", |(_, name)| name)
+    }
+}
+
+/// Sets `slot` to the choice called `name`; false if there is none.
+fn set_choice<T: Choice>(slot: &mut T, name: &str) -> bool {
+    match T::NAMES.iter().position(|n| *n == name) {
+        Some(i) => {
+            *slot = T::ALL[i];
+            true
+        }
+        None => false,
+    }
+}
+
+impl Choice for Algorithm {
+    const ALL: &'static [Self] = &[Algorithm::Spiral, Algorithm::Lanes];
+    const NAMES: &'static [&'static str] = &["spiral", "lanes"];
+}
+
+impl Choice for LaneAxis {
+    const ALL: &'static [Self] = &[LaneAxis::X, LaneAxis::Y];
+    const NAMES: &'static [&'static str] = &["x", "y"];
+}
+
+impl Choice for PlantModel {
+    const ALL: &'static [Self] = &[PlantModel::Ideal, PlantModel::Realistic];
+    const NAMES: &'static [&'static str] = &["ideal", "realistic"];
+}
+
+use Apply::{Live, Restart};
+
+/// Every setting covtune knows, grouped by section in file order. (3.1416 is upstream's cfg
+/// limit, not pi.)
+#[allow(clippy::approx_constant)]
+pub static SCHEMA: &[Param] = &[
+    // [map]
+    Param {
+        section: Section::Map,
+        key: "file",
+        kind: Kind::File,
+        default: Literal::Text(DEFAULT_MAP_FILE),
+        unit: "",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Simulation,
+        doc: "ROS map_server YAML file; relative paths are tried against the preset's folder, the working directory and covtune's own folder",
+        field: Field::Text(
+            |s| &s.map_file,
+            |s, v| {
+                s.map_file = v.to_owned();
+                true
+            },
+        ),
+    },
+    // [planner]
+    Param {
+        section: Section::Planner,
+        key: "algorithm",
+        kind: Kind::Choice(Algorithm::NAMES),
+        default: Literal::Text("spiral"),
+        unit: "",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Extension,
+        doc: "coverage pattern: FCPP's spiral or boustrophedon lanes on the same tile grid",
+        field: choice_field!(planner.algorithm),
+    },
+    Param {
+        section: Section::Planner,
+        key: "robot_radius",
+        kind: Kind::float(0.01, 5.0),
+        default: Literal::Float(0.5),
+        unit: "m",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Upstream,
+        doc: "robot radius; sets the square collision window of each tile",
+        field: field!(Float: planner.robot_radius),
+    },
+    Param {
+        section: Section::Planner,
+        key: "tool_radius",
+        kind: Kind::float(0.01, 5.0),
+        default: Literal::Float(0.5),
+        unit: "m",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Upstream,
+        doc: "tool radius; the tile (and lane spacing) is one tool diameter",
+        field: field!(Float: planner.tool_radius),
+    },
+    Param {
+        section: Section::Planner,
+        key: "start_x",
+        kind: Kind::float(-1e4, 1e4),
+        default: Literal::Float(0.0),
+        unit: "m",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Simulation,
+        doc: "robot start position x in the map frame",
+        field: field!(Float: planner.start.x),
+    },
+    Param {
+        section: Section::Planner,
+        key: "start_y",
+        kind: Kind::float(-1e4, 1e4),
+        default: Literal::Float(5.0),
+        unit: "m",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Simulation,
+        doc: "robot start position y in the map frame",
+        field: field!(Float: planner.start.y),
+    },
+    Param {
+        section: Section::Planner,
+        key: "start_yaw",
+        kind: Kind::float(-7.0, 7.0),
+        default: Literal::Float(0.0),
+        unit: "rad",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Simulation,
+        doc: "robot start heading",
+        field: field!(Float: planner.start.yaw),
+    },
+    Param {
+        section: Section::Planner,
+        key: "unknown_is_free",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Extension,
+        doc: "treat unknown map cells as free (ROS1 FCPP does)",
+        field: field!(Bool: planner.unknown_is_free),
+    },
+    Param {
+        section: Section::Planner,
+        key: "drop_duplicates",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Extension,
+        doc: "drop consecutive identical poses (FCPP keeps them; each costs one interpolator tick)",
+        field: field!(Bool: planner.drop_duplicates),
+    },
+    Param {
+        section: Section::Planner,
+        key: "lane_axis",
+        kind: Kind::Choice(LaneAxis::NAMES),
+        default: Literal::Text("x"),
+        unit: "",
+        apply: Restart,
+        group: Group::PlannerAndMap,
+        origin: Origin::Extension,
+        doc: "map axis the boustrophedon lanes run along",
+        field: choice_field!(planner.lane_axis),
+    },
+    // [interpolator]
+    Param {
+        section: Section::Interpolator,
+        key: "target_x_vel",
+        kind: Kind::float(1e-9, 10.0),
+        default: Literal::Float(0.5),
+        unit: "m/s",
+        apply: Live,
+        group: Group::Interpolator,
+        origin: Origin::Upstream,
+        doc: "cruise speed of the target along each section",
+        field: field!(Float: interp.target_x_vel),
+    },
+    Param {
+        section: Section::Interpolator,
+        key: "target_x_acc",
+        kind: Kind::float(1e-9, 100.0),
+        default: Literal::Float(0.2),
+        unit: "m/s^2",
+        apply: Live,
+        group: Group::Interpolator,
+        origin: Origin::Upstream,
+        doc: "acceleration and deceleration of the target in each section",
+        field: field!(Float: interp.target_x_acc),
+    },
+    Param {
+        section: Section::Interpolator,
+        key: "target_yaw_vel",
+        kind: Kind::float(1e-9, 10.0),
+        default: Literal::Float(0.5),
+        unit: "rad/s",
+        apply: Live,
+        group: Group::Interpolator,
+        origin: Origin::Upstream,
+        doc: "cruise yaw rate of the target",
+        field: field!(Float: interp.target_yaw_vel),
+    },
+    Param {
+        section: Section::Interpolator,
+        key: "target_yaw_acc",
+        kind: Kind::float(1e-9, 100.0),
+        default: Literal::Float(0.2),
+        unit: "rad/s^2",
+        apply: Live,
+        group: Group::Interpolator,
+        origin: Origin::Upstream,
+        doc: "yaw acceleration and deceleration of the target",
+        field: field!(Float: interp.target_yaw_acc),
+    },
+    Param {
+        section: Section::Interpolator,
+        key: "rate",
+        kind: Kind::float(1.0, 1000.0),
+        default: Literal::Float(50.0),
+        unit: "Hz",
+        apply: Restart,
+        group: Group::Interpolator,
+        origin: Origin::Upstream,
+        doc: "interpolator timer rate",
+        field: field!(Float: timing.interp_rate),
+    },
+    // [controller]
+    Param {
+        section: Section::Controller,
+        key: "l",
+        kind: Kind::float(-10.0, 10.0),
+        default: Literal::Float(0.5),
+        unit: "m",
+        apply: Live,
+        group: Group::ControllerNode,
+        origin: Origin::Upstream,
+        doc: "distance of the control point ahead of base_link; negative tracks backwards",
+        field: field!(Float: pid.l),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Kp_long",
+        kind: Kind::log_float(0.0, 5.0),
+        default: Literal::Float(1.0),
+        unit: "1/s",
+        apply: Live,
+        group: Group::LongitudinalLoop,
+        origin: Origin::Upstream,
+        doc: "P gain on the filtered longitudinal error",
+        field: field!(Float: pid.long.kp),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Ki_long",
+        kind: Kind::log_float(0.0, 2.0),
+        default: Literal::Float(0.0),
+        unit: "1/s^2",
+        apply: Live,
+        group: Group::LongitudinalLoop,
+        origin: Origin::Upstream,
+        doc: "I gain on the integral of the longitudinal error",
+        field: field!(Float: pid.long.ki),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Kd_long",
+        kind: Kind::log_float(0.0, 5.0),
+        default: Literal::Float(0.0),
+        unit: "",
+        apply: Live,
+        group: Group::LongitudinalLoop,
+        origin: Origin::Upstream,
+        doc: "D gain on the filtered longitudinal error rate",
+        field: field!(Float: pid.long.kd),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Kp_lat",
+        kind: Kind::log_float(0.0, 10.0),
+        default: Literal::Float(1.0),
+        unit: "1/s",
+        apply: Live,
+        group: Group::LateralLoop,
+        origin: Origin::Upstream,
+        doc: "P gain on the lateral error (holonomic robots only)",
+        field: field!(Float: pid.lat.kp),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Ki_lat",
+        kind: Kind::log_float(0.0, 2.0),
+        default: Literal::Float(0.0),
+        unit: "1/s^2",
+        apply: Live,
+        group: Group::LateralLoop,
+        origin: Origin::Upstream,
+        doc: "I gain on the lateral error (holonomic robots only)",
+        field: field!(Float: pid.lat.ki),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Kd_lat",
+        kind: Kind::log_float(0.0, 10.0),
+        default: Literal::Float(0.3),
+        unit: "",
+        apply: Live,
+        group: Group::LateralLoop,
+        origin: Origin::Upstream,
+        doc: "D gain on the lateral error (holonomic robots only)",
+        field: field!(Float: pid.lat.kd),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Kp_ang",
+        kind: Kind::log_float(0.0, 10.0),
+        default: Literal::Float(1.0),
+        unit: "1/s",
+        apply: Live,
+        group: Group::AngularLoop,
+        origin: Origin::Upstream,
+        doc: "P gain on the angular (bearing) error",
+        field: field!(Float: pid.ang.kp),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Ki_ang",
+        kind: Kind::log_float(0.0, 2.0),
+        default: Literal::Float(0.0),
+        unit: "1/s^2",
+        apply: Live,
+        group: Group::AngularLoop,
+        origin: Origin::Upstream,
+        doc: "I gain on the angular error",
+        field: field!(Float: pid.ang.ki),
+    },
+    Param {
+        section: Section::Controller,
+        key: "Kd_ang",
+        kind: Kind::log_float(0.0, 10.0),
+        default: Literal::Float(0.3),
+        unit: "",
+        apply: Live,
+        group: Group::AngularLoop,
+        origin: Origin::Upstream,
+        doc: "D gain on the angular error rate",
+        field: field!(Float: pid.ang.kd),
+    },
+    Param {
+        section: Section::Controller,
+        key: "feedback_long",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::LongitudinalLoop,
+        origin: Origin::Upstream,
+        doc: "include the longitudinal P+I+D",
+        field: field!(Bool: pid.feedback[0]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "feedback_lat",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::LateralLoop,
+        origin: Origin::Upstream,
+        doc: "include the lateral P+I+D",
+        field: field!(Bool: pid.feedback[1]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "feedback_ang",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::AngularLoop,
+        origin: Origin::Upstream,
+        doc: "include the angular P+I+D",
+        field: field!(Bool: pid.feedback[2]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "feedforward_long",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::LongitudinalLoop,
+        origin: Origin::Upstream,
+        doc: "upstream flag, no effect: upstream's feedforward is dead code",
+        field: field!(Bool: pid.feedforward[0]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "feedforward_lat",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::LateralLoop,
+        origin: Origin::Upstream,
+        doc: "upstream flag, no effect: upstream's feedforward is dead code",
+        field: field!(Bool: pid.feedforward[1]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "feedforward_ang",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::AngularLoop,
+        origin: Origin::Upstream,
+        doc: "upstream flag, no effect: upstream's feedforward is dead code",
+        field: field!(Bool: pid.feedforward[2]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "coupling_ang_long",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::Coupling,
+        origin: Origin::Upstream,
+        doc: "scale the forward command down with the angular error",
+        field: field!(Bool: pid.coupling_ang_long),
+    },
+    Param {
+        section: Section::Controller,
+        key: "dead_zone_yaw_error_cal",
+        kind: Kind::float(0.0, 3.1416),
+        default: Literal::Float(0.06),
+        unit: "rad",
+        apply: Live,
+        group: Group::Coupling,
+        origin: Origin::Upstream,
+        doc: "coupling: angular error below which the forward command is not scaled",
+        field: field!(Float: pid.dead_zone_yaw_error_cal),
+    },
+    Param {
+        section: Section::Controller,
+        key: "max_yaw_error_cal",
+        kind: Kind::float(0.0, 3.1416),
+        default: Literal::Float(0.25),
+        unit: "rad",
+        apply: Live,
+        group: Group::Coupling,
+        origin: Origin::Upstream,
+        doc: "coupling: angular error at which the forward command is scaled to zero",
+        field: field!(Float: pid.max_yaw_error_cal),
+    },
+    Param {
+        section: Section::Controller,
+        key: "controller_timeout",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(0.2),
+        unit: "s",
+        apply: Live,
+        group: Group::ControllerNode,
+        origin: Origin::Upstream,
+        doc: "the controller goes idle when its setpoint is older than this",
+        field: field!(Float: timing.controller_timeout),
+    },
+    Param {
+        section: Section::Controller,
+        key: "track_base_link",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Restart,
+        group: Group::ControllerNode,
+        origin: Origin::Upstream,
+        doc: "shift the goal by l along its heading so base_link ends on the path",
+        field: field!(Bool: pid.track_base_link),
+    },
+    Param {
+        section: Section::Controller,
+        key: "holonomic_robot",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Restart,
+        group: Group::ControllerNode,
+        origin: Origin::Upstream,
+        doc: "command a lateral speed from the lateral loop; no sign(l) on the yaw rate",
+        field: field!(Bool: pid.holonomic_robot),
+    },
+    Param {
+        section: Section::Controller,
+        key: "loop_rate",
+        kind: Kind::float(1.0, 1000.0),
+        default: Literal::Float(20.0),
+        unit: "Hz",
+        apply: Restart,
+        group: Group::ControllerNode,
+        origin: Origin::Upstream,
+        doc: "controller loop rate",
+        field: field!(Float: timing.loop_rate),
+    },
+    Param {
+        section: Section::Controller,
+        key: "cutoff_frequency_long",
+        kind: Kind::Cutoff { max: 1000.0 },
+        default: Literal::Float(CUTOFF_UNSET),
+        unit: "Hz",
+        apply: Live,
+        group: Group::FilterCutoffs,
+        origin: Origin::Extension,
+        doc: "extension: low-pass cutoff of the longitudinal loop; -1 = upstream's fixed filter at a quarter of the loop rate",
+        field: cutoff_field!(pid.cutoff_frequency[0]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "cutoff_frequency_lat",
+        kind: Kind::Cutoff { max: 1000.0 },
+        default: Literal::Float(CUTOFF_UNSET),
+        unit: "Hz",
+        apply: Live,
+        group: Group::FilterCutoffs,
+        origin: Origin::Extension,
+        doc: "extension: low-pass cutoff of the lateral loop; -1 = upstream's fixed filter",
+        field: cutoff_field!(pid.cutoff_frequency[1]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "cutoff_frequency_ang",
+        kind: Kind::Cutoff { max: 1000.0 },
+        default: Literal::Float(CUTOFF_UNSET),
+        unit: "Hz",
+        apply: Live,
+        group: Group::FilterCutoffs,
+        origin: Origin::Extension,
+        doc: "extension: low-pass cutoff of the angular loop; -1 = upstream's fixed filter",
+        field: cutoff_field!(pid.cutoff_frequency[2]),
+    },
+    Param {
+        section: Section::Controller,
+        key: "velocity_feedforward",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::Extensions,
+        origin: Origin::Extension,
+        doc: "extension: add the target's speed and yaw rate to the commands (upstream's feedforward never worked)",
+        field: field!(Bool: pid.velocity_feedforward),
+    },
+    // [robot]
+    Param {
+        section: Section::Robot,
+        key: "model",
+        kind: Kind::Choice(PlantModel::NAMES),
+        default: Literal::Text("ideal"),
+        unit: "",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "plant: ideal integrates each command on arrival (mobile_robot_simulator); realistic adds lag, limits, latency and noise",
+        field: choice_field!(plant.model),
+    },
+    Param {
+        section: Section::Robot,
+        key: "feedback_rate",
+        kind: Kind::float(1.0, 1000.0),
+        default: Literal::Float(10.0),
+        unit: "Hz",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "rate of the pose feedback (mobile_robot_simulator's TF: 10 Hz)",
+        field: field!(Float: timing.feedback_rate),
+    },
+    Param {
+        section: Section::Robot,
+        key: "feedback_latency",
+        kind: Kind::float(0.0, 1.0),
+        default: Literal::Float(0.0),
+        unit: "s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "delay of the pose feedback",
+        field: field!(Float: timing.feedback_latency),
+    },
+    Param {
+        section: Section::Robot,
+        key: "max_vel",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(1.0),
+        unit: "m/s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: forward speed limit",
+        field: field!(Float: plant.realistic.max_vel),
+    },
+    Param {
+        section: Section::Robot,
+        key: "max_ang_vel",
+        kind: Kind::float(0.01, 20.0),
+        default: Literal::Float(2.0),
+        unit: "rad/s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: yaw rate limit",
+        field: field!(Float: plant.realistic.max_ang_vel),
+    },
+    Param {
+        section: Section::Robot,
+        key: "max_acc",
+        kind: Kind::float(0.01, 100.0),
+        default: Literal::Float(1.0),
+        unit: "m/s^2",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: forward acceleration limit",
+        field: field!(Float: plant.realistic.max_acc),
+    },
+    Param {
+        section: Section::Robot,
+        key: "max_ang_acc",
+        kind: Kind::float(0.01, 200.0),
+        default: Literal::Float(3.0),
+        unit: "rad/s^2",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: yaw acceleration limit",
+        field: field!(Float: plant.realistic.max_ang_acc),
+    },
+    Param {
+        section: Section::Robot,
+        key: "tau_v",
+        kind: Kind::float(0.0, 5.0),
+        default: Literal::Float(0.1),
+        unit: "s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: time constant of the forward-speed lag",
+        field: field!(Float: plant.realistic.tau_v),
+    },
+    Param {
+        section: Section::Robot,
+        key: "tau_w",
+        kind: Kind::float(0.0, 5.0),
+        default: Literal::Float(0.1),
+        unit: "s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: time constant of the yaw-rate lag",
+        field: field!(Float: plant.realistic.tau_w),
+    },
+    Param {
+        section: Section::Robot,
+        key: "cmd_latency",
+        kind: Kind::float(0.0, 1.0),
+        default: Literal::Float(0.0),
+        unit: "s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: delay before a command acts",
+        field: field!(Float: plant.realistic.cmd_latency),
+    },
+    Param {
+        section: Section::Robot,
+        key: "cmd_timeout",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(0.5),
+        unit: "s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: the base stops when no command came for this long",
+        field: field!(Float: plant.realistic.cmd_timeout),
+    },
+    Param {
+        section: Section::Robot,
+        key: "odom_noise_lin",
+        kind: Kind::float(0.0, 1.0),
+        default: Literal::Float(0.0),
+        unit: "m/s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: std of white noise on odometry speed",
+        field: field!(Float: plant.realistic.odom_noise_lin),
+    },
+    Param {
+        section: Section::Robot,
+        key: "odom_noise_ang",
+        kind: Kind::float(0.0, 1.0),
+        default: Literal::Float(0.0),
+        unit: "rad/s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "realistic plant: std of white noise on odometry yaw rate",
+        field: field!(Float: plant.realistic.odom_noise_ang),
+    },
+    Param {
+        section: Section::Robot,
+        key: "seed",
+        kind: Kind::Int {
+            min: 0,
+            max: 9_007_199_254_740_992,
+        },
+        default: Literal::Int(0),
+        unit: "",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "seed of the odometry noise",
+        // The range keeps it non-negative and below 2^53; a value outside u64 is refused.
+        field: Field::Int(
+            |s| i64::try_from(s.plant.realistic.seed).unwrap_or(i64::MAX),
+            |s, v| {
+                u64::try_from(v)
+                    .map(|seed| s.plant.realistic.seed = seed)
+                    .is_ok()
+            },
+        ),
+    },
+    // [sim]
+    Param {
+        section: Section::Sim,
+        key: "max_time",
+        kind: Kind::float(1.0, 1e6),
+        default: Literal::Float(7200.0),
+        unit: "s",
+        apply: Restart,
+        group: Group::Simulation,
+        origin: Origin::Simulation,
+        doc: "the run stops at this simulated time",
+        field: field!(Float: timing.max_time),
+    },
+    Param {
+        section: Section::Sim,
+        key: "plant_rate",
+        kind: Kind::float(1000.0, 100_000.0),
+        default: Literal::Float(1000.0),
+        unit: "Hz",
+        apply: Restart,
+        group: Group::Simulation,
+        origin: Origin::Simulation,
+        doc: "plant integration rate",
+        field: field!(Float: timing.plant_rate),
+    },
+];
+
+/// The row of `section.key`, if the schema has one.
+pub fn find(section: &str, key: &str) -> Option<&'static Param> {
+    SCHEMA
+        .iter()
+        .find(|p| p.section.name() == section && p.key == key)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_grouped_by_section_in_file_order() {
+        let order: Vec<usize> = SCHEMA
+            .iter()
+            .map(|p| Section::ALL.iter().position(|s| *s == p.section).unwrap())
+            .collect();
+        assert!(order.windows(2).all(|w| w[0] <= w[1]), "{order:?}");
+        for section in Section::ALL {
+            assert!(SCHEMA.iter().any(|p| p.section == section), "{section:?}");
+        }
+    }
+
+    #[test]
+    fn keys_are_unique_within_a_section_and_every_row_is_documented() {
+        for (i, p) in SCHEMA.iter().enumerate() {
+            assert!(!p.key.is_empty() && !p.doc.is_empty(), "{p:?}");
+            let twin = SCHEMA[i + 1..]
+                .iter()
+                .any(|q| q.section == p.section && q.key == p.key);
+            assert!(!twin, "{} twice", p.name());
+        }
+    }
+
+    #[test]
+    fn every_group_shows_at_least_one_setting() {
+        for group in Group::ALL {
+            assert!(SCHEMA.iter().any(|p| p.group == group), "{group:?}");
+        }
+    }
+
+    #[test]
+    fn every_field_reads_the_kind_of_its_row() {
+        let settings = Settings::default();
+        for p in SCHEMA {
+            let value = p.get(&settings);
+            let fits = matches!(
+                (p.kind, &value),
+                (Kind::Float { .. } | Kind::Cutoff { .. }, Value::Float(_))
+                    | (Kind::Int { .. }, Value::Int(_))
+                    | (Kind::Bool, Value::Bool(_))
+                    | (Kind::Choice(_) | Kind::File, Value::Text(_))
+            );
+            assert!(fits, "{}: {:?} read as {value:?}", p.name(), p.kind);
+        }
+    }
+
+    #[test]
+    fn every_field_writes_what_it_reads_back() {
+        // A value other than the default, within range, for each kind.
+        for p in SCHEMA {
+            let mut settings = Settings::default();
+            let other = match p.kind {
+                Kind::Float { min, max, .. } => Value::Float(0.5 * (min + max) + 1e-3),
+                Kind::Cutoff { max } => Value::Float(max / 3.0),
+                Kind::Int { max, .. } => Value::Int(max / 7),
+                Kind::Bool => match p.get(&settings) {
+                    Value::Bool(v) => Value::Bool(!v),
+                    other => panic!("{}: {other:?}", p.name()),
+                },
+                Kind::Choice(options) => Value::Text(options[options.len() - 1].to_owned()),
+                Kind::File => Value::Text("elsewhere/map.yaml".to_owned()),
+            };
+            assert!(p.put(&mut settings, &other), "{}", p.name());
+            assert_eq!(p.get(&settings), other, "{}", p.name());
+            // Exactly this setting moved.
+            let defaults = Settings::default();
+            for q in SCHEMA {
+                if q.section != p.section || q.key != p.key {
+                    assert_eq!(
+                        q.get(&settings),
+                        q.get(&defaults),
+                        "{} moved {}",
+                        p.name(),
+                        q.name()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn choice_names_follow_their_enums() {
+        fn check<T: Choice + std::fmt::Debug>() {
+            assert_eq!(T::ALL.len(), T::NAMES.len());
+            for (value, name) in T::ALL.iter().zip(T::NAMES) {
+                assert_eq!(value.name(), *name);
+                let mut slot = T::ALL[0];
+                assert!(set_choice(&mut slot, name));
+                assert_eq!(slot, *value);
+            }
+            let mut slot = T::ALL[0];
+            assert!(!set_choice(&mut slot, "zigzag"));
+        }
+        check::<Algorithm>();
+        check::<LaneAxis>();
+        check::<PlantModel>();
+    }
+
+    #[test]
+    fn describe_names_type_and_range() {
+        assert_eq!(
+            Kind::Float {
+                min: 0.0,
+                max: 5.0,
+                log: true
+            }
+            .describe(),
+            "a number in [0, 5]"
+        );
+        assert_eq!(Kind::Choice(&["a", "b"]).describe(), "one of a, b");
+        assert_eq!(
+            Kind::Cutoff { max: 1000.0 }.describe(),
+            "-1 (unset) or a frequency in (0, 1000]"
+        );
+    }
+
+    #[test]
+    fn check_takes_whole_numbers_for_floats_and_refuses_the_rest() {
+        let gain = Kind::Float {
+            min: 0.0,
+            max: 5.0,
+            log: true,
+        };
+        assert_eq!(gain.check(Value::Int(2)), Some(Value::Float(2.0)));
+        assert_eq!(gain.check(Value::Float(5.5)), None);
+        assert_eq!(gain.check(Value::Float(f64::NAN)), None);
+        assert_eq!(gain.check(Value::Bool(true)), None);
+        let cutoff = Kind::Cutoff { max: 1000.0 };
+        assert_eq!(cutoff.check(Value::Int(-1)), Some(Value::Float(-1.0)));
+        assert_eq!(cutoff.check(Value::Float(0.0)), None);
+        assert_eq!(Kind::File.check(Value::Text(String::new())), None);
+    }
+}

@@ -1,0 +1,125 @@
+//! From a preset to a run: loads the map, plans the coverage path (or reads a path file), and
+//! builds the [`Scenario`] the scheduler runs; then computes the run's metrics. The one place
+//! that wires the stages to a preset, so that the CLI, the app and the tests set a run up
+//! alike.
+
+use std::path::Path;
+
+use crate::geom::Pose2;
+use crate::interp::schedule;
+use crate::map::{MapError, OccupancyGrid};
+use crate::metrics::{Metrics, MetricsInput};
+use crate::pathfile::{PathFileError, read_path};
+use crate::plan::{Plan, PlanError, plan as plan_coverage};
+use crate::preset::Preset;
+use crate::sim::{Scenario, Sim};
+use crate::trace::Trace;
+
+/// A run put together from a preset: map, path (planned or from a file) and scenario.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// The settings.
+    pub preset: Preset,
+    /// The map.
+    pub map: OccupancyGrid,
+    /// The coverage plan (also built for a path file, with the start on the file's first pose,
+    /// so that coverage can be measured; `None` if that start is not plannable).
+    pub plan: Option<Plan>,
+    /// The path the interpolator runs, map frame [m, m, rad].
+    pub path: Vec<Pose2>,
+    /// The scenario for [`Sim::new`].
+    pub scenario: Scenario,
+}
+
+/// Why a run could not be put together.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The map could not be loaded.
+    #[error(transparent)]
+    Map(#[from] MapError),
+    /// The planner could not plan on the map.
+    #[error("planner ({map}): {source}")]
+    Plan {
+        /// The map file.
+        map: String,
+        /// Why.
+        source: PlanError,
+    },
+    /// The path file could not be read.
+    #[error(transparent)]
+    PathFile(#[from] PathFileError),
+}
+
+impl Setup {
+    /// Loads the map, plans (or reads `path_file`) and builds the scenario.
+    pub fn build(preset: Preset, path_file: Option<&Path>) -> Result<Self, SetupError> {
+        let map_path = preset.map_path();
+        let map = OccupancyGrid::load(&map_path)?;
+        let mut planner = preset.settings.planner.clone();
+        let (plan, path) = match path_file {
+            Some(file) => {
+                let path = read_path(file)?;
+                planner.start = path[0];
+                // A path from a file need not start on a plannable tile (or on this map at
+                // all): the run goes ahead, and its coverage is then not measured.
+                (plan_coverage(&map, &planner).ok(), path)
+            }
+            None => {
+                let plan = plan_coverage(&map, &planner).map_err(|source| SetupError::Plan {
+                    map: map_path.display().to_string(),
+                    source,
+                })?;
+                let path = plan.poses.clone();
+                (Some(plan), path)
+            }
+        };
+        let s = &preset.settings;
+        let scenario = Scenario {
+            path: path.clone(),
+            interp: s.interp,
+            pid: s.pid,
+            plant: s.plant,
+            timing: s.timing,
+        };
+        Ok(Self {
+            preset,
+            map,
+            plan,
+            path,
+            scenario,
+        })
+    }
+
+    /// Runs the scenario to the end; `progress` gets the simulated time \[s\] every simulated
+    /// second.
+    pub fn run(&self, progress: &mut dyn FnMut(f64)) -> Trace {
+        let mut sim = Sim::new(self.scenario.clone());
+        sim.run(progress);
+        sim.into_trace()
+    }
+
+    /// The metrics of a run (finished or not) of this setup.
+    pub fn metrics(&self, trace: &Trace) -> Metrics {
+        let planner = &self.preset.settings.planner;
+        crate::metrics::compute(&MetricsInput {
+            trace,
+            path: &self.path,
+            area: self.plan.as_ref().map(|p| (&self.map, &p.grid)),
+            tool_radius: planner.tool_radius,
+            unknown_is_free: planner.unknown_is_free,
+            target_x_vel: self.scenario.interp.target_x_vel,
+            preset: self.preset.name(),
+        })
+    }
+
+    /// Total planned duration of the path: the sum of the section durations plus one
+    /// interpolator tick per section (each section starts on the tick after the previous
+    /// one ends) \[s\].
+    pub fn planned_duration_s(&self) -> f64 {
+        let tick = 1.0 / self.scenario.timing.interp_rate;
+        schedule(&self.path, &self.scenario.interp)
+            .iter()
+            .map(|s| s.duration_s() + tick)
+            .sum()
+    }
+}

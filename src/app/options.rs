@@ -1,0 +1,91 @@
+//! How the desktop app is started: the options of `covtune gui`. They parse in every build, so
+//! that a build without the `viewer` feature can say it has no app.
+
+use std::path::PathBuf;
+
+/// The preset the app opens unless told otherwise.
+pub const DEFAULT_PRESET: &str = "presets/default.toml";
+
+/// Options of `covtune gui` (and of a bare `covtune`).
+#[derive(Clone, Debug, PartialEq, clap::Args)]
+pub struct GuiOptions {
+    /// Preset TOML file to open.
+    #[arg(long, value_name = "FILE", default_value = DEFAULT_PRESET)]
+    pub preset: PathBuf,
+    /// Stream to an external Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy) instead
+    /// of the embedded one.
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
+    /// Also record what is shown to this .rrd file.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Start playing at once.
+    #[arg(long)]
+    pub play: bool,
+    /// Start at this speed [x real time].
+    #[arg(long, value_name = "FACTOR")]
+    pub speed: Option<f64>,
+    /// Close the window once this much time is simulated \[s\] (smoke tests, benchmarks).
+    #[arg(long, value_name = "SECONDS")]
+    pub exit_after: Option<f64>,
+    /// Print the frame rate when the window closes.
+    #[arg(long)]
+    pub report_fps: bool,
+}
+
+impl Default for GuiOptions {
+    /// The app on the default preset, paused.
+    fn default() -> Self {
+        Self {
+            preset: PathBuf::from(DEFAULT_PRESET),
+            connect: None,
+            rrd: None,
+            play: false,
+            speed: None,
+            exit_after: None,
+            report_fps: false,
+        }
+    }
+}
+
+impl GuiOptions {
+    /// What a bare `covtune` opens: the default preset, playing.
+    pub fn bare() -> Self {
+        Self {
+            play: true,
+            ..Self::default()
+        }
+    }
+
+    /// The preset path as given or, if it does not exist there, in covtune's own folder (so the
+    /// built-in default preset is found from any working directory).
+    pub fn preset_path(&self) -> PathBuf {
+        let path = &self.preset;
+        if path.exists() || path.is_absolute() {
+            return path.clone();
+        }
+        covtune_core::preset::own_folder()
+            .map(|dir| dir.join(path))
+            .filter(|own| own.exists())
+            .unwrap_or_else(|| path.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_preset_is_found_from_anywhere() {
+        let path = GuiOptions::bare().preset_path();
+        assert!(path.is_file(), "{}", path.display());
+        let missing = GuiOptions {
+            preset: PathBuf::from("presets/none-such.toml"),
+            ..GuiOptions::default()
+        };
+        assert_eq!(
+            missing.preset_path(),
+            PathBuf::from("presets/none-such.toml")
+        );
+    }
+}

@@ -1,0 +1,270 @@
+//! The window: the eframe app that draws the panel and hosts the embedded viewer, the viewer
+//! feed, the `--rrd` file, and start-up.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use anyhow::{Context as _, Result};
+use rerun::RecordingStream;
+
+use super::options::GuiOptions;
+use super::panel::Panel;
+use super::preview::Previewer;
+use super::session::{Action, Session, Sink, Speed, StreamFactory, Worker};
+use covtune_core::atomic::AtomicFile;
+use covtune_core::preset::Preset;
+use covtune_rerun::stream_builder;
+
+/// Preset files under `presets/` next to the working directory, for the picker.
+fn known_presets() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir("presets")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| p.display().to_string())
+        .collect();
+    names.sort();
+    names
+}
+
+/// The `.rrd` file of `--rrd`: every message shown goes to it too; it is written to a temporary
+/// file and put in place on exit, only if everything reached the disk.
+struct RrdFile {
+    sink: Arc<rerun::sink::FileSink>,
+    file: AtomicFile,
+}
+
+impl RrdFile {
+    fn create(path: &Path) -> Result<Self> {
+        let file = AtomicFile::new(path)?;
+        let sink = rerun::sink::FileSink::new(file.tmp_path())
+            .with_context(|| format!("{}: cannot write the recording", path.display()))?;
+        Ok(Self {
+            sink: Arc::new(sink),
+            file,
+        })
+    }
+
+    /// Flushes the recording and puts it in place. A failed flush is an error and leaves no
+    /// file under `path`: a truncated recording must not look like a whole one.
+    fn finish(self) -> Result<()> {
+        let path = self.file.path().display().to_string();
+        self.sink
+            .flush_blocking(Duration::from_secs(10))
+            .with_context(|| format!("{path}: writing the recording failed"))?;
+        // Closing the last handle writes the footer. Were a handle still held elsewhere, the
+        // flushed file would be renamed all the same and its footer written on that drop.
+        drop(self.sink);
+        self.file.commit()?;
+        Ok(())
+    }
+}
+
+/// A recording stream whose messages go to `forward`.
+fn callback_stream(
+    run_id: u64,
+    forward: impl Fn(&rerun::log::LogMsg) + Send + Sync + 'static,
+) -> Result<RecordingStream, rerun::RecordingStreamError> {
+    let stream = stream_builder(Some(format!("covtune-run-{run_id}"))).buffered()?;
+    stream.set_sink(Box::new(rerun::sink::CallbackSink::new(move |msgs| {
+        for msg in msgs {
+            forward(msg);
+        }
+    })));
+    Ok(stream)
+}
+
+/// Where each run's recording stream goes: the embedded viewer's channel (and the `--rrd` file),
+/// or an external viewer at `connect`.
+fn stream_factory(
+    connect: Option<String>,
+    viewer_tx: re_log_channel::LogSender,
+    file: Option<Arc<rerun::sink::FileSink>>,
+) -> StreamFactory {
+    let viewer_tx = Arc::new(Mutex::new(viewer_tx));
+    Box::new(move |run_id| match &connect {
+        None => {
+            let (tx, file) = (viewer_tx.clone(), file.clone());
+            callback_stream(run_id, move |msg| {
+                if let Ok(tx) = tx.lock() {
+                    // The viewer drops its receiver only as the window closes; a message it
+                    // no longer takes has nowhere to be shown.
+                    let _ = tx.send(re_log_channel::DataSourceMessage::LogMsg(msg.clone()));
+                }
+                if let Some(file) = &file {
+                    file.send(msg.clone());
+                }
+            })
+        }
+        Some(url) => {
+            stream_builder(Some(format!("covtune-run-{run_id}"))).connect_grpc_opts(url.as_str())
+        }
+    })
+}
+
+/// The eframe app: panel + worker + preview + viewer.
+pub struct CovtuneApp {
+    panel: Panel,
+    worker: Worker,
+    previewer: Previewer,
+    viewer: Option<re_viewer::App>,
+    connect: Option<String>,
+    exit_after: Option<f64>,
+    frames: u64,
+    started: std::time::Instant,
+    report_fps: bool,
+}
+
+impl eframe::App for CovtuneApp {
+    fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
+        if let Some(viewer) = &mut self.viewer {
+            viewer.logic(ctx, frame);
+        }
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        self.frames += 1;
+        self.panel.status = self.worker.status();
+        self.panel.preview = self.previewer.latest();
+        let mut actions = Vec::new();
+        egui::Panel::left("covtune controls")
+            .default_size(430.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                actions = self.panel.ui(ui);
+            });
+        for action in actions {
+            if let Action::Settings(preset) = &action {
+                self.previewer.request(preset.as_ref().clone());
+            }
+            self.worker.send(action);
+        }
+        match &mut self.viewer {
+            Some(viewer) => viewer.ui(ui, frame),
+            None => {
+                egui::CentralPanel::default().show(ui, |ui| {
+                    ui.label(format!(
+                        "Streaming to the Rerun viewer at {}",
+                        self.connect.as_deref().unwrap_or("?")
+                    ));
+                });
+            }
+        }
+        if let Some(limit) = self.exit_after
+            && self.panel.status.sim_time_s >= limit
+        {
+            ui.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if let Some(viewer) = &mut self.viewer {
+            viewer.save(storage);
+        }
+    }
+
+    fn on_exit(&mut self) {
+        if self.report_fps {
+            let secs = self.started.elapsed().as_secs_f64();
+            eprintln!(
+                "covtune gui: {} frames in {secs:.1} s wall time: {:.1} frames per second; {:.1} s simulated",
+                self.frames,
+                self.frames as f64 / secs,
+                self.panel.status.sim_time_s
+            );
+        }
+    }
+}
+
+/// Opens the window and runs until it is closed.
+pub fn run(opts: GuiOptions) -> Result<()> {
+    let preset_path = opts.preset_path();
+    let preset = Preset::load(&preset_path)?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .context("cannot start the viewer's async runtime")?;
+    let _guard = runtime.enter();
+
+    let rrd = opts.rrd.as_deref().map(RrdFile::create).transpose()?;
+    let (viewer_tx, viewer_rx) = re_log_channel::log_channel(re_log_channel::LogSource::Sdk);
+    let embedded = opts.connect.is_none();
+    let sink = Sink::Streams(stream_factory(
+        opts.connect.clone(),
+        viewer_tx,
+        rrd.as_ref().map(|f| f.sink.clone()),
+    ));
+    let mut session = Session::new(preset.clone(), sink)?;
+    if let Some(speed) = opts.speed {
+        session.apply(Action::SetSpeed(Speed::Times(speed)));
+    }
+    if opts.play {
+        session.apply(Action::Play);
+    }
+
+    let mut native_options = re_viewer::native::eframe_options(None);
+    native_options.viewport = native_options
+        .viewport
+        .with_app_id("covtune")
+        .with_title("covtune")
+        // Rerun asks for a transparent window; under Xvfb that captures black.
+        .with_transparent(false)
+        .with_inner_size([1600.0, 1000.0]);
+    let shown_path = preset_path.display().to_string();
+    let GuiOptions {
+        connect,
+        exit_after,
+        report_fps,
+        ..
+    } = opts;
+    let handle = runtime.handle().clone();
+    let result = eframe::run_native(
+        "covtune",
+        native_options,
+        Box::new(move |cc| {
+            re_viewer::customize_eframe_and_setup_renderer(cc)?;
+            let viewer = embedded.then(|| {
+                let mut app = re_viewer::App::new(
+                    re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread(),
+                    re_viewer::build_info(),
+                    re_viewer::AppEnvironment::Custom("covtune".to_owned()),
+                    re_viewer::StartupOptions::default(),
+                    cc,
+                    None,
+                    re_viewer::AsyncRuntimeHandle::new_native(handle),
+                );
+                app.add_log_receiver(viewer_rx);
+                app
+            });
+            let ctx = cc.egui_ctx.clone();
+            let worker = Worker::spawn(session, Box::new(move || ctx.request_repaint()))
+                .context("cannot start the simulation thread")?;
+            let ctx = cc.egui_ctx.clone();
+            let previewer = Previewer::spawn(Box::new(move || ctx.request_repaint()))
+                .context("cannot start the what-if thread")?;
+            previewer.request(preset.clone());
+            let mut panel = Panel::new(preset, &shown_path);
+            panel.known_presets = known_presets();
+            Ok(Box::new(CovtuneApp {
+                panel,
+                worker,
+                previewer,
+                viewer,
+                connect,
+                exit_after,
+                frames: 0,
+                started: std::time::Instant::now(),
+                report_fps,
+            }))
+        }),
+    );
+    result.map_err(|e| anyhow::anyhow!("the window failed: {e}"))?;
+    if let Some(rrd) = rrd {
+        rrd.finish()?;
+    }
+    Ok(())
+}
