@@ -59,6 +59,7 @@ impl Setup {
         let (plan, path) = match path_file {
             Some(file) => {
                 let path = read_path(file)?;
+                // `read_path` refuses a file without poses, so there is a first one.
                 planner.start = path[0];
                 // A path from a file need not start on a plannable tile (or on this map at
                 // all): the run goes ahead, and its coverage is then not measured.
