@@ -37,29 +37,25 @@ fn start_xvfb() -> Option<(std::process::Child, String)> {
     None
 }
 
-#[test]
-fn app_runs_under_xvfb_and_exits_cleanly() {
+/// One app at a time: each takes a display of its own, picked by looking for a free one.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Runs `covtune ARGS` in a window under Xvfb until it exits (at most 240 s); its exit status
+/// and standard error. `None` (the test skips) if Xvfb is not installed, except under CI.
+fn run_app(args: &[&std::ffi::OsStr]) -> Option<(std::process::ExitStatus, String)> {
+    let _turn = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let Some((mut xvfb, display)) = start_xvfb() else {
         assert!(
             std::env::var_os("COVTUNE_REQUIRE_XVFB").is_none(),
             "Xvfb is required (COVTUNE_REQUIRE_XVFB is set) but not installed"
         );
         eprintln!("SKIPPED: Xvfb is not installed (apt-get install xvfb); CI requires it");
-        return;
+        return None;
     };
-    let dir = tempfile::tempdir().unwrap();
-    let rrd = dir.path().join("shown.rrd");
     let mut child = Command::new(env!("CARGO_BIN_EXE_covtune"))
-        .args([
-            "gui",
-            "--play",
-            "--speed",
-            "10",
-            "--exit-after",
-            "5",
-            "--rrd",
-        ])
-        .arg(&rrd)
+        .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .env("DISPLAY", &display)
         .env("WGPU_BACKEND", "vulkan")
@@ -82,12 +78,80 @@ fn app_runs_under_xvfb_and_exits_cleanly() {
     let output = child.wait_with_output().unwrap();
     xvfb.kill().ok();
     xvfb.wait().ok();
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
     let status = status.unwrap_or_else(|| panic!("the app did not exit within 240 s: {stderr}"));
+    Some((status, stderr))
+}
+
+fn gui_args(rrd: &std::path::Path) -> Vec<&std::ffi::OsStr> {
+    [
+        "gui",
+        "--play",
+        "--speed",
+        "10",
+        "--exit-after",
+        "5",
+        "--rrd",
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .chain([rrd.as_os_str()])
+    .collect()
+}
+
+#[test]
+fn app_runs_under_xvfb_and_exits_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("shown.rrd");
+    let Some((status, stderr)) = run_app(&gui_args(&rrd)) else {
+        return;
+    };
     assert!(status.success(), "exit {status}: {stderr}");
-    // What was shown was also recorded.
+    // What was shown was also recorded, and only the finished file is left.
     assert!(
         std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) > 10_000,
         "{stderr}"
     );
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["shown.rrd"]);
+}
+
+#[test]
+fn a_recording_that_cannot_be_put_in_place_is_an_error_and_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // A non-empty directory where the recording should go: the final rename fails.
+    let rrd = dir.path().join("taken.rrd");
+    std::fs::create_dir(&rrd).unwrap();
+    std::fs::write(rrd.join("keep"), b"x").unwrap();
+    let Some((status, stderr)) = run_app(&gui_args(&rrd)) else {
+        return;
+    };
+    assert!(!status.success(), "the app reported success: {stderr}");
+    assert!(
+        stderr.contains(&rrd.display().to_string()) && stderr.contains("into place"),
+        "{stderr}"
+    );
+    // No temporary file is left next to it, and the directory is untouched.
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["taken.rrd"]);
+    assert!(rrd.join("keep").is_file());
+}
+
+#[test]
+fn an_external_viewer_url_that_does_not_parse_stops_the_app_naming_it() {
+    let args: Vec<&std::ffi::OsStr> = ["gui", "--connect", "not a url", "--exit-after", "1"]
+        .into_iter()
+        .map(std::ffi::OsStr::new)
+        .collect();
+    let Some((status, stderr)) = run_app(&args) else {
+        return;
+    };
+    assert!(!status.success(), "the app reported success: {stderr}");
+    assert!(stderr.contains("not a url"), "{stderr}");
 }

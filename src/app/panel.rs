@@ -7,7 +7,7 @@ use egui::{Color32, RichText, Ui};
 use super::session::{Action, SPEEDS, Status};
 use covtune_core::atomic::write_text;
 use covtune_core::metrics::{Better, METRICS, Metrics};
-use covtune_core::preset::{Group, Kind, Param, Preset, SCHEMA, Value};
+use covtune_core::preset::{CUTOFF_UNSET, Group, Kind, Param, Preset, SCHEMA, Value};
 
 /// Red of errors and worse metrics.
 const BAD: Color32 = Color32::from_rgb(220, 60, 60);
@@ -404,7 +404,7 @@ impl Panel {
             }
             (Kind::Cutoff { max }, Value::Float(v)) => {
                 ui.horizontal(|ui| {
-                    let mut set = *v != -1.0;
+                    let mut set = *v != CUTOFF_UNSET;
                     if ui
                         .checkbox(&mut set, "set")
                         .on_hover_text(
@@ -412,7 +412,7 @@ impl Panel {
                         )
                         .changed()
                     {
-                        *v = if set { 2.0 } else { -1.0 };
+                        *v = if set { 2.0 } else { CUTOFF_UNSET };
                     }
                     let mut shown = if set { *v } else { 2.0 };
                     let slider = ui

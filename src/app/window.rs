@@ -199,6 +199,14 @@ pub fn run(opts: GuiOptions) -> Result<()> {
         rrd.as_ref().map(|f| f.sink.clone()),
     ));
     let mut session = Session::new(preset.clone(), sink)?;
+    // A recording that cannot even start (an external viewer's URL that does not parse) is a
+    // mistake in the command line: say so before a window opens.
+    if let Some(error) = session.status().recording_error {
+        match &opts.connect {
+            Some(url) => anyhow::bail!("--connect {url}: {error}"),
+            None => anyhow::bail!(error),
+        }
+    }
     if let Some(speed) = opts.speed {
         session.apply(Action::SetSpeed(Speed::Times(speed)));
     }
