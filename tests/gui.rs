@@ -101,6 +101,26 @@ fn a_live_gain_reaches_the_controller_at_the_next_tick() {
 }
 
 #[test]
+fn a_live_controller_timeout_change_resets_the_filters() {
+    // Upstream's reconfigure callback runs configure() for any Pid.cfg key, the timeout too.
+    let mut session = Session::new(default_preset(), Sink::None).unwrap();
+    for _ in 0..40 {
+        session.apply(Action::Step);
+    }
+    let mut preset = default_preset();
+    preset
+        .set_from_str("controller.controller_timeout=0.3")
+        .unwrap();
+    session.apply(Action::Settings(Box::new(preset)));
+    session.apply(Action::Step);
+    let tick = *session.sim().trace().ticks.last().unwrap();
+    let kp = session.sim().scenario().pid.long.kp;
+    assert!(tick.e_long.abs() > 0.05, "{}", tick.e_long);
+    assert!((tick.p_long - kp * tick.e_long / 3.414).abs() < 1e-12);
+    assert_eq!(session.sim().scenario().timing.controller_timeout, 0.3);
+}
+
+#[test]
 fn a_restart_setting_restarts_the_run() {
     let mut h = harness(6000.0);
     h.run();

@@ -76,6 +76,132 @@ fn full_coverage_system_test_covers_the_office() {
     }
 }
 
+/// FCPP's `coverage_progress` node as its system test runs it: a grid of `int(size / res)`
+/// cells over a target area in the frame `coverage_map` (its pose in the map given as x, y,
+/// yaw); at its rate it looks up base_link in that frame and lowers by `effectivity` the cells
+/// of a disc of `int((radius + 2 res) / res)` cells (`x^2 + y^2 < r^2` over the square from -r
+/// to r - 1); progress is the share of cells below 100.
+struct CoverageProgress {
+    frame: (f64, f64, f64),
+    width: i64,
+    height: i64,
+    resolution: f64,
+    radius_cells: i64,
+    cells: Vec<i64>,
+}
+
+impl CoverageProgress {
+    fn new(frame: (f64, f64, f64), area: (f64, f64), coverage_radius: f64) -> Self {
+        let resolution = 0.05;
+        // Python's int(): truncation towards zero, on the same float quotients.
+        let width = (area.0 / resolution) as i64;
+        let height = (area.1 / resolution) as i64;
+        let radius_cells = ((coverage_radius + 2.0 * resolution) / resolution) as i64;
+        Self {
+            frame,
+            width,
+            height,
+            resolution,
+            radius_cells,
+            cells: vec![100; (width * height) as usize],
+        }
+    }
+
+    /// One update with base_link at `p` in the map frame.
+    fn update(&mut self, p: Pose2) {
+        let (fx, fy, fyaw) = self.frame;
+        let (s, c) = fyaw.sin_cos();
+        let (dx, dy) = (p.x - fx, p.y - fy);
+        let (x, y) = (c * dx + s * dy, -s * dx + c * dy);
+        let x_point = (x / self.resolution) as i64;
+        let y_point = (y / self.resolution) as i64;
+        let r = self.radius_cells;
+        for i in 0..2 * r {
+            for j in 0..2 * r {
+                let (xi, yi) = (j - r, i - r);
+                let (cx, cy) = (x_point + xi, y_point + yi);
+                let in_circle = xi * xi + yi * yi < r * r;
+                let in_grid = (0..self.width).contains(&cx) && (0..self.height).contains(&cy);
+                if in_circle && in_grid {
+                    let cell = &mut self.cells[(cx + self.width * cy) as usize];
+                    *cell = (*cell - 5).max(0);
+                }
+            }
+        }
+    }
+
+    fn progress(&self) -> f64 {
+        let covered = self.cells.iter().filter(|&&v| v < 100).count();
+        covered as f64 / self.cells.len() as f64
+    }
+}
+
+/// A 7 m x 5 m room at 0.05 m/px with walls 0.25 m thick, as a map_server map in `dir`.
+fn room_map(dir: &std::path::Path) -> std::path::PathBuf {
+    let (w, h) = (140, 100);
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    for row in 0..h {
+        for col in 0..w {
+            let wall = row < 5 || row >= h - 5 || col < 5 || col >= w - 5;
+            pgm.push(if wall { 0 } else { 254 });
+        }
+    }
+    std::fs::write(dir.join("room.pgm"), pgm).unwrap();
+    let yaml = dir.join("room.yaml");
+    std::fs::write(
+        &yaml,
+        "image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n\
+         occupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    yaml
+}
+
+/// full_coverage_path_planner's system test as upstream states it
+/// (`test_full_coverage_path_planner_system.py` with its launch file): after the first
+/// setpoint and 2 s, the trajectory must finish within 140 s, every linear error norm stay
+/// below 0.5 m and every (signed) angular error below 0.5 rad, and `coverage_progress` (10 Hz,
+/// the tool radius, the frame offset `x y 0 1.57 0 0`) must reach 95 % of its 3 m x 5 m
+/// target area. Upstream runs it on its basement map; this runs it on a room of covtune's
+/// making that the FCPP stack can cover in that time.
+#[test]
+fn full_coverage_system_test_as_upstream_states_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = room_map(dir.path());
+    let mut p = preset("presets/fcpp-system-test.toml");
+    p.set_from_str(&format!("map.file={}", map.display()))
+        .unwrap();
+    p.set_from_str("planner.start_x=1.5").unwrap();
+    p.set_from_str("planner.start_y=1.5").unwrap();
+    let setup = Setup::build(p, None).unwrap();
+    let trace = run(&setup);
+
+    let first_setpoint = trace.carrot.first().unwrap().t_s;
+    let finished = trace.carrot.last().unwrap().t_s;
+    assert!(
+        finished <= first_setpoint + 2.0 + 140.0,
+        "trajectory not finished in 140 s: {finished} s"
+    );
+    for t in &trace.ticks {
+        let norm = (t.e_long.powi(2) + t.e_lat.powi(2)).sqrt();
+        assert!(norm < 0.5, "t = {} s: error norm {norm}", t.t_s);
+        assert!(t.e_ang < 0.5, "t = {} s: angular error {}", t.t_s, t.e_ang);
+    }
+    // The area spans x 1..6 m and y 1..4 m of the room: the coverage frame sits at (6, 1),
+    // turned by 1.57 rad, so its x axis runs along the map's y and its y axis along -x.
+    let mut coverage = CoverageProgress::new((6.0, 1.0, 1.57), (3.0, 5.0), 0.5);
+    assert_eq!((coverage.width, coverage.height), (60, 100));
+    assert_eq!(coverage.radius_cells, 11);
+    for sample in trace.plant.iter().step_by(10) {
+        coverage.update(sample.world_from_robot);
+    }
+    assert!(
+        coverage.progress() >= 0.95,
+        "coverage {:.3} of the target area",
+        coverage.progress()
+    );
+}
+
 /// Seed document, 0.85 m/s: the measured speed rises above the set 0.85 m/s.
 #[test]
 fn seed_at_085_overshoots_the_set_speed() {

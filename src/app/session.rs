@@ -207,16 +207,15 @@ impl Session {
             return;
         }
         let new = &preset.settings;
-        if new.pid != self.sim.scenario().pid {
-            self.sim.set_pid(new.pid);
+        let running = self.sim.scenario();
+        // controller_timeout is a Pid.cfg key too (it lives in the scheduler's timing): its
+        // change reconfigures the controller as any other does.
+        let timeout = new.timing.controller_timeout;
+        if new.pid != running.pid || timeout != running.timing.controller_timeout {
+            self.sim.reconfigure_controller(new.pid, timeout);
         }
         if new.interp != self.sim.scenario().interp {
             self.sim.set_interp(new.interp);
-        }
-        // controller_timeout is live too: it lives in the scheduler's timing.
-        let timeout = new.timing.controller_timeout;
-        if timeout != self.sim.scenario().timing.controller_timeout {
-            self.sim.set_controller_timeout(timeout);
         }
         self.setup.preset = preset.clone();
         self.setup.scenario = self.sim.scenario().clone();

@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use covtune_core::control::{ControlInput, Controller, PidConfig, TrackingPid};
-use covtune_core::geom::Pose2;
+use covtune_core::geom::{Pose2, Vector2};
 use covtune_core::map::OccupancyGrid;
 use covtune_core::plan::plan;
 use covtune_core::preset::Preset;
@@ -55,9 +55,10 @@ fn one_controller_tick(c: &mut Criterion) {
     let mut input = ControlInput {
         world_from_robot: Pose2::new(1.0, 2.0, 0.3),
         world_from_goal: Pose2::new(1.6, 2.1, 0.25),
-        goal_v: 0.5,
+        goal_velocity_in_world: Vector2::new(0.5, 0.0),
         goal_w: 0.0,
         dt: 0.05,
+        loop_period: 0.05,
     };
     c.bench_function("one tracking_pid update", |b| {
         b.iter(|| {

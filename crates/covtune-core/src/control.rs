@@ -12,7 +12,7 @@
 //! error, `ki` on the integral, `kd` on the filtered error rate); [`Controller::reconfigure`] is
 //! how a live change arrives (upstream's dynamic-reconfigure callback).
 
-use crate::geom::{Isometry2, Point2, Pose2, normalize_angle};
+use crate::geom::{Isometry2, Point2, Pose2, Vector2, normalize_angle};
 
 /// Clamp on each loop's summed effort (upstream hard-codes +-10).
 pub const OUTPUT_LIMIT: f64 = 10.0;
@@ -110,12 +110,16 @@ pub struct ControlInput {
     pub world_from_robot: Pose2,
     /// The setpoint (carrot) pose in the map frame [m, m, rad].
     pub world_from_goal: Pose2,
-    /// The setpoint's speed along its section [m/s] (read only by the feedforward extension).
-    pub goal_v: f64,
-    /// The setpoint's yaw rate [rad/s] (read only by the feedforward extension).
+    /// The setpoint's velocity in the map frame \[m/s\]: its speed along its section, in the
+    /// section's direction (read only by the feedforward extension).
+    pub goal_velocity_in_world: Vector2<f64>,
+    /// The setpoint's yaw rate \[rad/s\] (read only by the feedforward extension).
     pub goal_w: f64,
-    /// Time since the previous update \[s\].
+    /// Time since the previous update, as roscpp's `toSec()` gives it \[s\].
     pub dt: f64,
+    /// The node's nominal loop period, `1 / loop_rate` \[s\] (read only by the cutoff
+    /// extension).
+    pub loop_period: f64,
 }
 
 /// Per-loop diagnostic terms, after their gains (what is summed).
@@ -267,7 +271,10 @@ impl Controller for TrackingPid {
             let state = &mut self.loops[k];
             // Integral of the raw error, forward rectangle, always accumulating.
             state.integral = (state.integral + errors[k] * dt).clamp(-WINDUP_LIMIT, WINDUP_LIMIT);
-            let c = filter_constant(cfg.cutoff_frequency[k], dt);
+            // The cutoff extension designs its filter for the nominal period: after an idle
+            // period `dt` is the whole idle time, and `tan` of it could give `c` any sign or
+            // size. (Upstream's own filter has c = 1 whatever the period.)
+            let c = filter_constant(cfg.cutoff_frequency[k], input.loop_period);
             let filtered = lowpass(&mut state.error, &mut state.filtered_error, errors[k], c);
             let raw_deriv = (state.error[0] - state.error[1]) / dt;
             let filtered_deriv = lowpass(
@@ -293,8 +300,21 @@ impl Controller for TrackingPid {
             // whatever `feedforward_*` says.
         }
         if cfg.velocity_feedforward {
-            effort[0] += input.goal_v;
-            effort[2] += l.signum() * input.goal_w;
+            // Upstream's commented-out feedforward, revived: the target's velocity in the
+            // control point's frame (the robot's axes), so that it pushes backwards when the
+            // target moves behind the robot (l < 0) and sideways on a holonomic base.
+            let velocity_in_robot = world_from_robot
+                .rotation
+                .inverse_transform_vector(&input.goal_velocity_in_world);
+            effort[0] += velocity_in_robot.x;
+            effort[1] += velocity_in_robot.y;
+            // The base must turn at the target's yaw rate; a differential drive's output
+            // multiplies the angular effort by sign(l), so the term carries sign(l) there.
+            effort[2] += if cfg.holonomic_robot {
+                input.goal_w
+            } else {
+                1f64.copysign(l) * input.goal_w
+            };
         }
         let saturated = effort[0].abs() > OUTPUT_LIMIT
             || effort[2].abs() > OUTPUT_LIMIT
@@ -373,9 +393,10 @@ mod tests {
         ControlInput {
             world_from_robot,
             world_from_goal,
-            goal_v: 0.0,
+            goal_velocity_in_world: Vector2::zeros(),
             goal_w: 0.0,
             dt: DT,
+            loop_period: DT,
         }
     }
 
@@ -518,7 +539,7 @@ mod tests {
     #[test]
     fn feedforward_flags_have_no_effect_but_the_extension_does() {
         let inp = ControlInput {
-            goal_v: 0.4,
+            goal_velocity_in_world: Vector2::new(0.4, 0.0),
             goal_w: 0.2,
             ..input(Pose2::default(), Pose2::new(1.0, 0.0, 0.0))
         };
@@ -536,6 +557,93 @@ mod tests {
         .update(&inp);
         assert!((ff.v - base.v - 0.4).abs() < 1e-12);
         assert!((ff.w - base.w - 0.2).abs() < 1e-12);
+    }
+
+    /// The command with and without the feedforward extension, for `cfg`.
+    fn feedforward_share(cfg: PidConfig, inp: &ControlInput) -> (f64, f64, f64) {
+        let base = TrackingPid::new(cfg).update(inp);
+        let ff = TrackingPid::new(PidConfig {
+            velocity_feedforward: true,
+            ..cfg
+        })
+        .update(inp);
+        (ff.v - base.v, ff.vy - base.vy, ff.w - base.w)
+    }
+
+    #[test]
+    fn feedforward_pushes_backwards_when_tracking_in_reverse() {
+        // l < 0: the control point is behind the robot and the target moves along -x.
+        let cfg = PidConfig {
+            l: -0.5,
+            ..PidConfig::default()
+        };
+        let inp = ControlInput {
+            goal_velocity_in_world: Vector2::new(-0.4, 0.0),
+            goal_w: 0.0,
+            ..input(Pose2::default(), Pose2::new(-0.6, 0.0, 0.0))
+        };
+        let (dv, _, dw) = feedforward_share(cfg, &inp);
+        assert!((dv + 0.4).abs() < 1e-12, "{dv}");
+        assert_eq!(dw, 0.0);
+    }
+
+    #[test]
+    fn feedforward_is_the_target_velocity_in_the_robot_axes() {
+        // A robot facing +y, the target moving along +x of the map: for the robot that is
+        // sideways to the right (-y), not forwards.
+        let robot = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let inp = ControlInput {
+            goal_velocity_in_world: Vector2::new(0.3, 0.0),
+            goal_w: 0.0,
+            ..input(robot, Pose2::new(0.0, 0.5, std::f64::consts::FRAC_PI_2))
+        };
+        let holonomic = PidConfig {
+            holonomic_robot: true,
+            ..PidConfig::default()
+        };
+        let (dv, dvy, _) = feedforward_share(holonomic, &inp);
+        assert!(dv.abs() < 1e-12, "{dv}");
+        assert!((dvy + 0.3).abs() < 1e-12, "{dvy}");
+    }
+
+    #[test]
+    fn feedforward_yaw_rate_is_the_target_yaw_rate_in_every_mode() {
+        for (l, holonomic) in [(0.5, false), (-0.5, false), (0.5, true), (-0.5, true)] {
+            let cfg = PidConfig {
+                l,
+                holonomic_robot: holonomic,
+                ..PidConfig::default()
+            };
+            let inp = ControlInput {
+                goal_w: 0.2,
+                ..input(Pose2::default(), Pose2::new(l, 0.0, 0.0))
+            };
+            let (_, _, dw) = feedforward_share(cfg, &inp);
+            assert!(
+                (dw - 0.2).abs() < 1e-12,
+                "l = {l}, holonomic {holonomic}: {dw}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_cutoff_extension_filters_with_the_nominal_period_after_an_idle_time() {
+        // The first update after 2 s idle: the filtered (P) term is what it is after a normal
+        // 50 ms period; only the integral and the derivative see the long dt.
+        let cfg = PidConfig {
+            cutoff_frequency: [Some(3.0), Some(3.0), Some(3.0)],
+            ..PidConfig::default()
+        };
+        let goal = Pose2::new(1.2, 0.3, 0.0);
+        let nominal = TrackingPid::new(cfg).update(&input(Pose2::default(), goal));
+        let after_idle = TrackingPid::new(cfg).update(&ControlInput {
+            dt: 2.0,
+            ..input(Pose2::default(), goal)
+        });
+        for k in 0..3 {
+            assert_eq!(after_idle.terms[k].p, nominal.terms[k].p, "loop {k}");
+        }
+        assert_ne!(after_idle.terms[2].d, nominal.terms[2].d);
     }
 
     #[test]

@@ -55,15 +55,16 @@ impl Pose2 {
     }
 }
 
-/// Wraps an angle into (-pi, pi], as ROS `angles::normalize_angle` does.
+/// Wraps an angle \[rad\] into (-pi, pi], bit for bit as ROS Noetic's
+/// `angles::normalize_angle` (angles 1.9.13): `fmod(a + pi, 2pi)`, then shifted by pi. (The
+/// older form, `fmod(fmod(a, 2pi) + 2pi, 2pi)`, differs by up to 9e-16 on a third of inputs.)
 pub fn normalize_angle(angle: f64) -> f64 {
-    // angles::normalize_angle_positive, then shift the upper half down.
-    let two_pi = 2.0 * PI;
-    let positive = ((angle % two_pi) + two_pi) % two_pi;
-    if positive > PI {
-        positive - two_pi
+    // Rust's `%` on floats is C's fmod.
+    let result = (angle + PI) % (2.0 * PI);
+    if result <= 0.0 {
+        result + PI
     } else {
-        positive
+        result - PI
     }
 }
 
@@ -113,6 +114,17 @@ mod tests {
         assert_eq!(wrap_floored(PI), -PI);
         assert!((wrap_floored(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
         assert!((wrap_floored(-0.1) + 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn normalize_angle_is_noetics_to_the_last_bit() {
+        // C's fmod (Python's math.fmod) on Noetic's formula gives these; the pre-Noetic form
+        // gives 0.001000000000000334 and 0.09999999999999964.
+        assert_eq!(normalize_angle(0.001), 0.0009999999999998899);
+        assert_eq!(normalize_angle(0.1), 0.10000000000000009);
+        assert_eq!(normalize_angle(4.0), -2.2831853071795862);
+        assert_eq!(normalize_angle(-0.7), -0.7000000000000002);
+        assert_eq!(normalize_angle(2.0 * PI), 0.0);
     }
 
     #[test]

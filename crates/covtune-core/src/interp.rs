@@ -7,7 +7,8 @@
 //! and starts at most one section per tick, so every pose costs up to one tick of standstill and
 //! a zero-length section costs exactly one.
 
-use crate::geom::{Pose2, normalize_angle, wrap_floored};
+use crate::geom::{Pose2, Vector2, normalize_angle, wrap_floored};
+use crate::rostime::{genpy_duration_ns, genpy_to_sec};
 
 /// Interpolator settings (upstream `TargetVelocity.cfg` plus the node's private `~rate`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,14 +32,6 @@ impl Default for InterpConfig {
             target_yaw_acc: 0.2,
         }
     }
-}
-
-/// A duration in seconds converted the way `rospy.Duration(float)` does: whole seconds, then the
-/// fractional part times 1e9 truncated to whole nanoseconds.
-pub fn ros_duration_ns(seconds: f64) -> i64 {
-    let secs = seconds.trunc();
-    let nsecs = ((seconds - secs) * 1e9).trunc();
-    secs as i64 * 1_000_000_000 + nsecs as i64
 }
 
 /// One axis (translation or yaw) of a section: a trapezoid, or a triangle when the distance is
@@ -65,16 +58,18 @@ pub struct AxisProfile {
 }
 
 impl AxisProfile {
-    /// The profile covering `distance` with cruise speed `vel` and acceleration `acc`.
+    /// The profile covering `distance` with cruise speed `vel` and acceleration `acc`, in
+    /// upstream's operation order (which decides the last bit, and so the truncated
+    /// nanoseconds): `d_acc = 0.5*a*(t*t)`, `d_cruise = L - d_acc - d_acc`.
     pub fn new(distance: f64, vel: f64, acc: f64) -> Self {
         let mut t_acc = vel / acc;
-        let mut d_acc = 0.5 * acc * t_acc * t_acc;
-        let mut d_cruise = distance - 2.0 * d_acc;
+        let mut d_acc = 0.5 * acc * (t_acc * t_acc);
+        let mut d_cruise = distance - d_acc - d_acc;
         let mut t_cruise = d_cruise / vel;
         let mut v_peak = vel;
         if t_cruise < 0.0 {
             // Triangle: accelerate over half the distance, then brake.
-            d_acc = distance / 2.0;
+            d_acc = 0.5 * distance;
             t_acc = (2.0 * d_acc / acc).sqrt();
             v_peak = acc * t_acc;
             d_cruise = 0.0;
@@ -92,9 +87,9 @@ impl AxisProfile {
         }
     }
 
-    /// Duration of the profile \[s\].
+    /// Duration of the profile \[s\]: `t_acc + t_cruise + t_acc`, as upstream sums it.
     pub fn duration(&self) -> f64 {
-        2.0 * self.t_acc + self.t_cruise
+        self.t_acc + self.t_cruise + self.t_acc
     }
 
     /// Distance covered and speed at `t` seconds into the section.
@@ -114,7 +109,7 @@ impl AxisProfile {
         } else if t < self.t_acc + self.t_cruise {
             let s_cruise = self.d_acc + self.stored_speed * (t - self.t_acc);
             (s, w) = (s_cruise.min(self.d_acc + self.d_cruise), self.v_peak);
-        } else if t < 2.0 * self.t_acc + self.t_cruise {
+        } else if t < self.t_acc + self.t_cruise + self.t_acc {
             let tau = t - self.t_acc - self.t_cruise;
             let s_dec = self.d_acc + self.d_cruise + self.v_peak * tau - 0.5 * self.acc * tau * tau;
             let w_dec = self.v_peak - self.acc * tau;
@@ -181,7 +176,7 @@ impl Section {
             translation,
             rotation,
             start_ns,
-            duration_ns: ros_duration_ns(duration),
+            duration_ns: genpy_duration_ns(duration),
         }
     }
 
@@ -198,7 +193,8 @@ impl Section {
     /// The carrot at simulated time `now_ns`: pose, speed along the section [m/s] and yaw
     /// rate [rad/s].
     pub fn interpolate(&mut self, now_ns: i64) -> (Pose2, f64, f64) {
-        let t = (now_ns - self.start_ns) as f64 / 1e9;
+        // `(current_time - section_start_time).to_sec()`.
+        let t = genpy_to_sec(now_ns - self.start_ns);
         let (s_x, w_x) = self.translation.at(t);
         let (s_yaw, w_yaw) = self.rotation.at(t);
         let r_x = if self.length == 0.0 {
@@ -239,6 +235,9 @@ pub struct Setpoint {
     pub v: f64,
     /// Yaw rate (`velocity.angular.z`) [rad/s].
     pub w: f64,
+    /// The carrot's velocity in the map frame: `v` along the section's direction (zero on a
+    /// section without translation) \[m/s\]. Upstream publishes the speed only.
+    pub velocity_in_world: Vector2<f64>,
     /// Publication time [us of simulated time].
     pub stamp_us: i64,
     /// Index of the section it belongs to.
@@ -336,10 +335,17 @@ impl Interpolator {
             return TickOutcome::Idle;
         };
         let (carrot, v, w) = section.interpolate(now_ns);
+        let (from, to) = (section.world_from_start, section.world_from_end);
+        let velocity_in_world = if section.length > 0.0 {
+            Vector2::new(to.x - from.x, to.y - from.y) * (v / section.length)
+        } else {
+            Vector2::zeros()
+        };
         let setpoint = Setpoint {
             world_from_carrot: Pose2::new(carrot.x, carrot.y, normalize_angle(carrot.yaw)),
             v,
             w,
+            velocity_in_world,
             stamp_us: now_us,
             section: section.index,
         };
@@ -356,7 +362,8 @@ impl Interpolator {
         }
         self.paused = paused;
         if !paused {
-            let resume_ns = now_us * 1000 - (1e9 / rate_hz).round() as i64;
+            // `rospy.Time.now() - rospy.Duration(1.0 / self._rate)`: genpy truncates.
+            let resume_ns = now_us * 1000 - genpy_duration_ns(1.0 / rate_hz);
             self.continue_path(resume_ns);
         }
     }
@@ -512,6 +519,59 @@ mod tests {
         // Trapezoid above 0.3125 m: T = 4 L + 1.25.
         assert_eq!(duration_of(p(0.0, 0.0), p(0.5, 0.0), &cfg), 3_250_000_000);
         assert_eq!(duration_of(p(0.0, 0.0), p(0.2, 0.0), &cfg), 2_000_000_000);
+    }
+
+    #[test]
+    fn section_durations_follow_upstreams_operation_order() {
+        // `0.5*a*(t*t)`, `L - d - d`, `t + tc + t`, then genpy's truncation (Python's values):
+        // at 0.4 m/s and 0.2 m/s^2 a 5 m section lasts 14.499999999 s, not 14.5 s; 35 of the
+        // 300 lengths on a 5 cm grid up to 15 m lose that nanosecond.
+        let cfg = InterpConfig {
+            target_x_vel: 0.4,
+            target_x_acc: 0.2,
+            ..InterpConfig::default()
+        };
+        let p = |x| Pose2::new(x, 0.0, 0.0);
+        for (length, ns) in [
+            (5.0, 14_499_999_999),
+            (4.5, 13_249_999_999),
+            (4.55, 13_374_999_999),
+            (4.75, 13_874_999_999),
+            (3.0, 9_500_000_000),
+        ] {
+            assert_eq!(duration_of(p(0.0), p(length), &cfg), ns, "{length} m");
+        }
+    }
+
+    #[test]
+    fn section_time_is_genpys_to_sec() {
+        // 1.14 s into a section: genpy's `secs + nsecs / 1e9` is 1.1400000000000001, so the
+        // accelerating carrot (0.5 m/s^2) is at 0.3249000000000001 m, not 0.32489999999999997.
+        let cfg = InterpConfig {
+            target_x_vel: 1.0,
+            target_x_acc: 0.5,
+            ..InterpConfig::default()
+        };
+        let mut s = Section::new(0, Pose2::default(), Pose2::new(10.0, 0.0, 0.0), 0, &cfg);
+        let (carrot, _, _) = s.interpolate(1_140_000_000);
+        assert_eq!(carrot.x, 0.3249000000000001);
+    }
+
+    #[test]
+    fn resume_goes_back_one_tick_truncated_as_genpy_does() {
+        // rospy.Duration(1.0 / 7) is 142857142 ns (rounding would give ...143).
+        let mut interp = Interpolator::new(
+            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(10.0, 0.0, 0.0)],
+            InterpConfig::default(),
+        );
+        interp.tick(0);
+        interp.tick(142_857);
+        interp.set_paused(true, 200_000, 7.0);
+        interp.set_paused(false, 1_000_000, 7.0);
+        assert_eq!(
+            interp.current().map(|s| s.start_ns),
+            Some(1_000_000_000 - 142_857_142)
+        );
     }
 
     #[test]

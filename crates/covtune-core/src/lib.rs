@@ -21,6 +21,7 @@ pub mod pathfile;
 pub mod plan;
 pub mod preset;
 pub mod robot;
+pub mod rostime;
 pub mod setup;
 pub mod sim;
 pub mod trace;

@@ -177,7 +177,138 @@ fn strip_16(v: u16) -> u8 {
     (v >> 8) as u8
 }
 
+/// The first bytes of every PNG file.
+const PNG_SIGNATURE: [u8; 8] = [137, 80, 78, 71, 13, 10, 26, 10];
+
+/// The `i`-th sample of a PNG scanline of `depth`-bit samples (packed most significant first
+/// below 8 bits, big-endian at 16).
+fn png_sample(row: &[u8], i: usize, depth: u8) -> u16 {
+    match depth {
+        16 => u16::from_be_bytes([row[2 * i], row[2 * i + 1]]),
+        8 => u16::from(row[i]),
+        _ => {
+            let per_byte = usize::from(8 / depth);
+            let shift = 8 - depth * (1 + (i % per_byte) as u8);
+            u16::from((row[i / per_byte] >> shift) & ((1u8 << depth) - 1))
+        }
+    }
+}
+
+/// A sample as the 8 bits libpng leaves of it: `png_set_expand` scales grey below 8 bits,
+/// `png_set_strip_16` keeps the high byte of 16.
+fn png_sample8(v: u16, depth: u8) -> u8 {
+    match depth {
+        1 => (v * 255) as u8,
+        2 => (v * 0x55) as u8,
+        4 => (v * 0x11) as u8,
+        16 => (v >> 8) as u8,
+        _ => v as u8,
+    }
+}
+
+/// Whether SDL_image keeps a palette PNG as palette indices (a colour key at most): no tRNS, or
+/// one that makes exactly one entry fully transparent and the rest it lists opaque (or none
+/// transparent). Otherwise it expands the palette to RGBA.
+fn sdl_keeps_indices(trns: Option<&[u8]>) -> bool {
+    let Some(trns) = trns else {
+        return true;
+    };
+    let mut transparent = 0;
+    for &a in trns {
+        match a {
+            0 => {
+                transparent += 1;
+                if transparent > 1 {
+                    return false;
+                }
+            }
+            255 => {}
+            _ => return false,
+        }
+    }
+    true
+}
+
 impl SdlPixels {
+    /// Decodes a PNG as SDL_image 1.2's `IMG_LoadPNG_RW` hands it to map_server: libpng with
+    /// `png_set_strip_16` and `png_set_packing` always; grey expanded to 8 bits with
+    /// `png_set_expand`, which also turns a tRNS chunk into a second, alpha byte (a 2-byte
+    /// pixel SDL does not flag as alpha); grey+alpha turned into (g, g, g, a); RGB kept as three
+    /// bytes whatever its tRNS chunk (SDL sets a colour key, map_server never sees it); a palette
+    /// image kept as its indices unless its tRNS has translucent or several transparent entries,
+    /// in which case it is expanded to RGBA.
+    fn from_png(bytes: &[u8]) -> Result<Self, png::DecodingError> {
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        decoder.set_transformations(png::Transformations::IDENTITY);
+        let mut reader = decoder.read_info()?;
+        let size = reader.output_buffer_size().ok_or_else(|| {
+            png::DecodingError::IoError(std::io::Error::other("the image is too large"))
+        })?;
+        let mut raw = vec![0u8; size];
+        let frame = reader.next_frame(&mut raw)?;
+        let info = reader.info();
+        let (width, height) = (frame.width as usize, frame.height as usize);
+        let depth = frame.bit_depth as u8;
+        let trns = info.trns.as_deref();
+        let palette = info.palette.as_deref().unwrap_or(&[]);
+        let rows = raw.chunks_exact(frame.line_size.max(1)).take(height);
+        let (channels, has_alpha) = match frame.color_type {
+            png::ColorType::Grayscale if trns.is_some() => (2, false),
+            png::ColorType::Grayscale => (1, false),
+            png::ColorType::Rgb => (3, false),
+            png::ColorType::Indexed if sdl_keeps_indices(trns) => (1, false),
+            png::ColorType::GrayscaleAlpha | png::ColorType::Rgba | png::ColorType::Indexed => {
+                (4, true)
+            }
+        };
+        let per_pixel = frame.color_type.samples();
+        let mut bytes = Vec::with_capacity(width * height * channels);
+        for row in rows {
+            for i in 0..width {
+                let s = |k: usize| png_sample(row, i * per_pixel + k, depth);
+                let high = |k: usize| png_sample8(s(k), depth);
+                match frame.color_type {
+                    png::ColorType::Grayscale => {
+                        bytes.push(high(0));
+                        if let Some(t) = trns {
+                            // The transparent grey, compared with the raw sample before it is
+                            // scaled (the png crate keeps one byte below 16 bits, two above).
+                            let key = match t {
+                                [hi, lo] => u16::from_be_bytes([*hi, *lo]),
+                                [v] => u16::from(*v),
+                                _ => u16::MAX,
+                            };
+                            bytes.push(if s(0) == key { 0 } else { 255 });
+                        }
+                    }
+                    png::ColorType::GrayscaleAlpha => {
+                        let g = high(0);
+                        bytes.extend([g, g, g, high(1)]);
+                    }
+                    png::ColorType::Rgb => bytes.extend([high(0), high(1), high(2)]),
+                    png::ColorType::Rgba => bytes.extend([high(0), high(1), high(2), high(3)]),
+                    png::ColorType::Indexed => {
+                        let index = s(0) as usize;
+                        if channels == 1 {
+                            bytes.push(index as u8);
+                        } else {
+                            let rgb = palette.get(3 * index..3 * index + 3).unwrap_or(&[0, 0, 0]);
+                            let a = trns.and_then(|t| t.get(index)).copied().unwrap_or(255);
+                            bytes.extend([rgb[0], rgb[1], rgb[2], a]);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            width,
+            height,
+            channels,
+            has_alpha,
+            bytes,
+        })
+    }
+
     /// Lays out a decoded image with SDL_image's channel rules: grey -> 1 channel,
     /// grey+alpha -> 4 (g, g, g, a), RGB -> 3, RGBA -> 4. 16-bit samples keep their high byte.
     fn from_image(img: DynamicImage) -> Self {
@@ -227,32 +358,44 @@ impl OccupancyGrid {
     /// axis-aligned map (map_server stores it in the origin quaternion and most users ignore it).
     pub fn load(yaml_path: &Path) -> Result<OccupancyGrid, MapError> {
         let meta = MapMetadata::load(yaml_path)?;
-        let img = image::ImageReader::open(&meta.image)
-            .map_err(image::ImageError::IoError)
-            .and_then(|r| r.with_guessed_format().map_err(image::ImageError::IoError))
-            .and_then(|r| r.decode())
-            .map_err(|source| MapError::Image {
-                yaml: yaml_path.to_path_buf(),
-                image: meta.image.clone(),
-                source,
-            })?;
-        Ok(Self::from_image(img, &meta))
+        let image_error = |source| MapError::Image {
+            yaml: yaml_path.to_path_buf(),
+            image: meta.image.clone(),
+            source,
+        };
+        let bytes =
+            std::fs::read(&meta.image).map_err(|e| image_error(image::ImageError::IoError(e)))?;
+        let pixels = if bytes.starts_with(&PNG_SIGNATURE) {
+            SdlPixels::from_png(&bytes).map_err(|e| {
+                image_error(image::ImageError::Decoding(
+                    image::error::DecodingError::new(image::ImageFormat::Png.into(), e),
+                ))
+            })?
+        } else {
+            SdlPixels::from_image(image::load_from_memory(&bytes).map_err(image_error)?)
+        };
+        Ok(Self::from_pixels(pixels, &meta))
     }
 
     /// Converts a decoded image into a grid with map_server's pixel rules.
     ///
-    /// Channels are laid out as SDL_image does (grey 1, grey+alpha 4 as g, g, g, a, RGB 3,
-    /// RGBA 4; 16-bit samples keep their high byte). A palette PNG is expanded to RGB or RGBA by
-    /// the `image` crate, whereas SDL_image would hand map_server the palette indices: covtune
-    /// reads the colours. For each pixel the channels are averaged: all of them in trinary mode or
-    /// when there is no alpha (so in trinary mode an RGBA image averages its alpha in, a quirk of
-    /// map_server reproduced on purpose), otherwise all but alpha. Then `negate` flips the
-    /// average, `occ = (255 - avg) / 255`, and `occ > occupied_thresh` is occupied,
-    /// `occ < free_thresh` free, otherwise unknown in trinary mode or where alpha is 0, else
-    /// `99 * (occ - free) / (occupied - free)` truncated (scale mode). Image row 0 (top) becomes
-    /// grid row `height - 1`. `meta.image` is not read.
+    /// Channels are laid out as SDL_image does for a decoded image (grey 1, grey+alpha 4 as
+    /// g, g, g, a, RGB 3, RGBA 4; 16-bit samples keep their high byte); [`OccupancyGrid::load`]
+    /// reads a PNG file itself, as SDL_image does, palette indices and tRNS rules included. For
+    /// each pixel the channels are averaged: all of them in trinary mode or when there is no
+    /// alpha (so in trinary mode an RGBA image averages its alpha in, a quirk of map_server
+    /// reproduced on purpose), otherwise all but alpha. Then `negate` flips the average,
+    /// `occ = (255 - avg) / 255`, and `occ > occupied_thresh` is occupied, `occ < free_thresh`
+    /// free, otherwise unknown in trinary mode or where alpha is below 1 (the last channel of a
+    /// pixel of two or more), else `1 + 98 * (occ - free) / (occupied - free)` truncated (scale
+    /// mode, as Noetic's map_server computes it). Image row 0 (top) becomes grid row
+    /// `height - 1`. `meta.image` is not read.
     pub fn from_image(img: DynamicImage, meta: &MapMetadata) -> OccupancyGrid {
-        let px = SdlPixels::from_image(img);
+        Self::from_pixels(SdlPixels::from_image(img), meta)
+    }
+
+    /// The grid of SDL-laid-out pixels; see [`OccupancyGrid::from_image`].
+    fn from_pixels(px: SdlPixels, meta: &MapMetadata) -> OccupancyGrid {
         let avg_channels = if meta.mode == MapMode::Trinary || !px.has_alpha {
             px.channels
         } else {
@@ -304,8 +447,9 @@ fn cell_value(avg: f64, alpha: u8, meta: &MapMetadata) -> i8 {
         UNKNOWN
     } else {
         let ratio = (occ - meta.free_thresh) / (meta.occupied_thresh - meta.free_thresh);
-        // `unsigned char value = 99 * ratio;` truncates; ratio is in [0, 1] here.
-        (99.0 * ratio) as i8
+        // Noetic (map_server commit a377ad4c): `value = 1 + 98 * ratio;` into an unsigned char,
+        // truncating; ratio is in [0, 1] here, so values are 1..=99.
+        (1.0 + 98.0 * ratio) as i8
     }
 }
 
@@ -606,6 +750,134 @@ mod tests {
             .unwrap();
         let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "")).unwrap();
         assert_eq!(g.data, vec![UNKNOWN, FREE]);
+    }
+
+    /// Writes a PNG with the given layout, palette and tRNS chunk.
+    fn png_file(
+        path: &Path,
+        (width, height): (u32, u32),
+        (color, depth): (png::ColorType, png::BitDepth),
+        data: &[u8],
+        palette: Option<&[u8]>,
+        trns: Option<&[u8]>,
+    ) {
+        let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        let mut encoder = png::Encoder::new(file, width, height);
+        encoder.set_color(color);
+        encoder.set_depth(depth);
+        if let Some(p) = palette {
+            encoder.set_palette(p.to_vec());
+        }
+        if let Some(t) = trns {
+            encoder.set_trns(t.to_vec());
+        }
+        let mut writer = encoder.write_header().unwrap();
+        writer.write_image_data(data).unwrap();
+    }
+
+    #[test]
+    fn scale_mode_is_noetics_one_plus_98_ratio() {
+        // Grey 128: occ = 127/255 = 0.4980, ratio = 0.6653; Noetic 1 + 98 * ratio = 66.2 -> 66
+        // (which FCPP's > 65 blocks), Melodic's 99 * ratio gave 65. Grey 100: ratio = 0.9071,
+        // 89.9 -> 89. Grey 199: occ = 0.2196, ratio = 0.0520 -> 6.1 -> 6 (Melodic: 5).
+        let dir = tempfile::tempdir().unwrap();
+        pgm(dir.path(), "m.pgm", &[&[128, 100, 199]]);
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "mode: scale\n")).unwrap();
+        assert_eq!(g.data, vec![66, 89, 6]);
+        assert!(g.data[0] > crate::plan::OCCUPIED_THRESHOLD);
+    }
+
+    #[test]
+    fn rgb_png_with_trns_keeps_three_channels_as_sdl_gives_them() {
+        // SDL_image sets a colour key for an RGB tRNS and hands map_server 3 bytes a pixel:
+        // (240, 240, 240) averages 240 -> occ 0.059: free. Read with alpha it would average
+        // (720 + 0) / 4 = 180 -> unknown.
+        let dir = tempfile::tempdir().unwrap();
+        let key = [0, 240, 0, 240, 0, 240];
+        png_file(
+            &dir.path().join("m.png"),
+            (2, 1),
+            (png::ColorType::Rgb, png::BitDepth::Eight),
+            &[240, 240, 240, 10, 10, 10],
+            None,
+            Some(&key),
+        );
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "")).unwrap();
+        assert_eq!(g.data, vec![FREE, OCCUPIED]);
+    }
+
+    #[test]
+    fn grey_png_with_trns_gains_an_unflagged_alpha_byte() {
+        // png_set_expand turns the tRNS into a second byte, which SDL does not flag as alpha:
+        // map_server averages both. Grey 160, opaque: (160 + 255) / 2 = 207.5 -> occ 0.186, free
+        // (160 alone: occ 0.373, unknown). Grey 0 is the transparent key: (0 + 0) / 2 -> occupied.
+        let dir = tempfile::tempdir().unwrap();
+        png_file(
+            &dir.path().join("m.png"),
+            (2, 1),
+            (png::ColorType::Grayscale, png::BitDepth::Eight),
+            &[160, 0],
+            None,
+            Some(&[0, 0]),
+        );
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "")).unwrap();
+        assert_eq!(g.data, vec![FREE, OCCUPIED]);
+        // In scale mode the second byte is the alpha map_server tests: the transparent pixel is
+        // occupied all the same (its average is 0), an opaque grey in between is scaled.
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "mode: scale\n")).unwrap();
+        assert_eq!(g.data, vec![FREE, OCCUPIED]);
+    }
+
+    #[test]
+    fn palette_png_reads_as_its_indices_as_sdl_gives_them() {
+        // No tRNS (or one colour key): SDL keeps the 8-bit indices and map_server averages
+        // them. Palette [white, black, grey 128]: index 0 (white) reads 0 -> occupied, index 1
+        // (black) reads 1 -> occupied, index 2 reads 2 -> occupied.
+        let dir = tempfile::tempdir().unwrap();
+        let palette = [255, 255, 255, 0, 0, 0, 128, 128, 128];
+        png_file(
+            &dir.path().join("m.png"),
+            (3, 1),
+            (png::ColorType::Indexed, png::BitDepth::Eight),
+            &[0, 1, 2],
+            Some(&palette),
+            Some(&[255, 0]),
+        );
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "mode: raw\n")).unwrap();
+        assert_eq!(g.data, vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn palette_png_with_translucent_trns_expands_to_rgba() {
+        // A translucent entry makes SDL expand the palette: white at alpha 128 averages
+        // (765 + 128) / 4 = 223.25 in trinary mode -> occ 0.125: free; opaque black occupied.
+        let dir = tempfile::tempdir().unwrap();
+        png_file(
+            &dir.path().join("m.png"),
+            (2, 1),
+            (png::ColorType::Indexed, png::BitDepth::Eight),
+            &[0, 1],
+            Some(&[255, 255, 255, 0, 0, 0]),
+            Some(&[128, 255]),
+        );
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "")).unwrap();
+        assert_eq!(g.data, vec![FREE, OCCUPIED]);
+    }
+
+    #[test]
+    fn low_bit_depth_grey_png_is_scaled_to_eight_bits() {
+        // 1-bit grey: 1 is white (255), 0 black.
+        let dir = tempfile::tempdir().unwrap();
+        png_file(
+            &dir.path().join("m.png"),
+            (3, 1),
+            (png::ColorType::Grayscale, png::BitDepth::One),
+            &[0b1010_0000],
+            None,
+            None,
+        );
+        let g = OccupancyGrid::load(&yaml(dir.path(), "m.png", "mode: raw\n")).unwrap();
+        assert_eq!(g.data, vec![-1, 0, -1]);
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! optional seeded odometry noise, integrated on the simulator's fine clock.
 
 use crate::geom::{Pose2, UnitComplex, Vector2};
+use crate::rostime::roscpp_to_sec;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -129,35 +130,51 @@ fn euler(world_from_robot: &mut Pose2, v: Twist, dt: f64) {
 pub struct IdealPlant {
     pose: Pose2,
     velocity: Twist,
-    last_update_us: i64,
+    /// When the last command arrived \[us\]; `None` before the first.
+    last_command_us: Option<i64>,
 }
 
+/// mobile_robot_simulator replaces a gap between commands of this much or more by
+/// [`LONG_GAP_DT_S`] \[us\].
+const LONG_GAP_US: i64 = 500_000;
+/// The interval a command after a long gap is integrated over (`ros::Duration(0.1)`) \[s\].
+const LONG_GAP_DT_S: f64 = 0.1;
+
 impl IdealPlant {
-    /// A plant at `start`, constructed at t = 0.
+    /// A plant at `start`, waiting for its first command.
     pub fn new(start: Pose2) -> Self {
         Self {
             pose: start,
             velocity: Twist::default(),
-            last_update_us: 0,
+            last_command_us: None,
         }
     }
 }
 
 impl Plant for IdealPlant {
+    /// Integrates `cmd` over the time since the previous command, `toSec()` of the
+    /// `ros::Duration` as upstream computes it. mobile_robot_simulator starts its clock at
+    /// `now - 0.1 s` and runs long before a path arrives, so the first command, like any after a
+    /// gap of 0.5 s or more, is integrated over 0.1 s.
     fn command(&mut self, t_us: i64, cmd: Twist) {
-        let mut dt = (t_us - self.last_update_us) as f64 * 1e-6;
-        if dt >= 0.5 {
-            dt = 0.1;
-        }
+        let gap_us = self.last_command_us.map_or(i64::MAX, |last| t_us - last);
+        let dt = if gap_us >= LONG_GAP_US {
+            LONG_GAP_DT_S
+        } else {
+            roscpp_to_sec(gap_us * 1000)
+        };
         self.velocity = cmd;
         euler(&mut self.pose, cmd, dt);
-        self.last_update_us = t_us;
+        self.last_command_us = Some(t_us);
     }
 
     /// No motion between commands; the reported velocity drops to zero once no command came
     /// for 0.5 s (the gap mobile_robot_simulator no longer integrates).
     fn advance(&mut self, t_us: i64) {
-        if t_us - self.last_update_us >= 500_000 {
+        if self
+            .last_command_us
+            .is_none_or(|last| t_us - last >= LONG_GAP_US)
+        {
             self.velocity = Twist::default();
         }
     }
@@ -303,42 +320,45 @@ impl Plant for RealisticPlant {
 mod tests {
     use super::*;
 
+    fn forward(v: f64) -> Twist {
+        Twist { v, vy: 0.0, w: 0.0 }
+    }
+
     #[test]
     fn ideal_plant_integrates_the_new_command_over_the_past_gap() {
         let mut plant = IdealPlant::new(Pose2::default());
+        plant.command(100_000, forward(1.0));
         plant.command(
-            50_000,
-            Twist {
-                v: 1.0,
-                vy: 0.0,
-                w: 0.0,
-            },
-        );
-        assert!((plant.true_pose().x - 0.05).abs() < 1e-15);
-        plant.command(
-            100_000,
+            150_000,
             Twist {
                 v: 0.0,
                 vy: 0.0,
                 w: 1.0,
             },
         );
-        assert!((plant.true_pose().yaw - 0.05).abs() < 1e-15);
-        assert!((plant.true_pose().x - 0.05).abs() < 1e-15);
+        // The turn is integrated over the 50 ms since the previous command, exactly 0.05 s as
+        // roscpp's toSec() gives it (not 50_000 * 1e-6 = 0.049999999999999996).
+        assert_eq!(plant.true_pose().yaw, 1.0 * 0.05);
+        assert_eq!(plant.true_pose().x, 0.1);
+    }
+
+    #[test]
+    fn the_first_command_is_integrated_over_a_tenth_of_a_second_at_any_loop_rate() {
+        // mobile_robot_simulator has run long before the first command: whenever it comes
+        // (75 ms at 40 Hz, 250 ms at 8 Hz, 100 ms at 20 Hz), it moves the base for 0.1 s.
+        for first_us in [75_000, 250_000, 100_000, 3_000_000] {
+            let mut plant = IdealPlant::new(Pose2::default());
+            plant.command(first_us, forward(1.0));
+            assert_eq!(plant.true_pose().x, 0.1, "first command at {first_us} us");
+        }
     }
 
     #[test]
     fn ideal_plant_replaces_long_gaps_with_a_tenth_of_a_second() {
         let mut plant = IdealPlant::new(Pose2::default());
-        plant.command(
-            2_000_000,
-            Twist {
-                v: 1.0,
-                vy: 0.0,
-                w: 0.0,
-            },
-        );
-        assert!((plant.true_pose().x - 0.1).abs() < 1e-15);
+        plant.command(100_000, forward(1.0));
+        plant.command(2_000_000, forward(1.0));
+        assert_eq!(plant.true_pose().x, 0.2);
     }
 
     #[test]

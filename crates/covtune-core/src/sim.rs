@@ -21,6 +21,7 @@ use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
 use crate::geom::Pose2;
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
 use crate::robot::{Plant, PlantConfig, Twist};
+use crate::rostime::roscpp_to_sec;
 use crate::trace::{CarrotSample, PlantSample, SectionRecord, TickRecord, Trace};
 
 /// Rates, latencies and limits of the scheduler.
@@ -190,10 +191,12 @@ impl Sim {
         self.plant.true_pose()
     }
 
-    /// Apply new controller settings at the next controller tick (upstream reconfigure: filter
-    /// histories reset, integrals kept).
-    pub fn set_pid(&mut self, pid: PidConfig) {
+    /// Apply new `Pid.cfg` settings at the next controller tick, as upstream's
+    /// dynamic-reconfigure callback does for a change of any of them: `configure()` (filter
+    /// histories reset, integrals kept), then the new `controller_timeout` \[s\].
+    pub fn reconfigure_controller(&mut self, pid: PidConfig, controller_timeout_s: f64) {
         self.scenario.pid = pid;
+        self.scenario.timing.controller_timeout = controller_timeout_s;
         self.controller.reconfigure(&pid);
     }
 
@@ -202,11 +205,6 @@ impl Sim {
     pub fn set_interp(&mut self, interp: InterpConfig) {
         self.scenario.interp = interp;
         self.interp.reconfigure(interp);
-    }
-
-    /// Change the controller timeout (applies at the next controller tick) \[s\].
-    pub fn set_controller_timeout(&mut self, timeout_s: f64) {
-        self.scenario.timing.controller_timeout = timeout_s;
     }
 
     /// Pause or resume the interpolator (upstream's `pause` topic).
@@ -349,13 +347,15 @@ impl Sim {
         let Some(world_from_robot_feedback) = self.feedback else {
             return;
         };
-        let dt = dt_us as f64 / 1e6;
+        // `delta_t.toSec()` of the ros::Duration between loop passes.
+        let dt = roscpp_to_sec(dt_us * 1000);
         let out = self.controller.update(&ControlInput {
             world_from_robot: world_from_robot_feedback,
             world_from_goal: goal.world_from_carrot,
-            goal_v: goal.v,
+            goal_velocity_in_world: goal.velocity_in_world,
             goal_w: goal.w,
             dt,
+            loop_period: roscpp_to_sec(self.loop_us * 1000),
         });
         self.plant.command(
             t,
@@ -477,6 +477,32 @@ mod tests {
         let last_carrot = trace.carrot.last().unwrap().t_s;
         let last_tick = trace.ticks.last().unwrap().t_s;
         assert!(last_tick > last_carrot && last_tick <= last_carrot + 0.2 + 0.05 + 1e-9);
+    }
+
+    #[test]
+    fn a_new_controller_timeout_resets_the_filters_as_any_pid_cfg_change_does() {
+        let mut sim = Sim::new(straight(PlantModel::Ideal));
+        while sim.now_us() < 3_000_000 {
+            sim.step();
+        }
+        let pid = sim.scenario().pid;
+        sim.reconfigure_controller(pid, 0.4);
+        sim.step_controller_tick();
+        let tick = *sim.trace().ticks.last().unwrap();
+        // The first filter sample after configure(): P = Kp * e / (1 + 1 + 1.414).
+        assert!(tick.e_long.abs() > 0.1);
+        assert!((tick.p_long - pid.long.kp * tick.e_long / 3.414).abs() < 1e-12);
+        assert_eq!(sim.scenario().timing.controller_timeout, 0.4);
+    }
+
+    #[test]
+    fn the_controller_sees_roscpp_seconds() {
+        // 20 Hz: every update's dt is toSec() of 50 ms, exactly 0.05.
+        let mut sim = Sim::new(straight(PlantModel::Ideal));
+        while sim.now_us() < 2_000_000 {
+            sim.step();
+        }
+        assert!(sim.trace().ticks[1..].iter().all(|t| t.dt_s == 0.05));
     }
 
     #[test]

@@ -1,13 +1,12 @@
 //! The coarse tile grid the generators walk on: FCPP's `parseGrid`, with its unit and
-//! unsigned-arithmetic bugs guarded.
+//! unsigned-arithmetic bugs guarded. Sizes and positions are computed in `f32` where FCPP
+//! computes them in `float` (its radii are float parameters, its tile size and grid origin
+//! float members, and nav_msgs' resolution a float32), so they match FCPP's to the bit.
 
 use crate::map::OccupancyGrid;
 
 /// Occupancy values above this count as occupied, as in FCPP (`data > 65`).
 pub const OCCUPIED_THRESHOLD: i8 = 65;
-
-/// Guard added before flooring a size ratio: with f64, `floor(0.3 / 0.05)` is 5, not 6.
-const FLOOR_EPS: f64 = 1e-9;
 
 /// The coarse grid of tiles, one tool diameter wide, aligned to the map origin.
 #[derive(Clone, Debug, PartialEq)]
@@ -16,7 +15,8 @@ pub struct TileGrid {
     pub cols: usize,
     /// Number of tile rows (along y) \[tiles\].
     pub rows: usize,
-    /// Tile edge length \[m\]: `nodeSize * resolution`. Typical 0.25..1.0.
+    /// Tile edge length \[m\]: `nodeSize * resolution` in `f32`, as FCPP's `tile_size_`.
+    /// Typical 0.25..1.0.
     pub tile_size: f64,
     /// World x of the lower-left corner of tile (0, 0) \[m\]; the map origin.
     pub origin_x: f64,
@@ -28,12 +28,14 @@ pub struct TileGrid {
 
 impl TileGrid {
     /// World coordinates of the centre of tile (`ix`, `iy`) \[m\], as FCPP places its waypoints:
-    /// `ix * tile + origin + tile / 2`.
+    /// `ix * tile_size_ + grid_origin_.x` in `float` (its origin is a float member), then
+    /// `+ tile_size_ * 0.5` in `double`.
     pub fn tile_center(&self, ix: usize, iy: usize) -> (f64, f64) {
-        (
-            ix as f64 * self.tile_size + self.origin_x + self.tile_size * 0.5,
-            iy as f64 * self.tile_size + self.origin_y + self.tile_size * 0.5,
-        )
+        let tile = self.tile_size as f32;
+        let center = |i: usize, origin: f64| {
+            f64::from(i as f32 * tile + origin as f32) + f64::from(tile) * 0.5
+        };
+        (center(ix, self.origin_x), center(iy, self.origin_y))
     }
 
     /// Whether tile (`ix`, `iy`) is blocked; tiles outside the grid count as blocked.
@@ -41,9 +43,9 @@ impl TileGrid {
         ix >= self.cols || iy >= self.rows || self.blocked[iy * self.cols + ix]
     }
 
-    /// The tile containing world point (`x`, `y`) \[m\]: `floor((p - origin) / tile)`, clamped
-    /// into the grid (FCPP clamps to `floor(width_px / tile_m)`, mixing units; we clamp to the
-    /// last tile instead).
+    /// The tile containing world point (`x`, `y`) \[m\]: `floor((p - origin) / tile)` with FCPP's
+    /// float origin and tile size, clamped into the grid (FCPP clamps to
+    /// `floor(width_px / tile_m)`, mixing units; we clamp to the last tile instead).
     pub fn tile_at(&self, x: f64, y: f64) -> (usize, usize) {
         let clamp = |v: f64, n: usize| -> usize {
             let f = v.floor();
@@ -55,9 +57,10 @@ impl TileGrid {
                 f as usize
             }
         };
+        let origin = |o: f64| f64::from(o as f32);
         (
-            clamp((x - self.origin_x) / self.tile_size, self.cols),
-            clamp((y - self.origin_y) / self.tile_size, self.rows),
+            clamp((x - origin(self.origin_x)) / self.tile_size, self.cols),
+            clamp((y - origin(self.origin_y)) / self.tile_size, self.rows),
         )
     }
 
@@ -67,10 +70,17 @@ impl TileGrid {
     }
 }
 
-/// `max(floor(diameter / res + eps), 1)` map pixels: FCPP's node sizes, with the float guard.
+/// FCPP's node size in map pixels, `dmax(floor(radius * 2 / resolution), 1)`, computed in
+/// `f32` as FCPP does: the radius is a float parameter doubled in float, the resolution is
+/// nav_msgs' float32. (So a 0.325 m radius at 0.05 m/px is 12 px, where f64 gives 13.)
 pub(crate) fn size_in_pixels(radius: f64, resolution: f64) -> usize {
-    let px = (2.0 * radius / resolution + FLOOR_EPS).floor();
+    let px = (radius as f32 * 2.0 / resolution as f32).floor();
     if px >= 1.0 { px as usize } else { 1 }
+}
+
+/// FCPP's tile size `nodeSize * resolution` in `f32` \[m\].
+pub(crate) fn tile_size(node: usize, resolution: f64) -> f64 {
+    f64::from(node as f32 * resolution as f32)
 }
 
 /// Whether a map value blocks the robot: occupied above 65; unknown (any negative value) per
@@ -138,7 +148,7 @@ pub(crate) fn build_tile_grid(
     TileGrid {
         cols,
         rows,
-        tile_size: node as f64 * map.resolution,
+        tile_size: tile_size(node, map.resolution),
         origin_x: map.origin_x,
         origin_y: map.origin_y,
         blocked,

@@ -9,6 +9,7 @@ mod emit;
 mod grid;
 mod lanes;
 mod spiral;
+mod stdsort;
 
 pub use emit::{START_TOLERANCE, drop_consecutive_duplicates, emit_poses};
 pub use grid::{OCCUPIED_THRESHOLD, TileGrid};

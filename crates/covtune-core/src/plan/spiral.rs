@@ -2,9 +2,6 @@
 //! it gets stuck, FCPP's best-first escape search (`a_star_to_open_space`) to the nearest
 //! unvisited tile, then a new spiral from there.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 /// A cell sequence over a tile grid, with FCPP's counters. Both generators return it.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct SpiralResult {
@@ -186,8 +183,8 @@ struct EscapeSearch {
     /// Generation stamp per tile: equal to `generation` when the tile is closed.
     closed: Vec<u32>,
     generation: u32,
-    /// Search tree: (tile, parent node or `u32::MAX`, steps from the start).
-    nodes: Vec<(usize, u32, u32)>,
+    /// Search tree: (tile, parent node or `u32::MAX`, path cost `g`).
+    nodes: Vec<(usize, u32, i32)>,
     /// Squared distance to the nearest unvisited tile, valid while `d2_ready`.
     d2: Vec<i64>,
     d2_ready: bool,
@@ -208,16 +205,29 @@ impl EscapeSearch {
     }
 
     /// FCPP's `a_star_to_open_space` from `init`: the path `[init, ..., goal]` to the first
-    /// unvisited tile it pops, or `None` (resign) if none is reachable.
-    ///
-    /// Open paths are ranked by `he = g + d2min + i` (`g` steps, `d2min` the squared grid
-    /// distance from the path's end to the nearest unvisited free tile, `i` the neighbour's
-    /// index 0..4 in the order left, straight, right, back of the path's last step; +y, +x, -y,
-    /// -x from `init`). Tiles are closed when a path first reaches them. Ties in `he` go to
-    /// the most recently opened path, which is what upstream's descending `std::sort` plus
-    /// `pop_back` does while the sort behaves stably (libstdc++'s insertion sort, up to 16 open
-    /// paths).
+    /// unvisited tile it pops, or `None` (resign) if none is reachable. The heuristic's goals
+    /// are the unvisited tiles, as FCPP's `spiral_stc` passes them.
     fn run(&mut self, grid: Flat<'_>, visited: &[bool], init: usize) -> Option<Vec<usize>> {
+        self.search(grid, visited, init, 0, None)
+    }
+
+    /// `a_star_to_open_space(grid, init, cost = 1, visited, goals, pathNodes)` as upstream
+    /// writes it. The open list is a list of paths; each round it is sorted by the `he` of the
+    /// paths' last nodes, descending, with libstdc++'s `std::sort` (not stable: ties end where
+    /// that algorithm puts them), and the last path is taken: the lowest `he`. `he = cost +
+    /// g_parent + d2 + i` in C `int` arithmetic (`g` steps from `init`, which starts at
+    /// `init_cost`; `d2` the squared grid distance from the new tile to the nearest goal,
+    /// `INT_MAX` if there is none; `i` the neighbour's index 0..4 in the order left, straight,
+    /// right, back of the path's last step, or +y, +x, -y, -x from `init`). Tiles are closed
+    /// when a path first reaches them. `goals` are the unvisited tiles unless given.
+    fn search(
+        &mut self,
+        grid: Flat<'_>,
+        visited: &[bool],
+        init: usize,
+        init_cost: i32,
+        goals: Option<&[(i64, i64)]>,
+    ) -> Option<Vec<usize>> {
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
             self.closed.fill(0);
@@ -227,13 +237,13 @@ impl EscapeSearch {
         self.d2_ready = false;
         self.scanned = 0;
         self.nodes.clear();
-        self.nodes.push((init, u32::MAX, 0));
+        self.nodes.push((init, u32::MAX, init_cost));
         self.closed[init] = generation;
-        // Max-heap on (lowest he, newest seq).
-        let mut open: BinaryHeap<(Reverse<i64>, u64, u32)> = BinaryHeap::new();
-        open.push((Reverse(0), 0, 0));
-        let mut seq = 0u64;
-        while let Some((_, _, node)) = open.pop() {
+        // The open paths, by their last node: (he, node).
+        let mut open: Vec<(i32, u32)> = vec![(0, 0)];
+        loop {
+            super::stdsort::sort(&mut open, |a, b| a.0 > b.0);
+            let (_, node) = open.pop()?;
             let (tile, parent, g) = self.nodes[node as usize];
             if !visited[tile] {
                 return Some(self.path_to(node));
@@ -251,17 +261,20 @@ impl EscapeSearch {
                     && !grid.blocked[t]
                 {
                     self.closed[t] = generation;
-                    let g2 = g + 1;
-                    let he = i64::from(g2) + self.d2_min(grid, visited, t) + i;
-                    seq += 1;
-                    self.nodes.push((t, node, g2));
+                    let d2 = match goals {
+                        None => self.d2_min(grid, visited, t),
+                        Some(goals) => nearest_squared(grid.xy(t), goals),
+                    };
+                    // C int: wraps where upstream's signed overflow would (no goal: INT_MAX).
+                    let d2 = i32::try_from(d2).unwrap_or(i32::MAX);
+                    let he = 1i32.wrapping_add(g).wrapping_add(d2).wrapping_add(i);
+                    self.nodes.push((t, node, g + 1));
                     // Node count is bounded by the tile count, far below u32::MAX.
-                    open.push((Reverse(he), seq, (self.nodes.len() - 1) as u32));
+                    open.push((he, (self.nodes.len() - 1) as u32));
                 }
                 (dx, dy) = (dy, -dx);
             }
         }
-        None
     }
 
     /// Squared grid distance from `tile` to the nearest unvisited tile: the number upstream
@@ -324,6 +337,16 @@ impl EscapeSearch {
         path.reverse();
         path
     }
+}
+
+/// Squared grid distance from `(x, y)` to the nearest of `goals` (`i64::MAX` if there is none):
+/// FCPP's `distanceToClosestPoint`.
+fn nearest_squared((x, y): (i64, i64), goals: &[(i64, i64)]) -> i64 {
+    goals
+        .iter()
+        .map(|&(gx, gy)| (gx - x).pow(2) + (gy - y).pow(2))
+        .min()
+        .unwrap_or(i64::MAX)
 }
 
 /// Squared Euclidean grid distance from every tile to the nearest unvisited tile (`visited`
@@ -410,6 +433,177 @@ pub(crate) mod tests {
             g[y][x] = true;
         }
         g
+    }
+
+    /// FCPP's `a_star_to_open_space(grid, start, 1, visited, goals, pathNodes)` on row-major
+    /// test grids (`[y][x]`, true = blocked or visited), with the start cost 1 that upstream's
+    /// tests give: (resign, path).
+    fn a_star(
+        grid: &[Vec<bool>],
+        visited: &[Vec<bool>],
+        start: (usize, usize),
+        goals: &[(i64, i64)],
+    ) -> (bool, Vec<(usize, usize)>) {
+        let (cols, rows) = (grid[0].len(), grid.len());
+        let blocked: Vec<bool> = grid.iter().flatten().copied().collect();
+        let seen: Vec<bool> = visited.iter().flatten().copied().collect();
+        let flat = Flat {
+            cols,
+            rows,
+            blocked: &blocked,
+        };
+        let mut search = EscapeSearch::new(cols * rows);
+        match search.search(flat, &seen, start.1 * cols + start.0, 1, Some(goals)) {
+            Some(path) => (false, path.iter().map(|&i| (i % cols, i / cols)).collect()),
+            // Upstream leaves the start as the only node of a resigned search.
+            None => (true, vec![start]),
+        }
+    }
+
+    /// Upstream's `map_2_goals(grid, true)`: the true cells, row by row.
+    fn true_cells(grid: &[Vec<bool>]) -> Vec<(i64, i64)> {
+        let mut out = Vec::new();
+        for (y, row) in grid.iter().enumerate() {
+            for (x, &v) in row.iter().enumerate() {
+                if v {
+                    out.push((x as i64, y as i64));
+                }
+            }
+        }
+        out
+    }
+
+    // Upstream's direct tests of the escape search (test/src/test_common.cpp), map for map.
+    // Their goals are `map_2_goals(grid, true)` (the obstacles) or a list of their own.
+
+    #[test]
+    fn a_star_on_an_empty_map_steps_to_the_next_cell() {
+        let grid = grid(1, 4, &[]);
+        let visited = super::tests::grid(1, 4, &[(0, 0)]);
+        let (resign, path) = a_star(&grid, &visited, (0, 0), &[(0, 3)]);
+        assert!(!resign);
+        assert_eq!(path, [(0, 0), (0, 1)]);
+    }
+
+    #[test]
+    fn a_star_passes_a_single_visited_cell() {
+        let grid = grid(1, 4, &[]);
+        let visited = super::tests::grid(1, 4, &[(0, 0), (0, 1)]);
+        let (resign, path) = a_star(&grid, &visited, (0, 0), &true_cells(&grid));
+        assert!(!resign);
+        assert_eq!(path, [(0, 0), (0, 1), (0, 2)]);
+    }
+
+    #[test]
+    fn a_star_leaves_a_visited_block_in_three_nodes() {
+        let grid = grid(4, 4, &[]);
+        let visited = super::tests::grid(4, 4, &[(0, 0), (0, 1), (1, 0), (1, 1)]);
+        let (resign, path) = a_star(&grid, &visited, (0, 0), &true_cells(&grid));
+        assert!(!resign);
+        assert_eq!(path.len(), 3);
+    }
+
+    /// The maze of upstream's maze tests: walls at rows 1 and 3, the corridor visited.
+    fn maze(hole: bool) -> (Vec<Vec<bool>>, Vec<Vec<bool>>) {
+        let mut walls = vec![(0, 1), (1, 1), (2, 1), (0, 3), (1, 3), (2, 3)];
+        if !hole {
+            walls.push((3, 3));
+        }
+        let visited = [
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (3, 0),
+            (3, 1),
+            (3, 2),
+            (2, 2),
+            (1, 2),
+        ];
+        (grid(4, 4, &walls), super::tests::grid(4, 4, &visited))
+    }
+
+    #[test]
+    fn a_star_runs_the_maze_to_its_one_open_cell() {
+        let (grid, visited) = maze(false);
+        let (resign, path) = a_star(&grid, &visited, (0, 0), &true_cells(&grid));
+        assert!(!resign);
+        assert_eq!(path.len(), 9);
+        assert_eq!(path.last(), Some(&(0, 2)));
+    }
+
+    #[test]
+    fn a_star_takes_the_nearer_hole_of_the_maze() {
+        let (grid, visited) = maze(true);
+        let (resign, path) = a_star(&grid, &visited, (0, 0), &true_cells(&grid));
+        assert!(!resign);
+        assert_eq!(path.len(), 7);
+        assert_eq!(path.last(), Some(&(3, 3)));
+    }
+
+    #[test]
+    fn a_star_resigns_on_a_blocked_map_keeping_only_the_start() {
+        let grid = grid(4, 4, &[(0, 1), (1, 0), (1, 1)]);
+        let visited = super::tests::grid(4, 4, &[(0, 0)]);
+        let (resign, path) = a_star(&grid, &visited, (0, 0), &true_cells(&grid));
+        assert!(resign);
+        assert_eq!(path, [(0, 0)]);
+    }
+
+    #[test]
+    fn escape_ties_resolve_as_upstreams_build_does() {
+        // A random 12 x 17 map on which the escape search meets more than 16 open paths
+        // with equal he: the cell sequence and counters upstream's spiral_stc gives when built
+        // with g++ 12 (libstdc++). With a stable sort of the open list it differs.
+        const MAP: [&str; 17] = [
+            ".#........#.",
+            "........#...",
+            "..#.#.......",
+            "...##...##.#",
+            "..#....#....",
+            ".....#...###",
+            "..........#.",
+            ".#.#...#...#",
+            "#...#.##..##",
+            "...#.##..##.",
+            "##..#.....##",
+            ".#.#.##.....",
+            "....#......#",
+            ".........##.",
+            ".#.###...#..",
+            ".#........#.",
+            "..#.#.#....#",
+        ];
+        const SEQUENCE: &str = "\
+            5,13 5,14 5,15 4,15 3,15 3,14 3,14 3,14 3,15 2,15 1,15 1,14 1,13 2,13 2,13 2,13 \
+            1,13 1,12 1,11 2,11 3,11 3,12 4,12 5,12 6,12 6,13 6,14 6,15 6,16 5,16 4,16 3,16 \
+            2,16 2,16 2,16 2,15 1,15 0,15 0,14 0,13 0,12 0,11 0,10 1,10 2,10 3,10 4,10 4,11 \
+            4,11 4,11 4,10 5,10 6,10 6,11 7,11 8,11 8,12 9,12 10,12 10,13 10,14 9,14 8,14 \
+            7,14 7,13 7,13 7,13 7,14 7,15 7,16 8,16 9,16 9,15 10,15 11,15 11,16 11,16 11,16 \
+            11,15 11,14 11,14 11,14 10,14 10,13 10,12 11,12 11,12 11,12 10,12 9,12 8,12 8,11 \
+            8,10 9,10 9,9 10,9 10,9 10,9 9,9 9,8 8,8 8,7 8,6 9,6 9,5 10,5 11,5 11,5 11,5 \
+            10,5 10,4 9,4 8,4 8,3 8,2 8,1 9,1 9,0 10,0 10,0 10,0 9,0 8,0 7,0 7,1 6,1 5,1 5,0 \
+            5,0 5,0 5,1 4,1 3,1 3,0 3,0 3,0 3,1 2,1 2,2 2,3 1,3 0,3 0,2 0,1 0,0 1,0 1,0 1,0 \
+            0,0 0,1 0,2 0,3 0,4 0,5 0,5 0,5 0,4 1,4 2,4 2,5 2,6 2,7 1,7 0,7 0,7 0,7 1,7 1,8 \
+            2,8 2,9 2,9 2,9 2,8 3,8 3,8 3,8 2,8 2,7 2,6 3,6 3,6 3,6 2,6 2,5 2,4 3,4 3,3 4,3 \
+            5,3 5,4 6,4 7,4 7,5 7,6 6,6 5,6 5,6 5,6 6,6 7,6 7,7 7,7 7,7 7,6 7,5 7,4 7,3 7,2 \
+            6,2 6,3 6,3 6,3 6,4 7,4 7,5 8,5 8,5 8,5 8,6 8,7 8,8 8,9 8,9 8,9 8,10 7,10 7,10 \
+            7,10 6,10 6,9 5,9 5,8 5,8 5,8 5,9 4,9 4,9 4,9 4,10 3,10 2,10 1,10 0,10 0,9 0,9 \
+            0,9 0,10 0,11 0,12 0,13 0,14 0,15 0,16";
+        let g: Vec<Vec<bool>> = MAP
+            .iter()
+            .rev()
+            .map(|r| r.bytes().map(|b| b == b'#').collect())
+            .collect();
+        let expected: Vec<(usize, usize)> = SEQUENCE
+            .split_whitespace()
+            .map(|c| {
+                let (x, y) = c.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect();
+        let got = spiral_stc(&g, (5, 13));
+        assert_eq!(got.cells, expected);
+        assert_eq!((got.multiple_pass_counter, got.visited_counter), (85, 224));
     }
 
     /// Tiny deterministic xorshift64* generator.

@@ -24,7 +24,8 @@ fn cfg(tool: f64, robot: f64, x: f64, y: f64) -> PlannerConfig {
 #[test]
 fn tool_015_at_005_gives_030_tiles() {
     let p = plan(&room(30, 30, 0.05), &cfg(0.15, 0.15, 0.1, 0.1)).expect("plan");
-    assert!((p.grid.tile_size - 0.30).abs() < 1e-12);
+    // FCPP computes the tile size in f32: 6 * 0.05f is 0.3f.
+    assert_eq!(p.grid.tile_size, f64::from(0.3f32));
     assert_eq!((p.grid.cols, p.grid.rows), (5, 5));
     assert_eq!(p.stats.visited_tiles, 25);
 }
