@@ -180,6 +180,42 @@ mod tests {
     }
 
     #[test]
+    fn node_sizes_are_floored_in_f32_as_fcpp_does() {
+        // FCPP: floor(float(r) * 2 / float32(res)). In f64 each of these is one pixel more.
+        for (radius, resolution, px) in [
+            (0.325, 0.05, 12),
+            (0.525, 0.05, 20),
+            (0.65, 0.05, 25),
+            (0.775, 0.05, 30),
+            (0.225, 0.15, 2),
+            (0.45, 0.15, 5),
+        ] {
+            assert_eq!(
+                size_in_pixels(radius, resolution),
+                px,
+                "{radius} m at {resolution}"
+            );
+        }
+    }
+
+    #[test]
+    fn tile_centres_are_placed_in_float_as_fcpp_does() {
+        // 0.03 m/px, 10 px tiles (tile_size_ = 10 * 0.03f = 0.29999998f), origin -12.34 (a float
+        // member: -12.34000015f). Values worked out with IEEE singles (Python, struct 'f'):
+        // x = float(float(3 * tile) + origin) + double(tile) * 0.5.
+        let mut m = map(40, 40);
+        m.resolution = 0.03;
+        assert_eq!(size_in_pixels(0.15, 0.03), 10);
+        let mut g = build_tile_grid(&m, 10, 10, true);
+        assert_eq!(g.tile_size, 0.29999998211860657);
+        g.origin_x = -12.34;
+        g.origin_y = 0.0;
+        assert_eq!(g.tile_center(3, 0).0, -11.290000542998314);
+        assert_eq!(g.tile_center(0, 0).0, -12.190000161528587);
+        assert_eq!(g.tile_center(7, 0).0, -10.08999978005886);
+    }
+
+    #[test]
     fn partial_edge_tiles_exist() {
         let g = build_tile_grid(&map(13, 7), 5, 5, true);
         assert_eq!((g.cols, g.rows), (3, 2));
