@@ -48,44 +48,30 @@ fn run_writes_metrics_csv_and_recording() {
     assert!(out.status.success(), "{}", stderr(&out));
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(
-        table.contains("coverage_pct") && table.contains('%'),
+        table.contains("floor_coverage_pct") && table.contains('%'),
         "{table}"
     );
 
     let m = metrics(&json);
+    let keys = covtune_core::metrics::METRICS.iter().map(|info| info.key);
+    for key in keys.chain(["diverged_reason", "turn_list", "preset", "version"]) {
+        assert!(m.get(key).is_some(), "missing {key}");
+    }
+    // The names the README's check examples use.
     for key in [
-        "cross_track_rms_m",
-        "cross_track_max_m",
-        "cross_track_p95_m",
-        "heading_rms_rad",
-        "heading_max_rad",
-        "lag_mean_m",
-        "lag_max_m",
-        "target_speed_max_mps",
-        "speed_max_mps",
-        "speed_overshoot_pct",
-        "reverse_events",
-        "reverse_time_s",
-        "reverse_distance_m",
-        "jerk_rms_mps3",
-        "angular_jerk_rms_radps3",
-        "saturation_pct",
-        "coverage_pct",
-        "overlap_pct",
-        "path_length_m",
-        "driven_length_m",
-        "completion_time_s",
-        "sections",
-        "zero_length_sections",
-        "completed",
-        "preset",
-        "version",
+        "tracking_cross_p95_m",
+        "reversing_events",
+        "floor_coverage_pct",
     ] {
         assert!(m.get(key).is_some(), "missing {key}");
     }
+    assert_eq!(
+        m["turn_list"].as_array().unwrap().len() as u64,
+        m["turns"].as_u64().unwrap()
+    );
     assert_eq!(m["completed"], true);
     assert_eq!(m["preset"], "default");
-    assert!(m["coverage_pct"].as_f64().unwrap() > 85.0, "{m}");
+    assert!(m["plan_coverage_pct"].as_f64().unwrap() > 85.0, "{m}");
 
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
@@ -144,7 +130,7 @@ fn set_overrides_change_the_run() {
             p(&json),
         ]);
         assert!(out.status.success(), "{}", stderr(&out));
-        metrics(&json)["lag_mean_m"].as_f64().unwrap()
+        metrics(&json)["tracking_lag_mean_m"].as_f64().unwrap()
     };
     assert!(run("4", "fast.json") < run("1", "slow.json"));
 }
@@ -360,5 +346,44 @@ fn help_lists_the_subcommands() {
     assert!(
         text.contains("run") && text.contains("plan") && text.contains("gui"),
         "{text}"
+    );
+}
+
+/// The README's metrics table, as the code defines the metrics (regenerate from the failure
+/// message after changing a definition).
+fn metrics_table_markdown() -> String {
+    use covtune_core::metrics::{Better, METRICS, MetricGroup};
+    let mut md = String::from("| key | unit | better | definition |\n|---|---|---|---|\n");
+    for group in MetricGroup::ALL {
+        md.push_str(&format!("| **{}** | | | |\n", group.title()));
+        for info in METRICS.iter().filter(|m| m.group == group) {
+            let better = match info.better {
+                Better::Lower => "lower",
+                Better::Higher => "higher",
+                Better::Neither => "–",
+            };
+            let unit = if info.unit.is_empty() {
+                "–"
+            } else {
+                info.unit
+            };
+            md.push_str(&format!(
+                "| `{}` | {unit} | {better} | {} |\n",
+                info.key,
+                info.definition()
+            ));
+        }
+    }
+    md
+}
+
+#[test]
+fn readme_lists_every_metric_with_the_codes_unit_direction_and_definition() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let table = metrics_table_markdown();
+    assert!(
+        readme.contains(&table),
+        "README.md's metrics table differs from the code; it should read:\n{table}"
     );
 }

@@ -372,3 +372,40 @@ fn what_if_preview_gives_the_final_metrics_of_a_whole_run() {
     let expected = setup.metrics(&setup.run(&mut |_| {}));
     assert_eq!(preview, Preview::Done(Box::new(expected)));
 }
+
+#[test]
+fn the_metrics_are_grouped_and_a_turns_start_moves_the_time_cursor() {
+    let mut h = harness(6000.0);
+    h.run();
+    // 15 s of the default run: its first turns (at 0 s and 6.42 s) are done.
+    for _ in 0..300 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.state_mut().session.update_metrics();
+    h.run();
+    for group in covtune_core::metrics::MetricGroup::ALL {
+        let shown = h.query_all_by_label(group.title()).count();
+        assert!(shown >= 1, "{}", group.title());
+    }
+    let turns = h.state().session.status().metrics.unwrap().turn_list;
+    assert!(turns.len() >= 2, "{turns:?}");
+    h.get_by_label(&format!("In-place turns ({})", turns.len()))
+        .click();
+    h.run();
+    assert_eq!(h.state().panel.seek_s, None);
+    h.get_by_label(&format!("{:.2}", turns[1].start_s)).click();
+    h.run();
+    assert_eq!(h.state().panel.seek_s, Some(turns[1].start_s));
+}
+
+#[test]
+fn the_delta_is_an_improvement_in_the_metrics_own_direction() {
+    use covtune::app::panel::verdict;
+    use covtune_core::metrics::Better;
+    assert_eq!(verdict(Better::Lower, -0.1), Some(true));
+    assert_eq!(verdict(Better::Lower, 0.1), Some(false));
+    assert_eq!(verdict(Better::Higher, 0.1), Some(true));
+    assert_eq!(verdict(Better::Higher, -0.1), Some(false));
+    assert_eq!(verdict(Better::Neither, 0.1), None);
+    assert_eq!(verdict(Better::Lower, 0.0), None);
+}

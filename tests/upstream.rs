@@ -68,7 +68,11 @@ fn full_coverage_system_test_covers_the_office() {
     let trace = run(&setup);
     let m = setup.metrics(&trace);
     assert!(m.completed);
-    assert!(m.coverage_pct >= 95.0, "coverage {}", m.coverage_pct);
+    assert!(
+        m.plan_coverage_pct >= 95.0,
+        "coverage {}",
+        m.plan_coverage_pct
+    );
     for t in &trace.ticks {
         let norm = (t.e_long.powi(2) + t.e_lat.powi(2)).sqrt();
         assert!(norm < 0.5, "t = {} s: error norm {norm}", t.t_s);
@@ -210,8 +214,8 @@ fn seed_at_085_overshoots_the_set_speed() {
     let m = setup.metrics(&trace);
     assert_eq!(m.target_speed_max_mps, 0.85);
     assert!(m.speed_max_mps > 0.86, "speed max {}", m.speed_max_mps);
-    assert!(m.speed_overshoot_pct > 1.0, "{}", m.speed_overshoot_pct);
-    assert!(m.completed && m.coverage_pct > 95.0, "{m:?}");
+    assert!(m.speed_over_set_pct > 1.0, "{}", m.speed_over_set_pct);
+    assert!(m.completed && m.floor_coverage_pct > 95.0, "{m:?}");
 }
 
 /// Seed document, 0.25 m/s: the speed goes negative; the robot reverses during the turns.
@@ -220,8 +224,10 @@ fn seed_at_025_reverses_during_turns() {
     let setup = Setup::build(preset("presets/seed-0.25.toml"), None).unwrap();
     let trace = run(&setup);
     let m = setup.metrics(&trace);
-    assert!(m.reverse_events > 10, "{}", m.reverse_events);
-    assert!(m.reverse_distance_m > 0.01, "{}", m.reverse_distance_m);
+    assert!(m.reversing_events > 10, "{}", m.reversing_events);
+    assert!(m.reversing_distance_m > 0.01, "{}", m.reversing_distance_m);
+    // The metric places every event in a turn or the second after it.
+    assert_eq!(m.reversing_in_turns, m.reversing_events);
     // Reversing happens while the carrot turns in place (a rotation-only section) or within a
     // few seconds after it.
     let rotating = |t: f64| {

@@ -6,7 +6,7 @@ use egui::{Color32, RichText, Ui};
 
 use super::session::{Action, SPEEDS, Status};
 use covtune_core::atomic::write_text;
-use covtune_core::metrics::{Better, METRICS, Metrics};
+use covtune_core::metrics::{Better, METRICS, MetricGroup, Metrics, TurnReport};
 use covtune_core::preset::{CUTOFF_UNSET, Group, Kind, Param, Preset, SCHEMA, Value};
 
 /// Red of errors and worse metrics.
@@ -50,6 +50,9 @@ pub struct Panel {
     pub setting_error: Option<String>,
     /// Text of the map path field (applied on Enter or focus loss).
     map_text: String,
+    /// Simulated time \[s\] the viewer's time cursor should move to (a clicked turn); the
+    /// window takes it.
+    pub seek_s: Option<f64>,
 }
 
 impl Panel {
@@ -66,6 +69,7 @@ impl Panel {
             known_presets: Vec::new(),
             setting_error: None,
             map_text,
+            seek_s: None,
         }
     }
 
@@ -194,7 +198,7 @@ impl Panel {
         let coverage = s
             .metrics
             .as_ref()
-            .map(|m| format!(", coverage {:.1} %", m.coverage_pct))
+            .map(|m| format!(", floor coverage {:.1} %", m.floor_coverage_pct))
             .unwrap_or_default();
         ui.add(egui::ProgressBar::new(fraction).text(format!(
             "{:.1} / {:.1} s simulated{coverage}",
@@ -246,28 +250,35 @@ impl Panel {
                     ui.strong("Δ baseline");
                     ui.strong("what-if (end)");
                     ui.end_row();
-                    for info in METRICS {
-                        let now = info.of(&live);
-                        ui.label(info.key).on_hover_text(info.definition());
-                        ui.label(now.text());
-                        ui.label(info.unit);
-                        match baseline {
-                            Some(b) => {
-                                diff_label(ui, info.better, now.as_f64() - info.of(b).as_f64());
-                            }
-                            None => {
-                                ui.label("");
-                            }
-                        }
-                        ui.label(
-                            what_if
-                                .as_ref()
-                                .map(|m| info.of(m).text())
-                                .unwrap_or_default(),
-                        );
+                    for group in MetricGroup::ALL {
+                        ui.strong(group.title());
                         ui.end_row();
+                        for info in METRICS.iter().filter(|m| m.group == group) {
+                            let now = info.of(&live);
+                            ui.label(info.key).on_hover_text(info.definition());
+                            ui.label(now.text());
+                            ui.label(info.unit);
+                            match baseline {
+                                Some(b) => {
+                                    diff_label(ui, info.better, now.as_f64() - info.of(b).as_f64());
+                                }
+                                None => {
+                                    ui.label("");
+                                }
+                            }
+                            ui.label(
+                                what_if
+                                    .as_ref()
+                                    .map(|m| info.of(m).text())
+                                    .unwrap_or_default(),
+                            );
+                            ui.end_row();
+                        }
                     }
                 });
+                if let Some(t_s) = turns_ui(ui, &live.turn_list) {
+                    self.seek_s = Some(t_s);
+                }
             });
     }
 
@@ -460,14 +471,72 @@ impl Panel {
 }
 
 /// A change from the baseline, green when better and red when worse.
+/// The per-turn list; the start time of the turn whose button was clicked, if one was.
+fn turns_ui(ui: &mut Ui, turns: &[TurnReport]) -> Option<f64> {
+    let mut clicked = None;
+    egui::CollapsingHeader::new(format!("In-place turns ({})", turns.len()))
+        .id_salt("turn list")
+        .show(ui, |ui| {
+            ui.label("Click a start time to move the viewer's time cursor there.");
+            egui::ScrollArea::vertical()
+                .max_height(240.0)
+                .show(ui, |ui| {
+                    egui::Grid::new("turns").striped(true).show(ui, |ui| {
+                        for title in [
+                            "start [s]",
+                            "planned [s]",
+                            "Δyaw [°]",
+                            "overshoot [rad]",
+                            "settle [s]",
+                            "yaw-rate reversals",
+                            "drift [m]",
+                        ] {
+                            ui.strong(title);
+                        }
+                        ui.end_row();
+                        for turn in turns {
+                            if ui
+                                .button(format!("{:.2}", turn.start_s))
+                                .on_hover_text(format!("section {}", turn.section))
+                                .clicked()
+                            {
+                                clicked = Some(turn.start_s);
+                            }
+                            ui.label(format!("{:.2}", turn.planned_s));
+                            ui.label(format!("{:+.1}", turn.yaw_change_rad.to_degrees()));
+                            ui.label(format!("{:.4}", turn.overshoot_rad));
+                            match turn.settle_s {
+                                Some(s) => ui.label(format!("{s:.2}")),
+                                None => ui.colored_label(BAD, "unsettled"),
+                            };
+                            ui.label(turn.rate_reversals.to_string());
+                            ui.label(format!("{:.3}", turn.drift_m));
+                            ui.end_row();
+                        }
+                    });
+                });
+        });
+    clicked
+}
+
+/// Whether a change `delta` of a metric is an improvement (`Some(true)`), a worsening
+/// (`Some(false)`) or neither (no change, or a metric without a direction).
+pub fn verdict(better: Better, delta: f64) -> Option<bool> {
+    match better {
+        _ if delta.abs() < 1e-9 => None,
+        Better::Lower => Some(delta < 0.0),
+        Better::Higher => Some(delta > 0.0),
+        Better::Neither => None,
+    }
+}
+
 fn diff_label(ui: &mut Ui, better: Better, delta: f64) {
     let text = format!("{delta:+.4}");
-    let color = match better {
-        _ if delta.abs() < 1e-9 => ui.visuals().weak_text_color(),
-        Better::Lower if delta < 0.0 => GOOD,
-        Better::Higher if delta > 0.0 => GOOD,
-        Better::Lower | Better::Higher => BAD,
-        Better::Neither => ui.visuals().text_color(),
+    let color = match verdict(better, delta) {
+        Some(true) => GOOD,
+        Some(false) => BAD,
+        None if delta.abs() < 1e-9 => ui.visuals().weak_text_color(),
+        None => ui.visuals().text_color(),
     };
     ui.colored_label(color, text);
 }

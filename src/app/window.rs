@@ -105,6 +105,26 @@ fn stream_factory(
     })
 }
 
+/// Pause the viewer's playback of the active recording and move its time cursor to `t_s`
+/// \[s\] of `sim_time`.
+fn seek(viewer: &re_viewer::App, t_s: f64) {
+    use re_viewer::SystemCommandSender as _;
+    use re_viewer::external::re_log_types::TimeReal;
+    use re_viewer::external::re_viewer_context::TimeControlCommand;
+    let Some(store_id) = viewer.active_recording_id() else {
+        return;
+    };
+    viewer
+        .command_sender
+        .send_system(re_viewer::SystemCommand::TimeControlCommands {
+            store_id: store_id.clone(),
+            time_commands: vec![
+                TimeControlCommand::Pause,
+                TimeControlCommand::SetTime(TimeReal::from_secs(t_s)),
+            ],
+        });
+}
+
 /// The eframe app: panel + worker + preview + viewer.
 pub struct CovtuneApp {
     panel: Panel,
@@ -136,6 +156,9 @@ impl eframe::App for CovtuneApp {
             .show(ui, |ui| {
                 actions = self.panel.ui(ui);
             });
+        if let (Some(t_s), Some(viewer)) = (self.panel.seek_s.take(), &self.viewer) {
+            seek(viewer, t_s);
+        }
         for action in actions {
             if let Action::Settings(preset) = &action {
                 self.previewer.request(preset.as_ref().clone());

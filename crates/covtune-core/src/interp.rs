@@ -238,6 +238,8 @@ pub struct Setpoint {
     /// The carrot's velocity in the map frame: `v` along the section's direction (zero on a
     /// section without translation) \[m/s\]. Upstream publishes the speed only.
     pub velocity_in_world: Vector2<f64>,
+    /// The set speed in force, `target_x_vel` \[m/s\].
+    pub set_speed: f64,
     /// Publication time [us of simulated time].
     pub stamp_us: i64,
     /// Index of the section it belongs to.
@@ -346,6 +348,7 @@ impl Interpolator {
             v,
             w,
             velocity_in_world,
+            set_speed: self.cfg.target_x_vel,
             stamp_us: now_us,
             section: section.index,
         };

@@ -13,6 +13,7 @@
 
 pub mod atomic;
 pub mod control;
+mod edt;
 pub mod geom;
 pub mod interp;
 pub mod map;

@@ -107,6 +107,10 @@ pub trait Plant: Send {
     fn odom_pose(&self) -> Pose2;
     /// The base's current velocity.
     fn velocity(&self) -> Twist;
+    /// Whether the last step hit one of the base's own limits (speed or acceleration).
+    fn at_limit(&self) -> bool {
+        false
+    }
 }
 
 impl Twist {
@@ -205,6 +209,8 @@ pub struct RealisticPlant {
     last_cmd_us: Option<i64>,
     now_us: i64,
     rng: ChaCha8Rng,
+    /// Whether the last step clamped a target speed or limited an acceleration.
+    limited: bool,
 }
 
 impl RealisticPlant {
@@ -220,6 +226,7 @@ impl RealisticPlant {
             last_cmd_us: None,
             now_us: 0,
             rng: ChaCha8Rng::seed_from_u64(params.seed),
+            limited: false,
         }
     }
 
@@ -231,14 +238,16 @@ impl RealisticPlant {
     }
 }
 
-/// First-order lag towards `target` over `dt` with time constant `tau`, then a rate limit.
-fn lag(current: f64, target: f64, tau: f64, max_rate: f64, dt: f64) -> f64 {
+/// First-order lag towards `target` over `dt` with time constant `tau`, then a rate limit;
+/// the new value and whether the rate limit acted.
+fn lag(current: f64, target: f64, tau: f64, max_rate: f64, dt: f64) -> (f64, bool) {
     let wanted = if tau > 0.0 {
         (target - current) * (1.0 - (-dt / tau).exp())
     } else {
         target - current
     };
-    current + wanted.clamp(-max_rate * dt, max_rate * dt)
+    let step = wanted.clamp(-max_rate * dt, max_rate * dt);
+    (current + step, step != wanted)
 }
 
 impl Plant for RealisticPlant {
@@ -269,12 +278,14 @@ impl Plant for RealisticPlant {
         let v_target = self.target.v.clamp(-p.max_vel, p.max_vel);
         let vy_target = self.target.vy.clamp(-p.max_vel, p.max_vel);
         let w_target = self.target.w.clamp(-p.max_ang_vel, p.max_ang_vel);
+        let clamped =
+            v_target != self.target.v || vy_target != self.target.vy || w_target != self.target.w;
         let before = self.velocity;
-        self.velocity = Twist {
-            v: lag(before.v, v_target, p.tau_v, p.max_acc, dt),
-            vy: lag(before.vy, vy_target, p.tau_v, p.max_acc, dt),
-            w: lag(before.w, w_target, p.tau_w, p.max_ang_acc, dt),
-        };
+        let (v, v_limited) = lag(before.v, v_target, p.tau_v, p.max_acc, dt);
+        let (vy, vy_limited) = lag(before.vy, vy_target, p.tau_v, p.max_acc, dt);
+        let (w, w_limited) = lag(before.w, w_target, p.tau_w, p.max_ang_acc, dt);
+        self.velocity = Twist { v, vy, w };
+        self.limited = clamped || v_limited || vy_limited || w_limited;
         // Trapezoidal in velocity over the step, Euler in heading: second-order accurate at
         // the 1 kHz default.
         let mean = Twist {
@@ -313,6 +324,10 @@ impl Plant for RealisticPlant {
 
     fn velocity(&self) -> Twist {
         self.velocity
+    }
+
+    fn at_limit(&self) -> bool {
+        self.limited
     }
 }
 

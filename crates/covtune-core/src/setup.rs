@@ -12,7 +12,7 @@ use crate::metrics::{Metrics, MetricsInput};
 use crate::pathfile::{PathFileError, read_path};
 use crate::plan::{Plan, PlanError, plan as plan_coverage};
 use crate::preset::Preset;
-use crate::sim::{Scenario, Sim};
+use crate::sim::{Bounds, Scenario, Sim};
 use crate::trace::Trace;
 
 /// A run put together from a preset: map, path (planned or from a file) and scenario.
@@ -75,12 +75,21 @@ impl Setup {
             }
         };
         let s = &preset.settings;
+        let extent = Bounds {
+            min_x: map.origin_x,
+            min_y: map.origin_y,
+            max_x: map.origin_x + map.size_x(),
+            max_y: map.origin_y + map.size_y(),
+        };
+        // Leaving the map is divergence only where the path stays on it (a path file need not).
+        let on_map = path.iter().all(|p| extent.contains(p.x, p.y));
         let scenario = Scenario {
             path: path.clone(),
             interp: s.interp,
             pid: s.pid,
             plant: s.plant,
             timing: s.timing,
+            bounds: on_map.then_some(extent),
         };
         Ok(Self {
             preset,
@@ -105,10 +114,13 @@ impl Setup {
         crate::metrics::compute(&MetricsInput {
             trace,
             path: &self.path,
-            area: self.plan.as_ref().map(|p| (&self.map, &p.grid)),
+            map: Some(&self.map),
+            grid: self.plan.as_ref().map(|p| &p.grid),
+            robot_radius: planner.robot_radius,
             tool_radius: planner.tool_radius,
             unknown_is_free: planner.unknown_is_free,
-            target_x_vel: self.scenario.interp.target_x_vel,
+            l: self.scenario.pid.l,
+            track_base_link: self.scenario.pid.track_base_link,
             preset: self.preset.name(),
         })
     }

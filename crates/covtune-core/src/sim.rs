@@ -22,7 +22,7 @@ use crate::geom::Pose2;
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
 use crate::robot::{Plant, PlantConfig, Twist};
 use crate::rostime::roscpp_to_sec;
-use crate::trace::{CarrotSample, PlantSample, SectionRecord, TickRecord, Trace};
+use crate::trace::{CarrotSample, Divergence, PlantSample, SectionRecord, TickRecord, Trace};
 
 /// Rates, latencies and limits of the scheduler.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,6 +70,55 @@ pub struct Scenario {
     pub plant: PlantConfig,
     /// Scheduler settings.
     pub timing: Timing,
+    /// The map's extent: a robot that leaves it has diverged. `None`: no bound.
+    pub bounds: Option<Bounds>,
+}
+
+/// A rectangle of the map frame \[m\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    /// Smallest x \[m\].
+    pub min_x: f64,
+    /// Smallest y \[m\].
+    pub min_y: f64,
+    /// Largest x \[m\].
+    pub max_x: f64,
+    /// Largest y \[m\].
+    pub max_y: f64,
+}
+
+impl Bounds {
+    /// Whether (`x`, `y`) lies inside \[m\].
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        x >= self.min_x && x <= self.max_x && y >= self.min_y && y <= self.max_y
+    }
+}
+
+/// A robot farther than this from every segment of its path has diverged \[m\].
+pub const DIVERGED_DISTANCE_M: f64 = 5.0;
+
+/// How often the distance to the path is checked \[us\].
+const STRAY_CHECK_US: i64 = 1_000_000;
+
+/// Distance from (`x`, `y`) to the nearest segment of `path` \[m\] (to its only pose if it has
+/// one; infinite if it has none).
+fn distance_to_path(path: &[Pose2], x: f64, y: f64) -> f64 {
+    if let [only] = path {
+        return (only.x - x).hypot(only.y - y);
+    }
+    path.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            let len2 = dx * dx + dy * dy;
+            let t = if len2 > 0.0 {
+                (((x - a.x) * dx + (y - a.y) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (a.x + t * dx - x).hypot(a.y + t * dy - y)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Period of a rate on the microsecond clock (at least 1 us).
@@ -223,6 +272,15 @@ impl Sim {
         self.next_us = t + self.base_us;
         if t % self.plant_us == 0 {
             self.plant.advance(t);
+            if let Some(reason) = self.divergence(t) {
+                self.done = true;
+                self.trace.end_s = t as f64 / 1e6;
+                self.trace.diverged = Some(Divergence {
+                    t_s: self.trace.end_s,
+                    reason,
+                });
+                return false;
+            }
         }
         if t % TRACE_PERIOD_US == 0 {
             let vel = self.plant.velocity();
@@ -232,6 +290,7 @@ impl Sim {
                 v: vel.v,
                 vy: vel.vy,
                 w: vel.w,
+                at_limit: self.plant.at_limit(),
             });
         }
         if t % self.feedback_us == 0 {
@@ -277,6 +336,41 @@ impl Sim {
         }
     }
 
+    /// Why the run must stop now, if it must: a non-finite state, a robot off the map, or one
+    /// farther than [`DIVERGED_DISTANCE_M`] from its path (checked every second).
+    fn divergence(&self, t: i64) -> Option<String> {
+        let p = self.plant.true_pose();
+        let v = self.plant.velocity();
+        let finite = [p.x, p.y, p.yaw, v.v, v.vy, v.w]
+            .iter()
+            .all(|c| c.is_finite());
+        if !finite {
+            return Some(format!(
+                "the robot's state is not finite: pose ({}, {}, {}), velocity ({}, {}, {})",
+                p.x, p.y, p.yaw, v.v, v.vy, v.w
+            ));
+        }
+        if let Some(b) = self.scenario.bounds
+            && !b.contains(p.x, p.y)
+        {
+            return Some(format!(
+                "the robot left the map at ({:.3}, {:.3}) m (map x {}..{} m, y {}..{} m)",
+                p.x, p.y, b.min_x, b.max_x, b.min_y, b.max_y
+            ));
+        }
+        if t % STRAY_CHECK_US == 0 {
+            let d = distance_to_path(&self.scenario.path, p.x, p.y);
+            if d > DIVERGED_DISTANCE_M {
+                return Some(format!(
+                    "the robot is {d:.3} m from its path at ({:.3}, {:.3}) m (more than \
+                     {DIVERGED_DISTANCE_M} m)",
+                    p.x, p.y
+                ));
+            }
+        }
+        None
+    }
+
     fn at_rest(&self) -> bool {
         let v = self.plant.velocity();
         v.v.abs() < REST_SPEED && v.vy.abs() < REST_SPEED && v.w.abs() < REST_SPEED
@@ -303,6 +397,7 @@ impl Sim {
                 world_from_carrot: setpoint.world_from_carrot,
                 v: setpoint.v,
                 w: setpoint.w,
+                set_speed: setpoint.set_speed,
             });
         }
     }
@@ -416,6 +511,7 @@ mod tests {
                 ..PlantConfig::default()
             },
             timing: Timing::default(),
+            bounds: None,
         }
     }
 
@@ -450,6 +546,64 @@ mod tests {
             assert!((end.x - 4.5).abs() < 0.2, "{plant:?} {end:?}");
             assert_eq!(a, run(plant));
         }
+    }
+
+    #[test]
+    fn a_robot_that_leaves_the_map_stops_the_run_as_diverged() {
+        // The 5 m path runs off a map that ends at x = 2 m: the robot crosses x = 2 and the run
+        // stops there, at the first plant step outside.
+        let mut scenario = straight(PlantModel::Ideal);
+        scenario.bounds = Some(Bounds {
+            min_x: -1.0,
+            min_y: -1.0,
+            max_x: 2.0,
+            max_y: 1.0,
+        });
+        let mut sim = Sim::new(scenario);
+        sim.run(&mut |_| {});
+        let trace = sim.into_trace();
+        let d = trace.diverged.as_ref().expect("diverged");
+        assert!(d.reason.contains("left the map"), "{}", d.reason);
+        assert!(!trace.completed);
+        assert_eq!(trace.end_s, d.t_s);
+        let last = trace.plant.last().unwrap().world_from_robot;
+        assert!(last.x <= 2.0 && last.x > 1.9, "{last:?}");
+    }
+
+    #[test]
+    fn a_robot_far_from_its_path_stops_the_run_as_diverged() {
+        // A gain of the wrong sign drives the robot away from the goal: once it is more than
+        // 5 m from the path (checked every second) the run stops.
+        let mut scenario = straight(PlantModel::Ideal);
+        scenario.pid.long.kp = -2.0;
+        scenario.pid.track_base_link = true;
+        let mut sim = Sim::new(scenario);
+        sim.run(&mut |_| {});
+        let trace = sim.into_trace();
+        let d = trace.diverged.as_ref().expect("diverged");
+        assert!(d.reason.contains("from its path"), "{}", d.reason);
+        let p = trace.plant.last().unwrap().world_from_robot;
+        assert!(
+            distance_to_path(
+                &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
+                p.x,
+                p.y
+            ) > DIVERGED_DISTANCE_M
+        );
+        assert_eq!(d.t_s.fract(), 0.0, "checked on whole seconds: {}", d.t_s);
+    }
+
+    #[test]
+    fn distance_to_path_is_to_the_nearest_segment() {
+        let path = [
+            Pose2::new(0.0, 0.0, 0.0),
+            Pose2::new(4.0, 0.0, 0.0),
+            Pose2::new(4.0, 3.0, 0.0),
+        ];
+        assert_eq!(distance_to_path(&path, 2.0, -1.5), 1.5);
+        assert_eq!(distance_to_path(&path, 7.0, 7.0), 5.0);
+        assert_eq!(distance_to_path(&path[..1], 3.0, 4.0), 5.0);
+        assert_eq!(distance_to_path(&[], 0.0, 0.0), f64::INFINITY);
     }
 
     #[test]

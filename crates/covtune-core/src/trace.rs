@@ -67,7 +67,7 @@ pub struct TickRecord {
     pub saturated: bool,
 }
 
-/// The plant's true state, sampled at the plant's integration rate.
+/// The plant's true state, sampled every 10 ms (100 Hz).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantSample {
     /// Simulated time \[s\].
@@ -80,6 +80,9 @@ pub struct PlantSample {
     pub vy: f64,
     /// True yaw rate [rad/s].
     pub w: f64,
+    /// Whether the plant's last step hit one of its own limits (speed or acceleration; the
+    /// realistic plant only).
+    pub at_limit: bool,
 }
 
 /// The carrot as the interpolator published it, one per interpolator tick.
@@ -93,6 +96,8 @@ pub struct CarrotSample {
     pub v: f64,
     /// Yaw rate [rad/s].
     pub w: f64,
+    /// The set speed in force (`target_x_vel`, live changes included) \[m/s\].
+    pub set_speed: f64,
 }
 
 /// One section of the interpolator's schedule as it actually ran.
@@ -129,6 +134,17 @@ pub struct Trace {
     pub end_s: f64,
     /// Whether the path was finished and the robot settled before `max_time`.
     pub completed: bool,
+    /// Why the run was stopped early, if it diverged.
+    pub diverged: Option<Divergence>,
+}
+
+/// A run that went wrong: it stops at the first sign, and says when and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// Simulated time of the stop \[s\].
+    pub t_s: f64,
+    /// What happened, in words, with the numbers.
+    pub reason: String,
 }
 
 /// Header of the per-controller-tick CSV.

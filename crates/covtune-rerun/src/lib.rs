@@ -841,14 +841,14 @@ mod tests {
     #[test]
     fn metrics_markdown_has_a_row_per_metric_in_table_order() {
         let md = metrics_markdown(&Metrics {
-            cross_track_rms_m: 0.25,
+            path_deviation_rms_m: 0.25,
             sections: 12,
             preset: "hall".to_owned(),
             ..Metrics::default()
         });
         let rows: Vec<&str> = md.lines().skip(2).collect();
         assert_eq!(rows.len(), METRICS.len() + 2);
-        assert_eq!(rows[0], "| `cross_track_rms_m` | 0.2500 |");
+        assert_eq!(rows[0], "| `path_deviation_rms_m` | 0.2500 |");
         assert!(rows.contains(&"| `sections` | 12 |"));
         assert_eq!(rows[rows.len() - 2], "| `preset` | hall |");
     }

@@ -102,6 +102,7 @@ fn trace() -> Trace {
         sections,
         end_s: TICKS as f64 * DT,
         completed: true,
+        diverged: None,
     }
 }
 
@@ -123,8 +124,8 @@ fn scene<'a>(map: &'a OccupancyGrid, plan: &'a [Pose2]) -> SceneInfo<'a> {
 
 fn metrics() -> Metrics {
     Metrics {
-        cross_track_rms_m: 0.01,
-        cross_track_max_m: 0.0125,
+        path_deviation_rms_m: 0.01,
+        path_deviation_max_m: 0.0125,
         sections: 4,
         completed: true,
         preset: "synthetic".into(),
@@ -225,7 +226,7 @@ fn recording_has_the_documented_entities() {
         "/world/sections/current",
         "/log/sections",
         "/metrics/table",
-        "/metrics/cross_track_rms_m",
+        "/metrics/path_deviation_rms_m",
         "/metrics/completed",
     ] {
         assert!(
@@ -274,7 +275,7 @@ fn every_tick_series_has_one_row_per_tick_on_sim_time() {
 fn metrics_are_logged_once_with_their_values() {
     let (_dir, path) = written();
     let (entities, _) = decode(&path);
-    assert_eq!(scalars(&entities["/metrics/cross_track_rms_m"]), [0.01]);
+    assert_eq!(scalars(&entities["/metrics/path_deviation_rms_m"]), [0.01]);
     assert_eq!(scalars(&entities["/metrics/sections"]), [4.0]);
     assert_eq!(scalars(&entities["/metrics/completed"]), [1.0]);
     // Strings are in the table only.

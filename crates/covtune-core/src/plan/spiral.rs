@@ -350,77 +350,10 @@ fn nearest_squared((x, y): (i64, i64), goals: &[(i64, i64)]) -> i64 {
 }
 
 /// Squared Euclidean grid distance from every tile to the nearest unvisited tile (`visited`
-/// already includes the blocked tiles, as upstream's goal list does), by the two-pass exact
-/// transform of Felzenszwalb and Huttenlocher. Tiles with no goal at all get a huge value.
+/// already includes the blocked tiles, as upstream's goal list does); `i64::MAX / 4` where
+/// there is none.
 fn squared_distance_to_unvisited(grid: Flat<'_>, visited: &[bool], out: &mut Vec<i64>) {
-    let (cols, rows) = (grid.cols, grid.rows);
-    // Stands in for "no goal in this column": larger than any real squared distance on the
-    // grid, yet small enough that all the arithmetic below stays exact in f64.
-    let big = 4.0 * ((cols + rows) as f64).powi(2) + 1.0;
-    // Pass 1: distance along each column to the nearest goal in that column.
-    let mut col_d2 = vec![big; cols * rows];
-    for x in 0..cols {
-        let mut last: Option<usize> = None;
-        for y in 0..rows {
-            if !visited[y * cols + x] {
-                last = Some(y);
-            }
-            if let Some(l) = last {
-                col_d2[y * cols + x] = ((y - l) as f64).powi(2);
-            }
-        }
-        last = None;
-        for y in (0..rows).rev() {
-            if !visited[y * cols + x] {
-                last = Some(y);
-            }
-            if let Some(l) = last {
-                let d2 = ((l - y) as f64).powi(2);
-                if d2 < col_d2[y * cols + x] {
-                    col_d2[y * cols + x] = d2;
-                }
-            }
-        }
-    }
-    // Pass 2: lower envelope of the parabolas `(x - p)^2 + f(p)` along each row.
-    out.clear();
-    out.resize(cols * rows, i64::MAX / 4);
-    let mut v = vec![0usize; cols];
-    let mut z = vec![0.0f64; cols + 1];
-    for y in 0..rows {
-        let f = &col_d2[y * cols..(y + 1) * cols];
-        let intersect = |q: usize, p: usize| {
-            ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64)
-        };
-        let mut k = 0usize;
-        v[0] = 0;
-        z[0] = f64::NEG_INFINITY;
-        z[1] = f64::INFINITY;
-        for q in 1..cols {
-            let mut s = intersect(q, v[k]);
-            // z[0] is -inf, so this stops at k = 0 at the latest.
-            while s <= z[k] {
-                k -= 1;
-                s = intersect(q, v[k]);
-            }
-            k += 1;
-            v[k] = q;
-            z[k] = s;
-            z[k + 1] = f64::INFINITY;
-        }
-        k = 0;
-        for q in 0..cols {
-            while z[k + 1] < q as f64 {
-                k += 1;
-            }
-            let p = v[k];
-            let val = (q as f64 - p as f64).powi(2) + f[p];
-            if val < big {
-                // Exact: small integers.
-                out[y * cols + q] = val as i64;
-            }
-        }
-    }
+    crate::edt::squared_distance(grid.cols, grid.rows, |i| !visited[i], out);
 }
 
 #[cfg(test)]

@@ -1,0 +1,254 @@
+//! Coverage: of the floor the tool can reach (independent of the planner's tiles), and of the
+//! plan's area.
+//!
+//! The tool is a disc of the tool radius centred on base_link. It is stamped onto the map at
+//! the first plant sample, then each time base_link has travelled [`STAMP_SPACING_M`] since
+//! the last stamp, and at the last sample; a cell is passed over when its centre lies within
+//! the tool radius of a stamp. It is passed over again (overlap) when a stamp reaches it after
+//! at least [`OVERLAP_GAP_S`] without one.
+
+use crate::edt::squared_distance;
+use crate::map::{OccupancyGrid, UNKNOWN};
+use crate::plan::{OCCUPIED_THRESHOLD, TileGrid};
+use crate::trace::PlantSample;
+
+/// Travel between two footprint stamps \[m\].
+pub const STAMP_SPACING_M: f64 = 0.05;
+/// A cell counts as passed over again when the tool returns after at least this long \[s\].
+pub const OVERLAP_GAP_S: f64 = 1.0;
+
+/// What coverage is computed from.
+pub struct CoverageInput<'a> {
+    /// The map.
+    pub map: &'a OccupancyGrid,
+    /// The planner's tiles, for plan coverage (`None`: 0 %).
+    pub grid: Option<&'a TileGrid>,
+    /// The plant's true states.
+    pub plant: &'a [PlantSample],
+    /// Clearance base_link keeps from obstacles \[m\].
+    pub robot_radius: f64,
+    /// Radius of the tool's footprint \[m\].
+    pub tool_radius: f64,
+    /// Whether unknown cells are free.
+    pub unknown_is_free: bool,
+}
+
+/// Coverage figures \[%\].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Coverage {
+    /// Share of the reachable floor passed over.
+    pub floor_pct: f64,
+    /// Share of the reachable floor passed over more than once.
+    pub floor_overlap_pct: f64,
+    /// Share of the plan's area passed over.
+    pub plan_pct: f64,
+}
+
+/// Whether a map cell value is free floor.
+fn is_free(value: i8, unknown_is_free: bool) -> bool {
+    if value == UNKNOWN {
+        unknown_is_free
+    } else {
+        value <= OCCUPIED_THRESHOLD
+    }
+}
+
+/// The reachable floor: free cells whose centres lie within the tool radius of the centre of a
+/// cell base_link can reach. base_link can stand on a free cell whose centre is farther than the
+/// robot radius from the centre of every cell that is not free (the map's border counts as not
+/// free), and reach it when it is 4-connected to the start's cell through such cells. (If the
+/// start's cell is too close to an obstacle, the standable cell nearest the start is used.)
+pub fn reachable_floor(input: &CoverageInput, start: (f64, f64)) -> Vec<bool> {
+    let map = input.map;
+    let (w, h) = (map.width, map.height);
+    let free: Vec<bool> = map
+        .data
+        .iter()
+        .map(|&v| is_free(v, input.unknown_is_free))
+        .collect();
+    // Distances to the nearest non-free cell, on the map padded by a non-free border.
+    let (pw, ph) = (w + 2, h + 2);
+    let mut d2 = Vec::new();
+    squared_distance(
+        pw,
+        ph,
+        |k| {
+            let (x, y) = (k % pw, k / pw);
+            x == 0 || y == 0 || x == pw - 1 || y == ph - 1 || !free[(y - 1) * w + (x - 1)]
+        },
+        &mut d2,
+    );
+    let r_cells = input.robot_radius / map.resolution;
+    let standable: Vec<bool> = (0..w * h)
+        .map(|k| {
+            let (x, y) = (k % w, k / w);
+            free[k] && (d2[(y + 1) * pw + x + 1] as f64) > r_cells * r_cells
+        })
+        .collect();
+    let Some(seed) = start_cell(map, &standable, start) else {
+        return vec![false; w * h];
+    };
+    let mut reached = vec![false; w * h];
+    let mut stack = vec![seed];
+    reached[seed] = true;
+    while let Some(k) = stack.pop() {
+        let (x, y) = (k % w, k / w);
+        let mut visit = |n: usize| {
+            if standable[n] && !reached[n] {
+                reached[n] = true;
+                stack.push(n);
+            }
+        };
+        if x > 0 {
+            visit(k - 1);
+        }
+        if x + 1 < w {
+            visit(k + 1);
+        }
+        if y > 0 {
+            visit(k - w);
+        }
+        if y + 1 < h {
+            visit(k + w);
+        }
+    }
+    let mut to_reached = Vec::new();
+    squared_distance(w, h, |k| reached[k], &mut to_reached);
+    let t_cells = input.tool_radius / map.resolution;
+    (0..w * h)
+        .map(|k| free[k] && (to_reached[k] as f64) <= t_cells * t_cells)
+        .collect()
+}
+
+/// The start's cell if base_link can stand there, else the nearest cell where it can.
+fn start_cell(map: &OccupancyGrid, standable: &[bool], start: (f64, f64)) -> Option<usize> {
+    if let Some((ix, iy)) = map.cell_at(start.0, start.1)
+        && standable[iy * map.width + ix]
+    {
+        return Some(iy * map.width + ix);
+    }
+    (0..standable.len())
+        .filter(|&k| standable[k])
+        .min_by(|&a, &b| {
+            let d = |k: usize| {
+                let (cx, cy) = map.cell_center(k % map.width, k / map.width);
+                (cx - start.0).powi(2) + (cy - start.1).powi(2)
+            };
+            d(a).total_cmp(&d(b))
+        })
+}
+
+/// The plan's area: free cells whose centres lie in a tile that is not blocked and is
+/// 4-connected to the start's tile.
+pub fn plan_area(input: &CoverageInput, grid: &TileGrid, start: (f64, f64)) -> Vec<bool> {
+    let map = input.map;
+    let mut area = vec![false; map.width * map.height];
+    let (sx, sy) = grid.tile_at(start.0, start.1);
+    if grid.is_blocked(sx, sy) {
+        return area;
+    }
+    let mut reachable_tile = vec![false; grid.cols * grid.rows];
+    let mut stack = vec![(sx, sy)];
+    reachable_tile[sy * grid.cols + sx] = true;
+    while let Some((x, y)) = stack.pop() {
+        let neighbours = [
+            (x.wrapping_sub(1), y),
+            (x + 1, y),
+            (x, y.wrapping_sub(1)),
+            (x, y + 1),
+        ];
+        for (nx, ny) in neighbours {
+            if !grid.is_blocked(nx, ny) && !reachable_tile[ny * grid.cols + nx] {
+                reachable_tile[ny * grid.cols + nx] = true;
+                stack.push((nx, ny));
+            }
+        }
+    }
+    for iy in 0..map.height {
+        for ix in 0..map.width {
+            if !is_free(map.get(ix, iy), input.unknown_is_free) {
+                continue;
+            }
+            let (cx, cy) = map.cell_center(ix, iy);
+            let tx = ((cx - grid.origin_x) / grid.tile_size).floor();
+            let ty = ((cy - grid.origin_y) / grid.tile_size).floor();
+            if tx < 0.0 || ty < 0.0 || tx >= grid.cols as f64 || ty >= grid.rows as f64 {
+                continue;
+            }
+            area[iy * map.width + ix] = reachable_tile[ty as usize * grid.cols + tx as usize];
+        }
+    }
+    area
+}
+
+/// How many separate passes of the tool reached each map cell (saturating at 255).
+pub fn passes(input: &CoverageInput) -> Vec<u8> {
+    let map = input.map;
+    let n = map.width * map.height;
+    let mut last_seen = vec![f64::NEG_INFINITY; n];
+    let mut passes = vec![0u8; n];
+    let res = map.resolution;
+    let r_cells = (input.tool_radius / res).ceil() as i64 + 1;
+    let r2 = input.tool_radius * input.tool_radius;
+    let mut stamp = |p: &PlantSample| {
+        let (x, y) = (p.world_from_robot.x, p.world_from_robot.y);
+        let ci = ((x - map.origin_x) / res).floor() as i64;
+        let cj = ((y - map.origin_y) / res).floor() as i64;
+        for j in (cj - r_cells).max(0)..=(cj + r_cells).min(map.height as i64 - 1) {
+            for i in (ci - r_cells).max(0)..=(ci + r_cells).min(map.width as i64 - 1) {
+                let (cx, cy) = map.cell_center(i as usize, j as usize);
+                if (cx - x).powi(2) + (cy - y).powi(2) > r2 {
+                    continue;
+                }
+                let k = j as usize * map.width + i as usize;
+                if p.t_s - last_seen[k] >= OVERLAP_GAP_S {
+                    passes[k] = passes[k].saturating_add(1);
+                }
+                last_seen[k] = p.t_s;
+            }
+        }
+    };
+    let Some(first) = input.plant.first() else {
+        return passes;
+    };
+    stamp(first);
+    let mut travelled = 0.0;
+    for w in input.plant.windows(2) {
+        let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
+        travelled += (b.x - a.x).hypot(b.y - a.y);
+        if travelled >= STAMP_SPACING_M {
+            stamp(&w[1]);
+            travelled = 0.0;
+        }
+    }
+    if input.plant.len() > 1 {
+        stamp(&input.plant[input.plant.len() - 1]);
+    }
+    passes
+}
+
+/// Floor coverage, overlap and plan coverage of a run.
+pub fn coverage(input: &CoverageInput) -> Coverage {
+    let Some(first) = input.plant.first() else {
+        return Coverage::default();
+    };
+    let start = (first.world_from_robot.x, first.world_from_robot.y);
+    let passes = passes(input);
+    let share = |area: &[bool], min_passes: u8| {
+        let total = area.iter().filter(|&&a| a).count();
+        let hit = area
+            .iter()
+            .zip(&passes)
+            .filter(|&(&a, &p)| a && p >= min_passes)
+            .count();
+        super::pct(hit, total)
+    };
+    let floor = reachable_floor(input, start);
+    Coverage {
+        floor_pct: share(&floor, 1),
+        floor_overlap_pct: share(&floor, 2),
+        plan_pct: input
+            .grid
+            .map_or(0.0, |grid| share(&plan_area(input, grid, start), 1)),
+    }
+}

@@ -1,0 +1,586 @@
+//! Observer of the pipeline: the numbers that say whether a tuning change helped.
+//!
+//! [`METRICS`] is the one table of the metrics: key, unit, group, definition, which direction
+//! is better, and how to read the value from [`Metrics`]. The JSON, the printed table, the Rerun
+//! recording and the app all read it. To add a metric: add its line to the `metrics!` list
+//! below (doc comment = definition, key, type, unit, group, direction), compute it in
+//! [`compute`], and give it a unit test on an input whose answer is derived by hand.
+//!
+//! The parts: [`path`] (the robot's progress along the planned path, deviation, heading),
+//! [`motion`] (tracking, speed, reversing, smoothness, limits), [`turns`] (in-place turns),
+//! [`coverage`] (of the floor and of the plan).
+
+pub mod coverage;
+pub mod motion;
+pub mod path;
+pub mod turns;
+
+use crate::geom::Pose2;
+use crate::map::OccupancyGrid;
+use crate::plan::TileGrid;
+use crate::trace::Trace;
+
+pub use turns::TurnReport;
+
+/// Which way a metric improves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Better {
+    /// Smaller is better (errors, overshoot, reversing, jerk, time).
+    Lower,
+    /// Larger is better (coverage).
+    Higher,
+    /// Neither: a description of the run (lengths, counts, flags).
+    Neither,
+}
+
+/// The groups the metrics are shown in, in display order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MetricGroup {
+    /// The robot against the planned path.
+    Path,
+    /// The steered point against the target.
+    Tracking,
+    /// In-place turns.
+    Turns,
+    /// Speed against the target's and the set speed.
+    Speed,
+    /// Driving backwards.
+    Reversing,
+    /// Jerk and limits.
+    Smoothness,
+    /// Coverage of the floor and of the plan.
+    Coverage,
+    /// The run as a whole.
+    Run,
+}
+
+impl MetricGroup {
+    /// Every group, in display order.
+    pub const ALL: [MetricGroup; 8] = [
+        MetricGroup::Path,
+        MetricGroup::Tracking,
+        MetricGroup::Turns,
+        MetricGroup::Speed,
+        MetricGroup::Reversing,
+        MetricGroup::Smoothness,
+        MetricGroup::Coverage,
+        MetricGroup::Run,
+    ];
+
+    /// The group's title.
+    pub const fn title(self) -> &'static str {
+        match self {
+            MetricGroup::Path => "Path",
+            MetricGroup::Tracking => "Tracking",
+            MetricGroup::Turns => "Turns",
+            MetricGroup::Speed => "Speed",
+            MetricGroup::Reversing => "Reversing",
+            MetricGroup::Smoothness => "Smoothness and limits",
+            MetricGroup::Coverage => "Coverage",
+            MetricGroup::Run => "Run",
+        }
+    }
+}
+
+/// A metric's value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MetricValue {
+    /// A measured quantity, in the metric's unit.
+    Real(f64),
+    /// A count.
+    Count(u64),
+    /// A yes/no outcome.
+    Flag(bool),
+}
+
+impl MetricValue {
+    /// The value as a number (a flag as 0 or 1), for plots and differences.
+    pub fn as_f64(self) -> f64 {
+        match self {
+            MetricValue::Real(v) => v,
+            MetricValue::Count(n) => n as f64,
+            MetricValue::Flag(b) => f64::from(u8::from(b)),
+        }
+    }
+
+    /// The value as the table prints it: quantities to 4 decimals, counts and flags as they are.
+    pub fn text(self) -> String {
+        match self {
+            MetricValue::Real(v) => format!("{v:.4}"),
+            MetricValue::Count(n) => n.to_string(),
+            MetricValue::Flag(b) => b.to_string(),
+        }
+    }
+}
+
+impl From<f64> for MetricValue {
+    fn from(v: f64) -> Self {
+        MetricValue::Real(v)
+    }
+}
+
+impl From<u64> for MetricValue {
+    fn from(n: u64) -> Self {
+        MetricValue::Count(n)
+    }
+}
+
+impl From<bool> for MetricValue {
+    fn from(b: bool) -> Self {
+        MetricValue::Flag(b)
+    }
+}
+
+/// One metric: its key (in the JSON, the table and the recording's `metrics/<key>`), unit,
+/// group, definition and direction.
+#[derive(Clone, Copy, Debug)]
+pub struct MetricInfo {
+    /// Key, with the unit in its suffix where it has one.
+    pub key: &'static str,
+    /// Unit, for tables ("" for counts and flags).
+    pub unit: &'static str,
+    /// Where it is shown.
+    pub group: MetricGroup,
+    /// Which way it improves.
+    pub better: Better,
+    /// The definition: the field's doc comment, its lines joined.
+    doc: &'static str,
+    value: fn(&Metrics) -> MetricValue,
+}
+
+impl MetricInfo {
+    /// This metric's value in `metrics`.
+    pub fn of(&self, metrics: &Metrics) -> MetricValue {
+        (self.value)(metrics)
+    }
+
+    /// The definition: what is measured, against what, when.
+    pub fn definition(&self) -> &'static str {
+        self.doc.trim_start()
+    }
+}
+
+/// Declares [`Metrics`] (one field per metric, documented by its definition, then the
+/// non-numeric fields) and [`METRICS`] (one entry per metric, in the same order) from one list.
+macro_rules! metrics {
+    (
+        $( $(#[doc = $doc:literal])+ $key:ident: $ty:ty, $unit:literal, $group:ident, $better:ident; )+
+        @extra $( $(#[doc = $xdoc:literal])+ $xkey:ident: $xty:ty; )+
+    ) => {
+        /// Per-run metrics. Serialised as a JSON object of [`METRICS`]' keys in table order,
+        /// then `diverged_reason`, `turn_list`, `preset` and `version`.
+        #[derive(Clone, Debug, Default, PartialEq)]
+        pub struct Metrics {
+            $( $(#[doc = $doc])+ pub $key: $ty, )+
+            $( $(#[doc = $xdoc])+ pub $xkey: $xty, )+
+        }
+
+        /// Every metric, in table and JSON order.
+        pub static METRICS: &[MetricInfo] = &[
+            $( MetricInfo {
+                key: stringify!($key),
+                unit: $unit,
+                group: MetricGroup::$group,
+                better: Better::$better,
+                doc: concat!($($doc),+),
+                value: |m| MetricValue::from(m.$key),
+            }, )+
+        ];
+    };
+}
+
+metrics! {
+    /// RMS of the signed distance from base_link to the planned path at the robot's progress,
+    /// at every plant sample (100 Hz) while the target is on a translating section. (The tool is
+    /// centred on base_link, so this is the tool centre's deviation too.)
+    path_deviation_rms_m: f64, "m", Path, Lower;
+    /// 95th percentile (nearest rank) of the absolute path deviation (see `path_deviation_rms_m`).
+    path_deviation_p95_m: f64, "m", Path, Lower;
+    /// Largest absolute path deviation (see `path_deviation_rms_m`).
+    path_deviation_max_m: f64, "m", Path, Lower;
+    /// RMS path deviation where the robot's progress is on a lane: a translating section at
+    /// least two tool diameters long.
+    lane_deviation_rms_m: f64, "m", Path, Lower;
+    /// 95th percentile of the absolute path deviation on lanes.
+    lane_deviation_p95_m: f64, "m", Path, Lower;
+    /// Largest absolute path deviation on lanes.
+    lane_deviation_max_m: f64, "m", Path, Lower;
+    /// RMS path deviation where the robot's progress is on a transit: a translating section
+    /// shorter than two tool diameters (lane changes, hops, escapes).
+    transit_deviation_rms_m: f64, "m", Path, Lower;
+    /// 95th percentile of the absolute path deviation on transits.
+    transit_deviation_p95_m: f64, "m", Path, Lower;
+    /// Largest absolute path deviation on transits.
+    transit_deviation_max_m: f64, "m", Path, Lower;
+    /// RMS of the absolute wrapped difference between the robot's true yaw and the path's
+    /// tangent at its progress (turned by pi when tracking backwards, l < 0), on the samples of
+    /// `path_deviation_rms_m`.
+    path_heading_rms_rad: f64, "rad", Path, Lower;
+    /// Largest heading error against the path tangent (see `path_heading_rms_rad`).
+    path_heading_max_rad: f64, "rad", Path, Lower;
+    /// The robot's final progress along the planned path, in percent of the path's length.
+    path_progress_pct: f64, "%", Path, Higher;
+    /// Mean, over the controller ticks, of the signed along-track distance from the steered
+    /// point (the control point in carrot mode, base_link with `track_base_link`; true pose)
+    /// to the target, along the target's heading: positive when the point lags behind.
+    tracking_lag_mean_m: f64, "m", Tracking, Lower;
+    /// 95th percentile of the absolute along-track error (see `tracking_lag_mean_m`).
+    tracking_lag_p95_m: f64, "m", Tracking, Lower;
+    /// Largest absolute along-track error (see `tracking_lag_mean_m`).
+    tracking_lag_max_m: f64, "m", Tracking, Lower;
+    /// Mean, over the controller ticks, of the absolute cross-track distance from the steered
+    /// point to the target, across the target's heading.
+    tracking_cross_mean_m: f64, "m", Tracking, Lower;
+    /// 95th percentile of the absolute cross-track error (see `tracking_cross_mean_m`).
+    tracking_cross_p95_m: f64, "m", Tracking, Lower;
+    /// Largest absolute cross-track error (see `tracking_cross_mean_m`).
+    tracking_cross_max_m: f64, "m", Tracking, Lower;
+    /// Share of controller ticks on which a used effort hit the controller's +-10 clamp.
+    controller_saturation_pct: f64, "%", Tracking, Lower;
+    /// In-place turns: rotation-only sections of the path.
+    turns: u64, "", Turns, Neither;
+    /// Largest heading overshoot past a turn's final yaw, in the turning direction, within the
+    /// turn and the second after it.
+    turn_overshoot_max_rad: f64, "rad", Turns, Lower;
+    /// Mean heading overshoot of the turns (see `turn_overshoot_max_rad`).
+    turn_overshoot_mean_rad: f64, "rad", Turns, Lower;
+    /// Largest settle time minus planned duration, over the settled turns: a turn settles when
+    /// the yaw stays within 0.05 rad of the final yaw from then until the next turn starts (or
+    /// the run ends).
+    turn_settle_excess_max_s: f64, "s", Turns, Lower;
+    /// Mean settle time minus planned duration over the settled turns.
+    turn_settle_excess_mean_s: f64, "s", Turns, Lower;
+    /// Turns whose yaw was not within 0.05 rad of their final yaw when the next turn started
+    /// (or the run ended).
+    turns_unsettled: u64, "", Turns, Lower;
+    /// Most sign reversals of the true yaw rate (samples above 0.01 rad/s) within one turn's
+    /// window.
+    turn_rate_reversals_max: u64, "", Turns, Lower;
+    /// Mean yaw-rate sign reversals per turn window.
+    turn_rate_reversals_mean: f64, "", Turns, Lower;
+    /// Largest distance of base_link from a turn's corner during its window.
+    turn_drift_max_m: f64, "m", Turns, Lower;
+    /// Mean of the turns' largest drift from their corners.
+    turn_drift_mean_m: f64, "m", Turns, Lower;
+    /// The target's largest speed along its section (interpolator ticks).
+    target_speed_max_mps: f64, "m/s", Speed, Neither;
+    /// The plant's largest forward speed (true state every 10 ms).
+    speed_max_mps: f64, "m/s", Speed, Neither;
+    /// Largest `v - v_target` from the first setpoint on: the plant's forward speed against the
+    /// speed of the target published last at that instant (0 after the path ended).
+    speed_over_target_max_mps: f64, "m/s", Speed, Lower;
+    /// 99th percentile (nearest rank) of `v - v_target` (see `speed_over_target_max_mps`).
+    speed_over_target_p99_mps: f64, "m/s", Speed, Lower;
+    /// Time the plant spent above the target's speed by more than 2 % (and 1 mm/s).
+    speed_above_target_s: f64, "s", Speed, Lower;
+    /// Largest `v - v_set` over the set speed in force at the time (`target_x_vel`, live
+    /// changes included).
+    speed_over_set_max_mps: f64, "m/s", Speed, Lower;
+    /// Largest overshoot over the set speed in force, `max(0, v - v_set) / v_set`, in percent.
+    speed_over_set_pct: f64, "%", Speed, Lower;
+    /// Largest `v - v_target` while the robot's progress is on a lane.
+    lane_speed_over_target_max_mps: f64, "m/s", Speed, Lower;
+    /// Largest overshoot over the set speed while the robot's progress is on a lane, in percent.
+    lane_speed_over_set_pct: f64, "%", Speed, Lower;
+    /// Reversing events: runs of backward motion (plant samples below -0.001 m/s) in which the
+    /// speed is below -0.01 m/s for at least 0.1 s in all. One backward manoeuvre counts once
+    /// however its speed wobbles; dithering around zero never counts.
+    reversing_events: u64, "", Reversing, Lower;
+    /// Total duration of the reversing events (their whole runs below -0.001 m/s).
+    reversing_time_s: f64, "s", Reversing, Lower;
+    /// Distance driven backwards in the reversing events.
+    reversing_distance_m: f64, "m", Reversing, Lower;
+    /// Reversing events that start within a turn or the second after it.
+    reversing_in_turns: u64, "", Reversing, Lower;
+    /// Reversing events that start elsewhere with the robot's progress on a lane.
+    reversing_on_lanes: u64, "", Reversing, Lower;
+    /// Reversing events that start elsewhere with the robot's progress on a transit.
+    reversing_in_transits: u64, "", Reversing, Lower;
+    /// RMS linear jerk: the second difference of the plant's true forward speed at its 100 Hz
+    /// samples, low-passed by a centred 0.21 s moving average (21 samples), over 0.01 s squared.
+    /// The same meaning on every plant and loop rate.
+    jerk_rms_mps3: f64, "m/s^3", Smoothness, Lower;
+    /// Largest absolute linear jerk (see `jerk_rms_mps3`).
+    jerk_max_mps3: f64, "m/s^3", Smoothness, Lower;
+    /// RMS angular jerk, from the true yaw rate as `jerk_rms_mps3` from the speed.
+    angular_jerk_rms_radps3: f64, "rad/s^3", Smoothness, Lower;
+    /// Largest absolute angular jerk (see `angular_jerk_rms_radps3`).
+    angular_jerk_max_radps3: f64, "rad/s^3", Smoothness, Lower;
+    /// Share of plant samples at one of the plant's own limits (speed or acceleration; the
+    /// realistic plant only).
+    plant_limit_pct: f64, "%", Smoothness, Lower;
+    /// Share of the floor the tool can reach that it passed over: free map cells within the tool
+    /// radius of a base_link position reachable from the start with the robot radius clear of
+    /// obstacles (free space eroded by the robot radius, flood-filled from the start, grown
+    /// again by the tool radius), independent of the planner's tiles. A cell is passed over
+    /// when its centre is within the tool radius of base_link at a footprint stamp: one every
+    /// 5 cm of travel, and at the first and last samples.
+    floor_coverage_pct: f64, "%", Coverage, Higher;
+    /// Share of the reachable floor (see `floor_coverage_pct`) passed over more than once: the
+    /// tool came back to the cell after at least 1 s away.
+    floor_overlap_pct: f64, "%", Coverage, Lower;
+    /// Share of the plan's area passed over: free cells whose centres lie in a planner tile that
+    /// is not blocked and is 4-connected to the start tile (how well the plan was followed, not
+    /// how much floor was cleaned).
+    plan_coverage_pct: f64, "%", Coverage, Higher;
+    /// Length of the planned path (sum of its segments).
+    path_length_m: f64, "m", Run, Neither;
+    /// Length of the true driven path (sum of the distances between plant samples).
+    driven_length_m: f64, "m", Run, Neither;
+    /// Simulated time at which the run stopped.
+    completion_time_s: f64, "s", Run, Lower;
+    /// Sections the interpolator started.
+    sections: u64, "", Run, Neither;
+    /// Sections with neither translation nor rotation (duplicate poses; upstream's
+    /// "instantaneous completion of 0-length section").
+    zero_length_sections: u64, "", Run, Neither;
+    /// The path was finished and the robot settled before `sim.max_time`.
+    completed: bool, "", Run, Higher;
+    /// The run was stopped because it diverged: a non-finite state, the robot off the map, or
+    /// farther than 5 m from its path (`diverged_reason` says which).
+    diverged: bool, "", Run, Lower;
+    /// Simulated time of the divergence stop (0 when the run did not diverge).
+    diverged_at_s: f64, "s", Run, Neither;
+    @extra
+    /// Why the run diverged, in words (empty when it did not).
+    diverged_reason: String;
+    /// Every in-place turn, in order.
+    turn_list: Vec<TurnReport>;
+    /// Name of the preset file the run came from.
+    preset: String;
+    /// covtune version that produced the numbers.
+    version: String;
+}
+
+impl serde::Serialize for Metrics {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap as _;
+        let mut map = serializer.serialize_map(Some(METRICS.len() + 4))?;
+        for info in METRICS {
+            match info.of(self) {
+                MetricValue::Real(v) => map.serialize_entry(info.key, &v)?,
+                MetricValue::Count(n) => map.serialize_entry(info.key, &n)?,
+                MetricValue::Flag(b) => map.serialize_entry(info.key, &b)?,
+            }
+        }
+        map.serialize_entry("diverged_reason", &self.diverged_reason)?;
+        map.serialize_entry("turn_list", &self.turn_list)?;
+        map.serialize_entry("preset", &self.preset)?;
+        map.serialize_entry("version", &self.version)?;
+        map.end()
+    }
+}
+
+impl Metrics {
+    /// A plain-text table: metric, value, unit.
+    pub fn table(&self) -> String {
+        let mut out = format!("{:<31} {:>14}  unit\n", "metric", "value");
+        for info in METRICS {
+            let value = info.of(self).text();
+            out.push_str(&format!("{:<31} {value:>14}  {}\n", info.key, info.unit));
+        }
+        out
+    }
+}
+
+/// What the metrics are computed from.
+pub struct MetricsInput<'a> {
+    /// The run (finished or not).
+    pub trace: &'a Trace,
+    /// The path that was run, map frame \[m, m, rad\].
+    pub path: &'a [Pose2],
+    /// The map, for floor coverage; `None` skips coverage (0 %).
+    pub map: Option<&'a OccupancyGrid>,
+    /// The planner's tile grid, for plan coverage; `None` gives 0 %.
+    pub grid: Option<&'a TileGrid>,
+    /// Robot radius: the clearance the robot's centre keeps from obstacles \[m\].
+    pub robot_radius: f64,
+    /// Tool radius: the coverage footprint \[m\].
+    pub tool_radius: f64,
+    /// Whether unknown map cells count as free.
+    pub unknown_is_free: bool,
+    /// Distance of the control point ahead of base_link \[m\]; negative tracks backwards.
+    pub l: f64,
+    /// Whether the controller steers base_link (true) or the control point (false) to the target.
+    pub track_base_link: bool,
+    /// Preset name for the report.
+    pub preset: String,
+}
+
+/// Root-mean-square of `values` (0 for none).
+pub(crate) fn rms(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values {
+        sum += v * v;
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
+}
+
+/// Mean of `values` (0 for none).
+pub(crate) fn mean(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values {
+        sum += v;
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { sum / n as f64 }
+}
+
+/// Largest of `values` (0 for none); NaN if any is NaN, so a bad number is never hidden.
+pub(crate) fn max_of(values: impl IntoIterator<Item = f64>) -> f64 {
+    values.into_iter().fold(0.0, |m: f64, v| {
+        if m.is_nan() || v.is_nan() {
+            f64::NAN
+        } else {
+            m.max(v)
+        }
+    })
+}
+
+/// Largest of `values`, which may all be negative (0 for none).
+pub(crate) fn signed_max(values: impl IntoIterator<Item = f64>) -> f64 {
+    let mut iter = values.into_iter();
+    let Some(first) = iter.next() else {
+        return 0.0;
+    };
+    iter.fold(first, |m, v| {
+        if m.is_nan() || v.is_nan() {
+            f64::NAN
+        } else {
+            m.max(v)
+        }
+    })
+}
+
+/// Nearest-rank percentile `pct` of unsorted values (0 for none).
+pub(crate) fn percentile(mut values: Vec<f64>, pct: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let rank = ((pct / 100.0) * values.len() as f64).ceil() as usize;
+    let k = rank.clamp(1, values.len()) - 1;
+    let (_, v, _) = values.select_nth_unstable_by(k, f64::total_cmp);
+    *v
+}
+
+/// `100 * n / of` (0 when `of` is 0).
+pub(crate) fn pct(n: usize, of: usize) -> f64 {
+    if of == 0 {
+        0.0
+    } else {
+        100.0 * n as f64 / of as f64
+    }
+}
+
+/// Computes every metric of a run.
+pub fn compute(input: &MetricsInput) -> Metrics {
+    let trace = input.trace;
+    let lane_min = 4.0 * input.tool_radius;
+    let line = path::PathLine::new(input.path, lane_min);
+    let along = path::follow(&line, &trace.plant, path::look_ahead(input.l));
+    let phases = path::phases(trace);
+    let p = path::path_metrics(&line, &along, &phases, &trace.plant, input.l);
+    let tracking = motion::tracking(&trace.ticks, input.l, input.track_base_link);
+    let speed = motion::speed(trace, &line, &along, &phases);
+    let reversing = motion::reversing(&trace.plant, &line, &along, &phases);
+    let jerk = motion::jerk(&trace.plant);
+    let turn_list = turns::turns(trace);
+    let t = turns::summary(&turn_list);
+    let cov = match input.map {
+        Some(map) => coverage::coverage(&coverage::CoverageInput {
+            map,
+            grid: input.grid,
+            plant: &trace.plant,
+            robot_radius: input.robot_radius,
+            tool_radius: input.tool_radius,
+            unknown_is_free: input.unknown_is_free,
+        }),
+        None => coverage::Coverage::default(),
+    };
+    let plant = &trace.plant;
+    let driven = plant
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
+            (b.x - a.x).hypot(b.y - a.y)
+        })
+        .sum();
+    let (diverged_at_s, diverged_reason) = trace
+        .diverged
+        .as_ref()
+        .map_or((0.0, String::new()), |d| (d.t_s, d.reason.clone()));
+    Metrics {
+        path_deviation_rms_m: p.all.rms,
+        path_deviation_p95_m: p.all.p95,
+        path_deviation_max_m: p.all.max,
+        lane_deviation_rms_m: p.lanes.rms,
+        lane_deviation_p95_m: p.lanes.p95,
+        lane_deviation_max_m: p.lanes.max,
+        transit_deviation_rms_m: p.transits.rms,
+        transit_deviation_p95_m: p.transits.p95,
+        transit_deviation_max_m: p.transits.max,
+        path_heading_rms_rad: p.heading_rms,
+        path_heading_max_rad: p.heading_max,
+        path_progress_pct: p.progress_pct,
+        tracking_lag_mean_m: tracking.lag_mean,
+        tracking_lag_p95_m: tracking.lag_p95,
+        tracking_lag_max_m: tracking.lag_max,
+        tracking_cross_mean_m: tracking.cross_mean,
+        tracking_cross_p95_m: tracking.cross_p95,
+        tracking_cross_max_m: tracking.cross_max,
+        controller_saturation_pct: tracking.saturation_pct,
+        turns: turn_list.len() as u64,
+        turn_overshoot_max_rad: t.overshoot_max,
+        turn_overshoot_mean_rad: t.overshoot_mean,
+        turn_settle_excess_max_s: t.settle_excess_max,
+        turn_settle_excess_mean_s: t.settle_excess_mean,
+        turns_unsettled: t.unsettled,
+        turn_rate_reversals_max: t.reversals_max,
+        turn_rate_reversals_mean: t.reversals_mean,
+        turn_drift_max_m: t.drift_max,
+        turn_drift_mean_m: t.drift_mean,
+        target_speed_max_mps: max_of(trace.carrot.iter().map(|c| c.v)),
+        speed_max_mps: max_of(plant.iter().map(|s| s.v)),
+        speed_over_target_max_mps: speed.over_target_max,
+        speed_over_target_p99_mps: speed.over_target_p99,
+        speed_above_target_s: speed.above_target_s,
+        speed_over_set_max_mps: speed.over_set_max,
+        speed_over_set_pct: speed.over_set_pct,
+        lane_speed_over_target_max_mps: speed.lane_over_target_max,
+        lane_speed_over_set_pct: speed.lane_over_set_pct,
+        reversing_events: reversing.events,
+        reversing_time_s: reversing.time_s,
+        reversing_distance_m: reversing.distance_m,
+        reversing_in_turns: reversing.in_turns,
+        reversing_on_lanes: reversing.on_lanes,
+        reversing_in_transits: reversing.in_transits,
+        jerk_rms_mps3: jerk.linear_rms,
+        jerk_max_mps3: jerk.linear_max,
+        angular_jerk_rms_radps3: jerk.angular_rms,
+        angular_jerk_max_radps3: jerk.angular_max,
+        plant_limit_pct: pct(plant.iter().filter(|s| s.at_limit).count(), plant.len()),
+        floor_coverage_pct: cov.floor_pct,
+        floor_overlap_pct: cov.floor_overlap_pct,
+        plan_coverage_pct: cov.plan_pct,
+        path_length_m: line.length(),
+        driven_length_m: driven,
+        completion_time_s: trace.end_s,
+        sections: trace.sections.len() as u64,
+        zero_length_sections: trace
+            .sections
+            .iter()
+            .filter(|s| s.length_m == 0.0 && s.yaw_change_rad == 0.0)
+            .count() as u64,
+        completed: trace.completed,
+        diverged: trace.diverged.is_some(),
+        diverged_at_s,
+        diverged_reason,
+        turn_list,
+        preset: input.preset.clone(),
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests;
