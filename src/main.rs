@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use covtune::app::options::GuiOptions;
 use covtune_core::atomic::{AtomicError, write_atomic, write_text};
+use covtune_core::check::{self, Expectations};
 use covtune_core::interp::{Section, schedule};
 use covtune_core::preset::{Preset, SCHEMA};
 use covtune_core::setup::Setup;
@@ -47,6 +48,22 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
+    },
+    /// Run a preset headless and check its metrics against an expectation file: print a
+    /// pass/fail table with the margins; exit 1 if any expectation fails.
+    Check {
+        #[command(flatten)]
+        input: Input,
+        /// Expectation file [default: NAME.expect.toml beside the preset NAME.toml].
+        #[arg(long, value_name = "FILE")]
+        expect: Option<PathBuf>,
+        /// Also write the outcome as a JUnit XML report (for CI systems).
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
+        /// Write the current values as the new baselines (bounds are kept; a missing file is
+        /// created with a baseline for every metric with a direction) instead of checking.
+        #[arg(long)]
+        update: bool,
     },
     /// List every preset key: section, type and range, default, unit, live or restart.
     Keys,
@@ -133,6 +150,53 @@ fn run(
         write_rrd(path, &SceneInfo::of(&setup), &trace, &metrics)?;
     }
     Ok(())
+}
+
+/// `covtune check`: whether every expectation held (false: exit 1).
+fn check(input: &Input, expect: Option<&Path>, junit: Option<&Path>, update: bool) -> Result<bool> {
+    let file = expect.map_or_else(|| check::beside(&input.preset), Path::to_path_buf);
+    let previous = if file.exists() {
+        Some(Expectations::load(&file)?)
+    } else if update {
+        None
+    } else {
+        anyhow::bail!(
+            "no expectation file {} (write one, or create it from this run with `covtune check --preset {} --update`)",
+            file.display(),
+            input.preset.display()
+        );
+    };
+    let start = std::time::Instant::now();
+    let setup = input.setup()?;
+    let trace = setup.run(&mut |_| {});
+    let metrics = setup.metrics(&trace);
+    let elapsed = start.elapsed().as_secs_f64();
+    if update {
+        let updated = Expectations::updated(previous.as_ref(), &metrics);
+        write_text(&file, &updated.to_toml(&input.preset.display().to_string()))?;
+        println!(
+            "wrote {} expectations to {} (baselines from this run)",
+            updated.entries.len(),
+            file.display()
+        );
+        return Ok(true);
+    }
+    let expectations = previous.unwrap_or_default();
+    let outcomes = expectations.evaluate(&metrics);
+    print!("{}", check::table(&outcomes));
+    if metrics.diverged {
+        println!(
+            "the run diverged at {:.2} s: {}",
+            metrics.diverged_at_s, metrics.diverged_reason
+        );
+    }
+    if let Some(path) = junit {
+        write_text(
+            path,
+            &check::junit(&setup.preset.name(), &outcomes, elapsed),
+        )?;
+    }
+    Ok(outcomes.iter().all(|o| o.pass))
 }
 
 fn yaw_text(yaw: f64) -> String {
@@ -334,6 +398,16 @@ fn main() -> ExitCode {
         Some(Command::Plan { input, format }) => plan(input, *format),
         Some(Command::Bench { input, runs }) => bench(input, *runs),
         Some(Command::Keys) => keys(),
+        Some(Command::Check {
+            input,
+            expect,
+            junit,
+            update,
+        }) => match check(input, expect.as_deref(), junit.as_deref(), *update) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::FAILURE,
+            Err(e) => Err(e),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

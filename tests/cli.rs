@@ -387,3 +387,134 @@ fn readme_lists_every_metric_with_the_codes_unit_direction_and_definition() {
         "README.md's metrics table differs from the code; it should read:\n{table}"
     );
 }
+
+#[test]
+fn check_fails_without_a_file_then_updates_passes_fails_and_writes_junit() {
+    let dir = tempfile::tempdir().unwrap();
+    let expect = dir.path().join("short.expect.toml");
+    let junit = dir.path().join("junit.xml");
+    let check = |extra: &[&str]| {
+        let mut args = vec![
+            "check",
+            "--preset",
+            "presets/default.toml",
+            "--set",
+            "sim.max_time=40",
+            "--expect",
+            p(&expect),
+        ];
+        args.extend_from_slice(extra);
+        covtune(&args)
+    };
+    // No file: a clear error that says how to make one.
+    let out = check(&[]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("no expectation file") && stderr(&out).contains("--update"));
+
+    // --update creates it from the run; checking the same run then passes.
+    let out = check(&["--update"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&expect).unwrap();
+    assert!(text.contains("completed = false"), "{text}");
+    let out = check(&["--junit", p(&junit)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        !table.contains("FAIL") && table.contains(" expectations met\n"),
+        "{table}"
+    );
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains("failures=\"0\""), "{xml}");
+
+    // A bound the run misses and a baseline far off: exit 1, both marked, in the report too.
+    std::fs::write(
+        &expect,
+        "reversing_events = \"== 12345\"\n\
+         path_deviation_rms_m = { baseline = 999.0, tolerance = 0.01 }\n\
+         diverged = false\n",
+    )
+    .unwrap();
+    let out = check(&["--junit", p(&junit)]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(table.matches("FAIL").count(), 2, "{table}");
+    assert!(
+        table.contains("1 of 3 expectations met, 2 failed"),
+        "{table}"
+    );
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.contains("tests=\"3\" failures=\"2\""), "{xml}");
+    assert_eq!(xml.matches("<failure ").count(), 2);
+
+    // --update moves the baseline to the run's value and keeps the bound.
+    let out = check(&["--update"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&expect).unwrap();
+    assert!(text.contains("reversing_events = \"== 12345\""), "{text}");
+    assert!(!text.contains("999"), "{text}");
+    let out = check(&[]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).matches("FAIL").count(),
+        1
+    );
+}
+
+#[test]
+fn check_refuses_a_bad_expectation_file_naming_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let expect = dir.path().join("bad.expect.toml");
+    for (text, needle) in [
+        (
+            "cross_track_p95_m = \"<= 0.05\"\n",
+            "`cross_track_p95_m` is not a metric",
+        ),
+        ("floor_coverage_pct = \"at least 97\"\n", "expected a bound"),
+        ("floor_coverage_pct = \n", "line 1"),
+    ] {
+        std::fs::write(&expect, text).unwrap();
+        let out = covtune(&[
+            "check",
+            "--preset",
+            "presets/default.toml",
+            "--expect",
+            p(&expect),
+        ]);
+        assert!(!out.status.success());
+        let err = stderr(&out);
+        assert!(
+            err.contains("bad.expect.toml") && err.contains(needle),
+            "{err}"
+        );
+        assert!(out.stdout.is_empty(), "nothing is printed before the error");
+    }
+}
+
+#[test]
+fn every_shipped_preset_meets_its_expectation_file() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("presets");
+    let mut presets: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| !covtune_core::check::is_expectation_file(p))
+        .collect();
+    presets.sort();
+    assert!(presets.len() >= 4);
+    for preset in presets {
+        let expect = covtune_core::check::beside(&preset);
+        assert!(
+            expect.exists(),
+            "{} has no expectation file",
+            preset.display()
+        );
+        let out = covtune(&["check", "--preset", preset.to_str().unwrap()]);
+        assert!(
+            out.status.success(),
+            "{}:\n{}{}",
+            preset.display(),
+            String::from_utf8_lossy(&out.stdout),
+            stderr(&out)
+        );
+    }
+}

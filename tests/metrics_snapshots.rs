@@ -14,6 +14,7 @@ fn metrics_of_every_shipped_preset() {
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| !covtune_core::check::is_expectation_file(p))
         .collect();
     names.sort();
     assert!(names.len() >= 4, "{names:?}");

@@ -24,6 +24,7 @@ fn known_presets() -> Vec<String> {
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| !covtune_core::check::is_expectation_file(p))
         .map(|p| p.display().to_string())
         .collect();
     names.sort();

@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod check;
 pub mod control;
 mod edt;
 pub mod geom;
