@@ -182,7 +182,7 @@ impl Section {
 
     /// End time \[ns\].
     pub fn end_ns(&self) -> i64 {
-        self.start_ns + self.duration_ns
+        self.start_ns.saturating_add(self.duration_ns)
     }
 
     /// Planned duration \[s\] (the truncated nanoseconds).

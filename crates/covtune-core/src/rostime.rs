@@ -24,10 +24,15 @@ pub fn genpy_to_sec(ns: i64) -> f64 {
 
 /// genpy's `rospy.Duration(seconds)` from a float, in nanoseconds: whole seconds by `int()`,
 /// then the fraction times 1e9 truncated by `int()` (durations here are never negative).
+/// Durations beyond `i64` nanoseconds (292 years; Python's integers do not overflow) saturate
+/// at `i64::MAX`, as do infinities; NaN gives 0.
 pub fn genpy_duration_ns(seconds: f64) -> i64 {
     let secs = seconds.trunc();
     let nsecs = ((seconds - secs) * 1e9).trunc();
-    secs as i64 * NS_PER_S + nsecs as i64
+    // `as` saturates and maps NaN to 0.
+    (secs as i64)
+        .saturating_mul(NS_PER_S)
+        .saturating_add(nsecs as i64)
 }
 
 #[cfg(test)]
@@ -60,5 +65,9 @@ mod tests {
         assert_eq!(genpy_duration_ns(1.0 / 50.0), 20_000_000);
         assert_eq!(genpy_duration_ns(14.499999999999998), 14_499_999_999);
         assert_eq!(genpy_duration_ns(116.25), 116_250_000_000);
+        // A 9.3 m section at 1e-9 m/s (9.3e9 s) would overflow: it saturates.
+        assert_eq!(genpy_duration_ns(9.3e9), i64::MAX);
+        assert_eq!(genpy_duration_ns(f64::INFINITY), i64::MAX);
+        assert_eq!(genpy_duration_ns(f64::NAN), 0);
     }
 }

@@ -580,7 +580,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Interpolator,
         key: "target_x_vel",
-        kind: Kind::float(1e-9, 10.0),
+        kind: Kind::float(0.01, 10.0),
         default: Literal::Float(0.5),
         unit: "m/s",
         apply: Live,
@@ -592,7 +592,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Interpolator,
         key: "target_x_acc",
-        kind: Kind::float(1e-9, 100.0),
+        kind: Kind::float(0.001, 100.0),
         default: Literal::Float(0.2),
         unit: "m/s^2",
         apply: Live,
@@ -604,7 +604,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Interpolator,
         key: "target_yaw_vel",
-        kind: Kind::float(1e-9, 10.0),
+        kind: Kind::float(0.01, 10.0),
         default: Literal::Float(0.5),
         unit: "rad/s",
         apply: Live,
@@ -616,7 +616,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Interpolator,
         key: "target_yaw_acc",
-        kind: Kind::float(1e-9, 100.0),
+        kind: Kind::float(0.001, 100.0),
         default: Literal::Float(0.2),
         unit: "rad/s^2",
         apply: Live,
