@@ -67,7 +67,7 @@ enum Command {
     },
     /// List every preset key: section, type and range, default, unit, live or restart.
     Keys,
-    /// Time full runs without recording (wall-clock speed of the core).
+    /// Time full runs without recording (wall-clock speed of the core) and their metrics.
     Bench {
         #[command(flatten)]
         input: Input,
@@ -307,8 +307,7 @@ fn plan(input: &Input, format: Format) -> Result<()> {
 }
 
 fn bench(input: &Input, runs: usize) -> Result<()> {
-    let mut setup_times = Vec::new();
-    let mut run_times = Vec::new();
+    let (mut setup_times, mut run_times, mut metric_times) = (Vec::new(), Vec::new(), Vec::new());
     let mut simulated = 0.0;
     let mut name = String::new();
     for _ in 0..runs.max(1) {
@@ -318,6 +317,10 @@ fn bench(input: &Input, runs: usize) -> Result<()> {
         let start = std::time::Instant::now();
         let trace = setup.run(&mut |_| {});
         run_times.push(start.elapsed().as_secs_f64());
+        let start = std::time::Instant::now();
+        let metrics = setup.metrics(&trace);
+        metric_times.push(start.elapsed().as_secs_f64());
+        std::hint::black_box(metrics);
         simulated = trace.end_s;
         name = setup.preset.name();
     }
@@ -325,16 +328,16 @@ fn bench(input: &Input, runs: usize) -> Result<()> {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let (setup_median, run_median) = (median(&mut setup_times), median(&mut run_times));
+    let setup_median = median(&mut setup_times);
+    let run_median = median(&mut run_times);
+    let metrics_median = median(&mut metric_times);
     println!(
-        "{name}: {} runs; map + plan: median {:.4} s; simulation of {:.1} s: min {:.4} s, median {:.4} s, max {:.4} s wall time ({:.0}x real time)",
+        "{name}: {} runs; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
         run_times.len(),
-        setup_median,
-        simulated,
         run_times[0],
-        run_median,
         run_times[run_times.len() - 1],
-        simulated / run_median
+        simulated / run_median,
+        100.0 * metrics_median / run_median
     );
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! Speed of the core, on the default preset (the hall, FCPP's spiral, upstream's defaults):
-//! a whole coverage run, planning the hall, and one controller tick.
+//! a whole coverage run and its metrics, planning the hall, and one controller tick; and the
+//! seed's 0.25 m/s run on the realistic plant (6266 s simulated at 1 kHz) and its metrics.
 //! `cargo bench -p covtune-core`; the README states the numbers.
 
 use std::hint::black_box;
@@ -32,6 +33,36 @@ fn whole_default_run(c: &mut Criterion) {
             b.iter(|| black_box(setup.run(&mut |_| {})));
         },
     );
+    group.finish();
+}
+
+/// The metrics must take no longer than the simulation they measure.
+fn metrics_against_the_run(c: &mut Criterion) {
+    let seed = Preset::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../presets/seed-0.25.toml"
+    )))
+    .unwrap_or_else(|e| panic!("{e}"));
+    let seed = Setup::build(seed, None).unwrap_or_else(|e| panic!("{e}"));
+    let default = default_setup();
+    let mut group = c.benchmark_group("metrics");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(15));
+    group.bench_function(
+        "seed-0.25, whole run (realistic plant, 6266 s simulated)",
+        |b| {
+            b.iter(|| black_box(seed.run(&mut |_| {})));
+        },
+    );
+    let seed_trace = seed.run(&mut |_| {});
+    group.bench_function("seed-0.25, every metric of the run", |b| {
+        b.iter(|| black_box(seed.metrics(&seed_trace)));
+    });
+    let default_trace = default.run(&mut |_| {});
+    group.bench_function("default preset, every metric of the run", |b| {
+        b.iter(|| black_box(default.metrics(&default_trace)));
+    });
     group.finish();
 }
 
@@ -72,6 +103,7 @@ fn one_controller_tick(c: &mut Criterion) {
 criterion_group!(
     benches,
     whole_default_run,
+    metrics_against_the_run,
     planning_the_hall,
     one_controller_tick
 );

@@ -211,6 +211,38 @@ pub struct RealisticPlant {
     rng: ChaCha8Rng,
     /// Whether the last step clamped a target speed or limited an acceleration.
     limited: bool,
+    /// The lag factors of the last step, for the speed and the yaw rate: the step is nearly
+    /// always the same, so their `exp` is computed once.
+    lag_v: LagFactor,
+    lag_w: LagFactor,
+    /// `cmd_latency` and `cmd_timeout` on the microsecond clock.
+    latency_us: i64,
+    timeout_us: i64,
+}
+
+/// `1 - exp(-dt / tau)` (1 without a lag), kept for the `dt` and `tau` it was computed for.
+#[derive(Clone, Copy, Debug, Default)]
+struct LagFactor {
+    dt: f64,
+    tau: f64,
+    factor: f64,
+}
+
+impl LagFactor {
+    /// The factor for `dt` and `tau`, recomputed only when either changed (bit for bit the
+    /// value the expression gives).
+    fn get(&mut self, dt: f64, tau: f64) -> f64 {
+        if dt.to_bits() != self.dt.to_bits() || tau.to_bits() != self.tau.to_bits() {
+            self.dt = dt;
+            self.tau = tau;
+            self.factor = if tau > 0.0 {
+                1.0 - (-dt / tau).exp()
+            } else {
+                1.0
+            };
+        }
+        self.factor
+    }
 }
 
 impl RealisticPlant {
@@ -227,6 +259,11 @@ impl RealisticPlant {
             now_us: 0,
             rng: ChaCha8Rng::seed_from_u64(params.seed),
             limited: false,
+            // dt = 0 never occurs, so the first step computes the factors.
+            lag_v: LagFactor::default(),
+            lag_w: LagFactor::default(),
+            latency_us: (params.cmd_latency * 1e6).round() as i64,
+            timeout_us: (params.cmd_timeout * 1e6).round() as i64,
         }
     }
 
@@ -238,21 +275,17 @@ impl RealisticPlant {
     }
 }
 
-/// First-order lag towards `target` over `dt` with time constant `tau`, then a rate limit;
-/// the new value and whether the rate limit acted.
-fn lag(current: f64, target: f64, tau: f64, max_rate: f64, dt: f64) -> (f64, bool) {
-    let wanted = if tau > 0.0 {
-        (target - current) * (1.0 - (-dt / tau).exp())
-    } else {
-        target - current
-    };
+/// First-order lag towards `target` over `dt`, `factor` = `1 - exp(-dt / tau)` (1 without a
+/// lag, `tau` = 0), then a rate limit; the new value and whether the rate limit acted.
+fn lag(current: f64, target: f64, factor: f64, max_rate: f64, dt: f64) -> (f64, bool) {
+    let wanted = (target - current) * factor;
     let step = wanted.clamp(-max_rate * dt, max_rate * dt);
     (current + step, step != wanted)
 }
 
 impl Plant for RealisticPlant {
     fn command(&mut self, t_us: i64, cmd: Twist) {
-        let delay = (self.params.cmd_latency * 1e6).round() as i64;
+        let delay = self.latency_us;
         self.pending.push_back((t_us + delay, cmd));
     }
 
@@ -270,7 +303,7 @@ impl Plant for RealisticPlant {
             self.last_cmd_us = Some(at);
             self.pending.pop_front();
         }
-        let timeout = (self.params.cmd_timeout * 1e6).round() as i64;
+        let timeout = self.timeout_us;
         if self.last_cmd_us.is_some_and(|at| t_us - at > timeout) {
             self.target = Twist::default();
         }
@@ -281,9 +314,10 @@ impl Plant for RealisticPlant {
         let clamped =
             v_target != self.target.v || vy_target != self.target.vy || w_target != self.target.w;
         let before = self.velocity;
-        let (v, v_limited) = lag(before.v, v_target, p.tau_v, p.max_acc, dt);
-        let (vy, vy_limited) = lag(before.vy, vy_target, p.tau_v, p.max_acc, dt);
-        let (w, w_limited) = lag(before.w, w_target, p.tau_w, p.max_ang_acc, dt);
+        let (fv, fw) = (self.lag_v.get(dt, p.tau_v), self.lag_w.get(dt, p.tau_w));
+        let (v, v_limited) = lag(before.v, v_target, fv, p.max_acc, dt);
+        let (vy, vy_limited) = lag(before.vy, vy_target, fv, p.max_acc, dt);
+        let (w, w_limited) = lag(before.w, w_target, fw, p.max_ang_acc, dt);
         self.velocity = Twist { v, vy, w };
         self.limited = clamped || v_limited || vy_limited || w_limited;
         // Trapezoidal in velocity over the step, Euler in heading: second-order accurate at
@@ -293,12 +327,25 @@ impl Plant for RealisticPlant {
             vy: 0.5 * (before.vy + self.velocity.vy),
             w: 0.5 * (before.w + self.velocity.w),
         };
+        let before_pose = self.pose;
         let mid_yaw = self.pose.yaw + 0.5 * mean.w * dt;
         let linear_in_world = mean.linear_in_world(mid_yaw);
         self.pose.x += linear_in_world.x * dt;
         self.pose.y += linear_in_world.y * dt;
         self.pose.yaw += mean.w * dt;
 
+        let same_bits = |a: Pose2, b: Pose2| {
+            a.x.to_bits() == b.x.to_bits()
+                && a.y.to_bits() == b.y.to_bits()
+                && a.yaw.to_bits() == b.yaw.to_bits()
+        };
+        if p.odom_noise_lin <= 0.0 && p.odom_noise_ang <= 0.0 && same_bits(self.odom, before_pose) {
+            // Without noise, odometry integrates the same numbers as the true pose did: the
+            // same result, without computing it twice.
+            self.odom = self.pose;
+            self.now_us = t_us;
+            return;
+        }
         let mut measured = mean;
         if p.odom_noise_lin > 0.0 {
             measured.v += p.odom_noise_lin * self.gaussian();

@@ -142,16 +142,43 @@ struct Node {
     held: Option<Setpoint>,
 }
 
+/// A periodic event on the microsecond clock: due at 0, `period`, 2 `period`, ... (the base step
+/// divides every period, so each multiple is stepped on).
+#[derive(Clone, Copy, Debug)]
+struct Every {
+    period: i64,
+    next: i64,
+}
+
+impl Every {
+    fn new(period: i64) -> Self {
+        Self { period, next: 0 }
+    }
+
+    /// Whether the event is due at `t` (`t % period == 0`); moves on to the next one if so.
+    fn due(&mut self, t: i64) -> bool {
+        if t == self.next {
+            self.next += self.period;
+            true
+        } else {
+            false
+        }
+    }
+}
+
 /// A running simulation.
 pub struct Sim {
     scenario: Scenario,
     now_us: i64,
     next_us: i64,
     base_us: i64,
-    interp_us: i64,
     loop_us: i64,
-    feedback_us: i64,
-    plant_us: i64,
+    /// When the plant, trace, feedback, interpolator and controller are due.
+    plant_due: Every,
+    trace_due: Every,
+    feedback_due: Every,
+    interp_due: Every,
+    loop_due: Every,
     feedback_delay_us: i64,
     max_us: i64,
     interp: Interpolator,
@@ -185,10 +212,12 @@ impl Sim {
             now_us: 0,
             next_us: 0,
             base_us,
-            interp_us,
             loop_us,
-            feedback_us,
-            plant_us,
+            plant_due: Every::new(plant_us),
+            trace_due: Every::new(TRACE_PERIOD_US),
+            feedback_due: Every::new(feedback_us),
+            interp_due: Every::new(interp_us),
+            loop_due: Every::new(loop_us),
             feedback_delay_us: (t.feedback_latency * 1e6).round() as i64,
             max_us: (t.max_time * 1e6).round() as i64,
             feedback_queue: VecDeque::new(),
@@ -270,7 +299,7 @@ impl Sim {
         let t = self.next_us;
         self.now_us = t;
         self.next_us = t + self.base_us;
-        if t % self.plant_us == 0 {
+        if self.plant_due.due(t) {
             self.plant.advance(t);
             if let Some(reason) = self.divergence(t) {
                 self.done = true;
@@ -282,7 +311,7 @@ impl Sim {
                 return false;
             }
         }
-        if t % TRACE_PERIOD_US == 0 {
+        if self.trace_due.due(t) {
             let vel = self.plant.velocity();
             self.trace.plant.push(PlantSample {
                 t_s: t as f64 / 1e6,
@@ -293,7 +322,7 @@ impl Sim {
                 at_limit: self.plant.at_limit(),
             });
         }
-        if t % self.feedback_us == 0 {
+        if self.feedback_due.due(t) {
             self.feedback_queue
                 .push_back((t + self.feedback_delay_us, self.plant.odom_pose()));
         }
@@ -304,10 +333,10 @@ impl Sim {
             self.feedback = Some(pose);
             self.feedback_queue.pop_front();
         }
-        if t % self.interp_us == 0 {
+        if self.interp_due.due(t) {
             self.interp_tick(t);
         }
-        if t % self.loop_us == 0 {
+        if self.loop_due.due(t) {
             self.controller_tick(t);
         }
         let settled = self.interp.is_finished() && self.node.waiting && self.at_rest();

@@ -195,9 +195,14 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
         let ci = ((x - map.origin_x) / res).floor() as i64;
         let cj = ((y - map.origin_y) / res).floor() as i64;
         for j in (cj - r_cells).max(0)..=(cj + r_cells).min(map.height as i64 - 1) {
+            let (_, cy) = map.cell_center(0, j as usize);
+            let dy2 = (cy - y).powi(2);
+            if dy2 > r2 {
+                continue;
+            }
             for i in (ci - r_cells).max(0)..=(ci + r_cells).min(map.width as i64 - 1) {
-                let (cx, cy) = map.cell_center(i as usize, j as usize);
-                if (cx - x).powi(2) + (cy - y).powi(2) > r2 {
+                let (cx, _) = map.cell_center(i as usize, 0);
+                if (cx - x).powi(2) + dy2 > r2 {
                     continue;
                 }
                 let k = j as usize * map.width + i as usize;

@@ -43,7 +43,13 @@ fn carrot(i: usize, v: f64, set_speed: f64) -> CarrotSample {
 
 /// Metrics of `trace` on `path` without a map, tool radius 0.1 m (lanes from 0.4 m).
 fn metrics(trace: &Trace, path: &[Pose2]) -> Metrics {
-    compute(&MetricsInput {
+    compute(&input_without_map(trace, path))
+}
+
+/// What the metrics of `trace` on `path` are computed from: no map, no tiles, tool radius 0.1 m
+/// (lanes from 0.4 m), carrot mode with l = 0.
+fn input_without_map<'a>(trace: &'a Trace, path: &'a [Pose2]) -> MetricsInput<'a> {
+    MetricsInput {
         trace,
         path,
         map: None,
@@ -54,7 +60,7 @@ fn metrics(trace: &Trace, path: &[Pose2]) -> Metrics {
         l: 0.0,
         track_base_link: false,
         preset: "test".to_owned(),
-    })
+    }
 }
 
 /// A 10 m path along +x and one translating section over it, lasting 100 s.
@@ -218,21 +224,6 @@ fn heading_is_measured_against_the_tangent_turned_by_pi_when_tracking_backwards(
             "{l} {yaw}: {m:?}"
         );
         assert!(close(m.path_heading_max_rad, error, 1e-12));
-    }
-}
-
-fn input_without_map<'a>(trace: &'a Trace, path: &'a [Pose2]) -> MetricsInput<'a> {
-    MetricsInput {
-        trace,
-        path,
-        map: None,
-        grid: None,
-        robot_radius: 0.0,
-        tool_radius: 0.1,
-        unknown_is_free: true,
-        l: 0.0,
-        track_base_link: false,
-        preset: "test".to_owned(),
     }
 }
 
