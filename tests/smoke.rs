@@ -7,14 +7,18 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Starts Xvfb on a free display; `None` if Xvfb is not installed.
+/// Starts Xvfb on a free display; `None` if Xvfb is not installed. A display is free when
+/// neither its socket nor its lock file exists (a killed server leaves both behind) and the
+/// server started on it stays up.
 fn start_xvfb() -> Option<(std::process::Child, String)> {
-    for n in 90..110 {
-        if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
+    for n in 90..400 {
+        let socket = format!("/tmp/.X11-unix/X{n}");
+        let lock = format!("/tmp/.X{n}-lock");
+        if std::path::Path::new(&socket).exists() || std::path::Path::new(&lock).exists() {
             continue;
         }
         let display = format!(":{n}");
-        let child = Command::new("Xvfb")
+        let mut child = Command::new("Xvfb")
             .args([
                 display.as_str(),
                 "-screen",
@@ -27,14 +31,38 @@ fn start_xvfb() -> Option<(std::process::Child, String)> {
             .stderr(Stdio::null())
             .spawn()
             .ok()?;
-        let socket = format!("/tmp/.X11-unix/X{n}");
         let start = Instant::now();
         while !std::path::Path::new(&socket).exists() && start.elapsed() < Duration::from_secs(10) {
+            if child.try_wait().ok().flatten().is_some() {
+                break;
+            }
             std::thread::sleep(Duration::from_millis(50));
+        }
+        if child.try_wait().ok().flatten().is_some() {
+            // Taken after all (another server won the race): the next one.
+            continue;
         }
         return Some((child, display));
     }
-    None
+    panic!("Xvfb is installed but no display in :90..:399 is free (stale /tmp/.X11-unix sockets?)");
+}
+
+/// Stops Xvfb with SIGTERM, so that it removes its socket and lock file (a killed server leaves
+/// them and its display looks taken); kills it if it has not gone within 5 s.
+fn stop_xvfb(xvfb: &mut std::process::Child) {
+    let terminated = Command::new("kill")
+        .args(["-TERM", &xvfb.id().to_string()])
+        .status()
+        .is_ok_and(|s| s.success());
+    let start = Instant::now();
+    while terminated && start.elapsed() < Duration::from_secs(5) {
+        if xvfb.try_wait().ok().flatten().is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    xvfb.kill().ok();
+    xvfb.wait().ok();
 }
 
 /// One app at a time: each takes a display of its own, picked by looking for a free one.
@@ -76,8 +104,7 @@ fn run_app(args: &[&std::ffi::OsStr]) -> Option<(std::process::ExitStatus, Strin
         std::thread::sleep(Duration::from_millis(100));
     };
     let output = child.wait_with_output().unwrap();
-    xvfb.kill().ok();
-    xvfb.wait().ok();
+    stop_xvfb(&mut xvfb);
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
     let status = status.unwrap_or_else(|| panic!("the app did not exit within 240 s: {stderr}"));
     Some((status, stderr))

@@ -479,6 +479,8 @@ fn turns_ui(ui: &mut Ui, turns: &[TurnReport]) -> Option<f64> {
         .show(ui, |ui| {
             ui.label("Click a start time to move the viewer's time cursor there.");
             egui::ScrollArea::vertical()
+                .id_salt("turn list rows")
+                .min_scrolled_height(240.0)
                 .max_height(240.0)
                 .show(ui, |ui| {
                     egui::Grid::new("turns").striped(true).show(ui, |ui| {
