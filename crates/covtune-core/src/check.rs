@@ -217,7 +217,7 @@ impl Expectations {
             let Some(value) = table.get(info.key) else {
                 continue;
             };
-            let is_flag = matches!(info.of(&Metrics::default()), MetricValue::Flag(_));
+            let is_flag = info.is_flag();
             let expectation = match value {
                 toml::Value::String(s) => parse_bound(s, is_flag).map_err(|m| bad(info.key, m))?,
                 toml::Value::Boolean(b) if is_flag => Expectation::Bound {
@@ -254,7 +254,7 @@ impl Expectations {
             } else {
                 format!("  # [{}]", info.unit)
             };
-            let is_flag = matches!(info.of(&Metrics::default()), MetricValue::Flag(_));
+            let is_flag = info.is_flag();
             let value = match *e {
                 Expectation::Bound { op: Op::Eq, limit } if is_flag => (limit != 0.0).to_string(),
                 Expectation::Bound { op, limit } => format!("\"{} {limit}\"", op.text()),

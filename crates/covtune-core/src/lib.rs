@@ -14,7 +14,6 @@
 pub mod atomic;
 pub mod check;
 pub mod control;
-mod edt;
 pub mod geom;
 pub mod interp;
 pub mod map;
@@ -22,6 +21,7 @@ pub mod metrics;
 pub mod pathfile;
 pub mod plan;
 pub mod preset;
+mod raster;
 pub mod robot;
 pub mod rostime;
 pub mod setup;

@@ -7,9 +7,9 @@
 //! the tool radius of a stamp. It is passed over again (overlap) when a stamp reaches it after
 //! at least [`OVERLAP_GAP_S`] without one.
 
-use crate::edt::squared_distance;
-use crate::map::{OccupancyGrid, UNKNOWN};
-use crate::plan::{OCCUPIED_THRESHOLD, TileGrid};
+use crate::map::OccupancyGrid;
+use crate::plan::{TileGrid, value_blocks};
+use crate::raster::{flood_fill, squared_distance};
 use crate::trace::PlantSample;
 
 /// Travel between two footprint stamps \[m\].
@@ -44,13 +44,9 @@ pub struct Coverage {
     pub plan_pct: f64,
 }
 
-/// Whether a map cell value is free floor.
+/// Whether a map cell value is free floor: not blocking, by the planner's own rule.
 fn is_free(value: i8, unknown_is_free: bool) -> bool {
-    if value == UNKNOWN {
-        unknown_is_free
-    } else {
-        value <= OCCUPIED_THRESHOLD
-    }
+    !value_blocks(value, unknown_is_free)
 }
 
 /// The reachable floor: free cells whose centres lie within the tool radius of the centre of a
@@ -88,30 +84,7 @@ pub fn reachable_floor(input: &CoverageInput, start: (f64, f64)) -> Vec<bool> {
     let Some(seed) = start_cell(map, &standable, start) else {
         return vec![false; w * h];
     };
-    let mut reached = vec![false; w * h];
-    let mut stack = vec![seed];
-    reached[seed] = true;
-    while let Some(k) = stack.pop() {
-        let (x, y) = (k % w, k / w);
-        let mut visit = |n: usize| {
-            if standable[n] && !reached[n] {
-                reached[n] = true;
-                stack.push(n);
-            }
-        };
-        if x > 0 {
-            visit(k - 1);
-        }
-        if x + 1 < w {
-            visit(k + 1);
-        }
-        if y > 0 {
-            visit(k - w);
-        }
-        if y + 1 < h {
-            visit(k + w);
-        }
-    }
+    let reached = flood_fill(w, h, seed, |k| standable[k]);
     let mut to_reached = Vec::new();
     squared_distance(w, h, |k| reached[k], &mut to_reached);
     let t_cells = input.tool_radius / map.resolution;
@@ -144,26 +117,9 @@ pub fn plan_area(input: &CoverageInput, grid: &TileGrid, start: (f64, f64)) -> V
     let map = input.map;
     let mut area = vec![false; map.width * map.height];
     let (sx, sy) = grid.tile_at(start.0, start.1);
-    if grid.is_blocked(sx, sy) {
-        return area;
-    }
-    let mut reachable_tile = vec![false; grid.cols * grid.rows];
-    let mut stack = vec![(sx, sy)];
-    reachable_tile[sy * grid.cols + sx] = true;
-    while let Some((x, y)) = stack.pop() {
-        let neighbours = [
-            (x.wrapping_sub(1), y),
-            (x + 1, y),
-            (x, y.wrapping_sub(1)),
-            (x, y + 1),
-        ];
-        for (nx, ny) in neighbours {
-            if !grid.is_blocked(nx, ny) && !reachable_tile[ny * grid.cols + nx] {
-                reachable_tile[ny * grid.cols + nx] = true;
-                stack.push((nx, ny));
-            }
-        }
-    }
+    let reachable_tile = flood_fill(grid.cols, grid.rows, sy * grid.cols + sx, |t| {
+        !grid.blocked[t]
+    });
     for iy in 0..map.height {
         for ix in 0..map.width {
             if !is_free(map.get(ix, iy), input.unknown_is_free) {

@@ -158,6 +158,11 @@ impl MetricInfo {
     pub fn definition(&self) -> &'static str {
         self.doc.trim_start()
     }
+
+    /// Whether the metric is a yes/no outcome.
+    pub fn is_flag(&self) -> bool {
+        matches!(self.of(&Metrics::default()), MetricValue::Flag(_))
+    }
 }
 
 /// Declares [`Metrics`] (one field per metric, documented by its definition, then the
@@ -427,30 +432,24 @@ pub(crate) fn mean(values: impl IntoIterator<Item = f64>) -> f64 {
     if n == 0 { 0.0 } else { sum / n as f64 }
 }
 
-/// Largest of `values` (0 for none); NaN if any is NaN, so a bad number is never hidden.
-pub(crate) fn max_of(values: impl IntoIterator<Item = f64>) -> f64 {
-    values.into_iter().fold(0.0, |m: f64, v| {
-        if m.is_nan() || v.is_nan() {
-            f64::NAN
-        } else {
-            m.max(v)
-        }
-    })
+/// The larger of two values; NaN if either is, so a bad number is never hidden.
+pub(crate) fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
 }
 
-/// Largest of `values`, which may all be negative (0 for none).
+/// Largest of `values` (0 for none, and never below 0); NaN if any is NaN.
+pub(crate) fn max_of(values: impl IntoIterator<Item = f64>) -> f64 {
+    values.into_iter().fold(0.0, nan_max)
+}
+
+/// Largest of `values`, which may all be negative (0 for none); NaN if any is NaN.
 pub(crate) fn signed_max(values: impl IntoIterator<Item = f64>) -> f64 {
     let mut iter = values.into_iter();
-    let Some(first) = iter.next() else {
-        return 0.0;
-    };
-    iter.fold(first, |m, v| {
-        if m.is_nan() || v.is_nan() {
-            f64::NAN
-        } else {
-            m.max(v)
-        }
-    })
+    iter.next().map_or(0.0, |first| iter.fold(first, nan_max))
 }
 
 /// Nearest-rank percentile `pct` of unsorted values (0 for none).

@@ -4,7 +4,7 @@
 use crate::trace::{PlantSample, TickRecord, Trace};
 
 use super::path::{CarrotPhase, PathLine, Phase, Progress, on_lane};
-use super::{max_of, mean, pct, percentile, signed_max};
+use super::{max_of, mean, nan_max, pct, percentile, signed_max};
 
 /// Forward speeds below this count as reversing [m/s].
 pub const REVERSE_SPEED_MPS: f64 = -0.01;
@@ -138,15 +138,6 @@ pub fn speed(trace: &Trace, line: &PathLine, along: &[Progress], phases: &[Phase
         over_set_pct,
         lane_over_target_max: finite_or_zero(lane_over_target),
         lane_over_set_pct,
-    }
-}
-
-/// The larger of two values, NaN if either is.
-fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
     }
 }
 

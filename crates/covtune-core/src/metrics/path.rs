@@ -176,7 +176,11 @@ pub struct Phase {
 /// The phase of every plant sample, from the section schedule.
 pub fn phases(trace: &Trace) -> Vec<Phase> {
     let sections = &trace.sections;
-    let end_s = sections.last().map(|s| s.start_s + s.duration_s);
+    // The end of the last section, if the interpolator got there.
+    let end_s = sections
+        .last()
+        .map(|s| s.start_s + s.duration_s)
+        .filter(|_| trace_finished(trace));
     let mut turn_until = f64::NEG_INFINITY;
     let mut i = 0usize;
     let mut out = Vec::with_capacity(trace.plant.len());
@@ -189,18 +193,18 @@ pub fn phases(trace: &Trace) -> Vec<Phase> {
             }
             i += 1;
         }
-        let carrot = match (i, end_s) {
-            (0, _) | (_, None) => CarrotPhase::Before,
-            (_, Some(end)) if t >= end && trace_finished(trace) => CarrotPhase::After,
-            _ => {
-                let s = sections[i - 1];
-                if s.length_m > 0.0 {
-                    CarrotPhase::Translate
-                } else if s.yaw_change_rad != 0.0 {
-                    CarrotPhase::Turn
-                } else {
-                    CarrotPhase::Still
-                }
+        let carrot = if i == 0 {
+            CarrotPhase::Before
+        } else if end_s.is_some_and(|end| t >= end) {
+            CarrotPhase::After
+        } else {
+            let s = sections[i - 1];
+            if s.length_m > 0.0 {
+                CarrotPhase::Translate
+            } else if s.yaw_change_rad != 0.0 {
+                CarrotPhase::Turn
+            } else {
+                CarrotPhase::Still
             }
         };
         out.push(Phase {

@@ -85,7 +85,7 @@ pub(crate) fn tile_size(node: usize, resolution: f64) -> f64 {
 
 /// Whether a map value blocks the robot: occupied above 65; unknown (any negative value) per
 /// `unknown_is_free` (ROS1 FCPP reads -1 as free because only `> 65` blocks).
-fn value_blocks(value: i8, unknown_is_free: bool) -> bool {
+pub(crate) fn value_blocks(value: i8, unknown_is_free: bool) -> bool {
     if value < 0 {
         !unknown_is_free
     } else {

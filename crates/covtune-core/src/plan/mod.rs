@@ -12,6 +12,7 @@ mod spiral;
 mod stdsort;
 
 pub use emit::{START_TOLERANCE, drop_consecutive_duplicates, emit_poses};
+pub(crate) use grid::value_blocks;
 pub use grid::{OCCUPIED_THRESHOLD, TileGrid};
 pub use lanes::{LaneAxis, boustrophedon, boustrophedon_along};
 pub use spiral::{SpiralResult, spiral_stc};
@@ -286,27 +287,11 @@ pub fn plan(map: &OccupancyGrid, cfg: &PlannerConfig) -> Result<Plan, PlanError>
 
 /// Number of free tiles 4-connected to `start` (flood fill).
 fn reachable_from(grid: Flat<'_>, start: (usize, usize)) -> usize {
-    let mut seen = grid.blocked.to_vec();
     let first = start.1 * grid.cols + start.0;
-    if seen[first] {
-        return 0;
-    }
-    seen[first] = true;
-    let mut stack = vec![first];
-    let mut count = 0;
-    while let Some(t) = stack.pop() {
-        count += 1;
-        let (x, y) = grid.xy(t);
-        for (dx, dy) in [(1, 0), (0, 1), (-1, 0), (0, -1)] {
-            if let Some(n) = grid.index(x + dx, y + dy)
-                && !seen[n]
-            {
-                seen[n] = true;
-                stack.push(n);
-            }
-        }
-    }
-    count
+    crate::raster::flood_fill(grid.cols, grid.rows, first, |t| !grid.blocked[t])
+        .iter()
+        .filter(|&&r| r)
+        .count()
 }
 
 #[cfg(test)]

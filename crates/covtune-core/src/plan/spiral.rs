@@ -353,7 +353,7 @@ fn nearest_squared((x, y): (i64, i64), goals: &[(i64, i64)]) -> i64 {
 /// already includes the blocked tiles, as upstream's goal list does); `i64::MAX / 4` where
 /// there is none.
 fn squared_distance_to_unvisited(grid: Flat<'_>, visited: &[bool], out: &mut Vec<i64>) {
-    crate::edt::squared_distance(grid.cols, grid.rows, |i| !visited[i], out);
+    crate::raster::squared_distance(grid.cols, grid.rows, |i| !visited[i], out);
 }
 
 #[cfg(test)]

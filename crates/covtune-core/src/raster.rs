@@ -1,5 +1,39 @@
-//! The exact squared Euclidean distance transform of a grid: the escape search's heuristic and
-//! the floor-coverage metric both measure distances to sets of cells with it.
+//! Operations on row-major grids of cells (index `y * cols + x`), shared by the planner and the
+//! metrics: the exact squared Euclidean distance transform (the escape search's heuristic, the
+//! floor coverage's erosion and growth) and the 4-connected flood fill (the planner's reachable
+//! tiles, the floor and plan areas of the coverage metrics).
+
+/// The cells 4-connected to `start` through cells where `passable` holds (`start` included if
+/// it is passable; nothing otherwise), on a `cols` x `rows` grid.
+pub(crate) fn flood_fill(
+    cols: usize,
+    rows: usize,
+    start: usize,
+    passable: impl Fn(usize) -> bool,
+) -> Vec<bool> {
+    let mut reached = vec![false; cols * rows];
+    if start >= cols * rows || !passable(start) {
+        return reached;
+    }
+    reached[start] = true;
+    let mut stack = vec![start];
+    while let Some(k) = stack.pop() {
+        let (x, y) = (k % cols, k / cols);
+        let neighbours = [
+            (x > 0).then(|| k - 1),
+            (x + 1 < cols).then_some(k + 1),
+            (y > 0).then(|| k - cols),
+            (y + 1 < rows).then_some(k + cols),
+        ];
+        for n in neighbours.into_iter().flatten() {
+            if !reached[n] && passable(n) {
+                reached[n] = true;
+                stack.push(n);
+            }
+        }
+    }
+    reached
+}
 
 /// Squared Euclidean distance, in cells, from every cell of a `cols` x `rows` grid (row-major)
 /// to the nearest cell where `is_target` holds, by the two-pass exact transform of Felzenszwalb
@@ -82,6 +116,29 @@ pub(crate) fn squared_distance(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flood_fill_reaches_the_4_connected_passable_cells_only() {
+        // 4 x 3, a wall in column 2 but for its top cell; a diagonal-only cell at (0, 2)
+        // is cut off by (0, 1) and (1, 2).
+        //   y=2: . # . .      (1, 2) blocked
+        //   y=1: # . # .
+        //   y=0: . . # .
+        let blocked = [(2, 0), (0, 1), (2, 1), (1, 2)];
+        let passable = |k: usize| !blocked.contains(&(k % 4, k / 4));
+        let reached = flood_fill(4, 3, 0, passable);
+        let got: Vec<(usize, usize)> = (0..12)
+            .filter(|&k| reached[k])
+            .map(|k| (k % 4, k / 4))
+            .collect();
+        assert_eq!(got, [(0, 0), (1, 0), (1, 1)]);
+        let right = flood_fill(4, 3, 3, passable);
+        assert_eq!(right.iter().filter(|&&r| r).count(), 4, "{right:?}");
+        assert!(
+            flood_fill(4, 3, 4, passable).iter().all(|&r| !r),
+            "blocked start"
+        );
+    }
 
     #[test]
     fn distances_are_exact_squares_to_the_nearest_target() {
