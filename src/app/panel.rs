@@ -524,12 +524,7 @@ fn turns_ui(ui: &mut Ui, turns: &[TurnReport]) -> Option<f64> {
 /// Whether a change `delta` of a metric is an improvement (`Some(true)`), a worsening
 /// (`Some(false)`) or neither (no change, or a metric without a direction).
 pub fn verdict(better: Better, delta: f64) -> Option<bool> {
-    match better {
-        _ if delta.abs() < 1e-9 => None,
-        Better::Lower => Some(delta < 0.0),
-        Better::Higher => Some(delta > 0.0),
-        Better::Neither => None,
-    }
+    better.verdict(delta)
 }
 
 fn diff_label(ui: &mut Ui, better: Better, delta: f64) {

@@ -55,6 +55,26 @@ impl Pose2 {
     }
 }
 
+/// A rectangle of the map frame \[m\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    /// Smallest x \[m\].
+    pub min_x: f64,
+    /// Smallest y \[m\].
+    pub min_y: f64,
+    /// Largest x \[m\].
+    pub max_x: f64,
+    /// Largest y \[m\].
+    pub max_y: f64,
+}
+
+impl Bounds {
+    /// Whether (`x`, `y`) lies inside \[m\].
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        x >= self.min_x && x <= self.max_x && y >= self.min_y && y <= self.max_y
+    }
+}
+
 /// Wraps an angle \[rad\] into (-pi, pi], bit for bit as ROS Noetic's
 /// `angles::normalize_angle` (angles 1.9.13): `fmod(a + pi, 2pi)`, then shifted by pi. (The
 /// older form, `fmod(fmod(a, 2pi) + 2pi, 2pi)`, differs by up to 9e-16 on a third of inputs.)

@@ -5,7 +5,7 @@
 //! latency, a first-order velocity lag, acceleration and speed limits, a command timeout and
 //! optional seeded odometry noise, integrated on the simulator's fine clock.
 
-use crate::geom::{Pose2, UnitComplex, Vector2};
+use crate::geom::{Bounds, Pose2, UnitComplex, Vector2};
 use crate::rostime::roscpp_to_sec;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -111,6 +111,43 @@ pub trait Plant: Send {
     fn at_limit(&self) -> bool {
         false
     }
+    /// [`Plant::advance`] at `first_us`, `first_us + step_us`, ... up to `last_us`, stopping
+    /// at the first instant after which the base has escaped (see [`escaped`]) `bounds`; that
+    /// instant, if it did. The simulator calls this for the fine steps between its other
+    /// events, so a plant may integrate them in one go.
+    fn advance_steps(
+        &mut self,
+        first_us: i64,
+        step_us: i64,
+        last_us: i64,
+        bounds: Option<&Bounds>,
+    ) -> Option<i64> {
+        let mut t = first_us;
+        while t <= last_us {
+            self.advance(t);
+            if escaped(&self.true_pose(), &self.velocity(), bounds) {
+                return Some(t);
+            }
+            t += step_us;
+        }
+        None
+    }
+}
+
+/// Whether a base at `pose` moving at `velocity` has left the simulation: a state that is not
+/// finite, or a position outside `bounds` (if any).
+pub fn escaped(pose: &Pose2, velocity: &Twist, bounds: Option<&Bounds>) -> bool {
+    let finite = [
+        pose.x,
+        pose.y,
+        pose.yaw,
+        velocity.v,
+        velocity.vy,
+        velocity.w,
+    ]
+    .iter()
+    .all(|c| c.is_finite());
+    !finite || bounds.is_some_and(|b| !b.contains(pose.x, pose.y))
 }
 
 impl Twist {
@@ -218,7 +255,15 @@ pub struct RealisticPlant {
     /// `cmd_latency` and `cmd_timeout` on the microsecond clock.
     latency_us: i64,
     timeout_us: i64,
+    /// The true pose's heading, carried by small rotations, and how many steps ago it was
+    /// last computed exactly.
+    heading: Heading,
+    steps_since_exact: u32,
 }
+
+/// The carried heading is computed exactly again after this many steps (1 s at 1 kHz), so its
+/// rounding cannot build up over a run.
+const EXACT_HEADING_EVERY: u32 = 1000;
 
 /// `1 - exp(-dt / tau)` (1 without a lag), kept for the `dt` and `tau` it was computed for.
 #[derive(Clone, Copy, Debug, Default)]
@@ -264,6 +309,17 @@ impl RealisticPlant {
             lag_w: LagFactor::default(),
             latency_us: (params.cmd_latency * 1e6).round() as i64,
             timeout_us: (params.cmd_timeout * 1e6).round() as i64,
+            heading: Heading::of(start.yaw),
+            steps_since_exact: 0,
+        }
+    }
+
+    /// The time after which a step ends in the command timeout \[us\]; never once the target
+    /// is zero (the timeout has nothing left to do) or before a first command.
+    fn timeout_at(&self, target: Twist) -> i64 {
+        match self.last_cmd_us {
+            Some(at) if target != Twist::default() => at + self.timeout_us,
+            _ => i64::MAX,
         }
     }
 
@@ -275,12 +331,372 @@ impl RealisticPlant {
     }
 }
 
-/// First-order lag towards `target` over `dt`, `factor` = `1 - exp(-dt / tau)` (1 without a
-/// lag, `tau` = 0), then a rate limit; the new value and whether the rate limit acted.
-fn lag(current: f64, target: f64, factor: f64, max_rate: f64, dt: f64) -> (f64, bool) {
+/// First-order lag towards `target`, `factor` = `1 - exp(-dt / tau)` (1 without a lag,
+/// `tau` = 0), then a rate limit of `max_step` per step; the new value and whether the rate
+/// limit acted.
+fn lag(current: f64, target: f64, factor: f64, max_step: f64) -> (f64, bool) {
     let wanted = (target - current) * factor;
-    let step = wanted.clamp(-max_rate * dt, max_rate * dt);
+    let step = wanted.clamp(-max_step, max_step);
     (current + step, step != wanted)
+}
+
+/// What a step of one length needs: its length \[s\], the lag factors, and the largest
+/// change of speed and yaw rate the acceleration limits allow in it.
+#[derive(Clone, Copy, Debug)]
+struct StepConstants {
+    dt: f64,
+    fv: f64,
+    fw: f64,
+    max_dv: f64,
+    max_dw: f64,
+}
+
+impl StepConstants {
+    fn new(
+        step_us: i64,
+        p: &RealisticParams,
+        lag_v: &mut LagFactor,
+        lag_w: &mut LagFactor,
+    ) -> Self {
+        let dt = step_us as f64 * 1e-6;
+        Self {
+            dt,
+            fv: lag_v.get(dt, p.tau_v),
+            fw: lag_w.get(dt, p.tau_w),
+            max_dv: p.max_acc * dt,
+            max_dw: p.max_ang_acc * dt,
+        }
+    }
+}
+
+/// The cosine and sine of a heading, carried from step to step by small rotations instead of
+/// a `sin_cos` per step.
+#[derive(Clone, Copy, Debug)]
+struct Heading {
+    cos: f64,
+    sin: f64,
+}
+
+impl Heading {
+    /// The heading `yaw` \[rad\], exactly.
+    fn of(yaw: f64) -> Self {
+        let (sin, cos) = yaw.sin_cos();
+        Self { cos, sin }
+    }
+
+    /// This heading turned by the angle whose sine and cosine `turn` is.
+    fn turned(self, turn: (f64, f64)) -> Self {
+        let (sin, cos) = turn;
+        Self {
+            cos: self.cos * cos - self.sin * sin,
+            sin: self.sin * cos + self.cos * sin,
+        }
+    }
+
+    /// `(x, y)` of a robot-frame vector in the parent frame.
+    fn rotate(self, x: f64, y: f64) -> (f64, f64) {
+        (self.cos * x - self.sin * y, self.sin * x + self.cos * y)
+    }
+}
+
+/// Whether two poses are the same to the bit.
+fn same_bits(a: Pose2, b: Pose2) -> bool {
+    a.x.to_bits() == b.x.to_bits()
+        && a.y.to_bits() == b.y.to_bits()
+        && a.yaw.to_bits() == b.yaw.to_bits()
+}
+
+/// A commanded velocity within the base's speed limits, and whether a limit cut it.
+#[derive(Clone, Copy, Debug)]
+struct Limits {
+    target: Twist,
+    clamped: bool,
+}
+
+impl Limits {
+    fn of(cmd: Twist, p: &RealisticParams) -> Self {
+        let target = Twist {
+            v: cmd.v.clamp(-p.max_vel, p.max_vel),
+            vy: cmd.vy.clamp(-p.max_vel, p.max_vel),
+            w: cmd.w.clamp(-p.max_ang_vel, p.max_ang_vel),
+        };
+        Self {
+            clamped: target != cmd,
+            target,
+        }
+    }
+}
+
+/// The sine and cosine of `angle` \[rad\], without `sin_cos`'s argument reduction: from their
+/// Taylor series to the fifth and fourth order below 2e-3 rad (a step of 1 ms at up to 4 rad/s;
+/// first omitted terms below 1e-19 relative), to the seventh and eighth below 0.01 rad (below
+/// 3e-22): exact to rounding either way.
+fn small_sin_cos(angle: f64) -> (f64, f64) {
+    let a2 = angle * angle;
+    if angle.abs() < 2e-3 {
+        let sin = angle * (1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0)));
+        let cos = 1.0 + a2 * (-0.5 + a2 * (1.0 / 24.0));
+        return (sin, cos);
+    }
+    if angle.abs() >= 0.01 {
+        return angle.sin_cos();
+    }
+    let sin = angle * (1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0 - a2 * (1.0 / 5040.0))));
+    let cos = 1.0 + a2 * (-0.5 + a2 * (1.0 / 24.0 + a2 * (-1.0 / 720.0 + a2 * (1.0 / 40320.0))));
+    (sin, cos)
+}
+
+impl RealisticPlant {
+    /// [`Plant::advance_steps`] on local copies of the state, the heading carried by small
+    /// rotations (computed exactly every [`EXACT_HEADING_EVERY`] steps). What changes rarely (a
+    /// command taking effect, the timeout, a step of another length) is behind two integer
+    /// comparisons; a base that moves sideways (`LATERAL`) has a lateral lag, one that does
+    /// not skips it (its lateral speed stays exactly zero either way).
+    fn steps<const LATERAL: bool>(
+        &mut self,
+        first_us: i64,
+        step_us: i64,
+        last_us: i64,
+        bounds: Option<&Bounds>,
+    ) -> Option<i64> {
+        let p = self.params;
+        let (mut pose, mut odom, mut velocity) = (self.pose, self.odom, self.velocity);
+        let (mut target, mut limited, mut now_us) = (self.target, self.limited, self.now_us);
+        let mut heading = if self.steps_since_exact < EXACT_HEADING_EVERY {
+            self.heading
+        } else {
+            self.steps_since_exact = 0;
+            Heading::of(pose.yaw)
+        };
+        // Without noise the odometry is the true pose (they start equal and integrate the same
+        // numbers): it is copied once at the end.
+        let odom_is_pose =
+            p.odom_noise_lin <= 0.0 && p.odom_noise_ang <= 0.0 && same_bits(odom, pose);
+        let mut limits = Limits::of(target, &p);
+        let step = StepConstants::new(step_us, &p, &mut self.lag_v, &mut self.lag_w);
+        // The next command acts on the first step starting at or after `command_at`; the
+        // timeout zeroes the target on the first step ending after `timeout_at` \[us\].
+        let mut command_at = self.pending.front().map_or(i64::MAX, |&(at, _)| at);
+        let mut timeout_at = self.timeout_at(target);
+        let mut escaped_at = None;
+        let mut t_us = first_us;
+        while t_us <= last_us {
+            if t_us <= now_us {
+                t_us += step_us;
+                continue;
+            }
+            if now_us >= command_at || t_us > timeout_at {
+                while let Some(&(at, cmd)) = self.pending.front() {
+                    // A command acts from its effective time on: on the steps that start at or
+                    // after it.
+                    if at > now_us {
+                        break;
+                    }
+                    target = cmd;
+                    self.last_cmd_us = Some(at);
+                    self.pending.pop_front();
+                }
+                if self
+                    .last_cmd_us
+                    .is_some_and(|at| t_us - at > self.timeout_us)
+                {
+                    target = Twist::default();
+                }
+                limits = Limits::of(target, &p);
+                command_at = self.pending.front().map_or(i64::MAX, |&(at, _)| at);
+                timeout_at = self.timeout_at(target);
+            }
+            let this = if t_us - now_us == step_us {
+                step
+            } else {
+                StepConstants::new(t_us - now_us, &p, &mut self.lag_v, &mut self.lag_w)
+            };
+            let dt = this.dt;
+            let before = velocity;
+            let (v, v_limited) = lag(before.v, limits.target.v, this.fv, this.max_dv);
+            let (vy, vy_limited) = if LATERAL {
+                lag(before.vy, limits.target.vy, this.fv, this.max_dv)
+            } else {
+                (0.0, false)
+            };
+            let (w, w_limited) = lag(before.w, limits.target.w, this.fw, this.max_dw);
+            velocity = Twist { v, vy, w };
+            limited = limits.clamped || v_limited || vy_limited || w_limited;
+            // Trapezoidal in velocity over the step, Euler in heading: second-order accurate
+            // at the 1 kHz default. The translation is along the heading at mid-step.
+            let mean = Twist {
+                v: 0.5 * (before.v + v),
+                vy: if LATERAL { 0.5 * (before.vy + vy) } else { 0.0 },
+                w: 0.5 * (before.w + w),
+            };
+            let turn = mean.w * dt;
+            let (sin, cos) = small_sin_cos(0.5 * turn);
+            let mid = heading.turned((sin, cos));
+            let (dx, dy) = if LATERAL {
+                mid.rotate(mean.v, mean.vy)
+            } else {
+                (mid.cos * mean.v, mid.sin * mean.v)
+            };
+            pose.x += dx * dt;
+            pose.y += dy * dt;
+            pose.yaw += turn;
+            // The whole step's turn from the half's: sin 2a = 2 sin a cos a, cos 2a = 1 - 2 sin^2 a.
+            heading = heading.turned((2.0 * sin * cos, 1.0 - 2.0 * sin * sin));
+            if !odom_is_pose {
+                let mut measured = mean;
+                if p.odom_noise_lin > 0.0 {
+                    measured.v += p.odom_noise_lin * self.gaussian();
+                }
+                if p.odom_noise_ang > 0.0 {
+                    measured.w += p.odom_noise_ang * self.gaussian();
+                }
+                let odom_mid_yaw = odom.yaw + 0.5 * measured.w * dt;
+                let linear_in_odom = measured.linear_in_world(odom_mid_yaw);
+                odom.x += linear_in_odom.x * dt;
+                odom.y += linear_in_odom.y * dt;
+                odom.yaw += measured.w * dt;
+            }
+            now_us = t_us;
+            self.steps_since_exact += 1;
+            // The sum is finite only if every term is; the full test only when it is not.
+            let sum = pose.x + pose.y + pose.yaw + v + vy + w;
+            let outside = bounds.is_some_and(|b| !b.contains(pose.x, pose.y));
+            if outside || (!sum.is_finite() && escaped(&pose, &velocity, bounds)) {
+                escaped_at = Some(t_us);
+                break;
+            }
+            t_us += step_us;
+            // The steps after it in which nothing but the motion changes, in a tight loop.
+            if odom_is_pose {
+                let n = steady_steps(now_us, step_us, last_us, command_at, timeout_at);
+                let mut motion = Motion {
+                    pose,
+                    velocity,
+                    heading,
+                };
+                let run = motion.run::<LATERAL>(n, &step, &limits, bounds);
+                (pose, velocity, heading) = (motion.pose, motion.velocity, motion.heading);
+                now_us += run.steps as i64 * step_us;
+                t_us = now_us + step_us;
+                self.steps_since_exact += run.steps;
+                if run.steps > 0 {
+                    limited = limits.clamped || run.rate_limited;
+                }
+                if run.escaped {
+                    escaped_at = Some(now_us);
+                    break;
+                }
+            }
+        }
+        if odom_is_pose {
+            odom = pose;
+        }
+        self.heading = heading;
+        (self.pose, self.odom, self.velocity) = (pose, odom, velocity);
+        (self.target, self.limited, self.now_us) = (target, limited, now_us);
+        escaped_at
+    }
+}
+
+/// How many steps of `step_us` after `now_us` (the end of the last step) end by `last_us`,
+/// start before `command_at` and end by `timeout_at` \[us\]: the steps in which no command
+/// takes effect and the timeout does not act.
+fn steady_steps(now_us: i64, step_us: i64, last_us: i64, command_at: i64, timeout_at: i64) -> u32 {
+    // Step j (1, 2, ...) starts at now + (j - 1) step and ends at now + j step.
+    let by_end = (last_us - now_us).div_euclid(step_us);
+    let by_command = (command_at
+        .saturating_sub(now_us)
+        .saturating_add(step_us - 1))
+    .div_euclid(step_us);
+    let by_timeout = timeout_at.saturating_sub(now_us).div_euclid(step_us);
+    by_end
+        .min(by_command)
+        .min(by_timeout)
+        .clamp(0, i64::from(u32::MAX)) as u32
+}
+
+/// The state a step without commands, timeout or noise changes.
+#[derive(Clone, Copy, Debug)]
+struct Motion {
+    pose: Pose2,
+    velocity: Twist,
+    heading: Heading,
+}
+
+/// What [`Motion::run`] did: how many steps, whether the last one hit an acceleration limit,
+/// and whether the base escaped at the last one.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    steps: u32,
+    rate_limited: bool,
+    escaped: bool,
+}
+
+impl Motion {
+    /// `n` steps towards `limits.target`, the same arithmetic as the general step of
+    /// [`RealisticPlant::steps`]; stops after a step at which the base escaped `bounds`.
+    #[inline]
+    fn run<const LATERAL: bool>(
+        &mut self,
+        n: u32,
+        c: &StepConstants,
+        limits: &Limits,
+        bounds: Option<&Bounds>,
+    ) -> Run {
+        let target = limits.target;
+        let dt = c.dt;
+        let mut done = Run {
+            steps: 0,
+            rate_limited: false,
+            escaped: false,
+        };
+        let mut before = self.velocity;
+        for _ in 0..n {
+            before = self.velocity;
+            let v = before.v + ((target.v - before.v) * c.fv).clamp(-c.max_dv, c.max_dv);
+            let vy = if LATERAL {
+                before.vy + ((target.vy - before.vy) * c.fv).clamp(-c.max_dv, c.max_dv)
+            } else {
+                0.0
+            };
+            let w = before.w + ((target.w - before.w) * c.fw).clamp(-c.max_dw, c.max_dw);
+            self.velocity = Twist { v, vy, w };
+            let mean_v = 0.5 * (before.v + v);
+            let mean_vy = if LATERAL { 0.5 * (before.vy + vy) } else { 0.0 };
+            let turn = 0.5 * (before.w + w) * dt;
+            let (sin, cos) = small_sin_cos(0.5 * turn);
+            let mid = self.heading.turned((sin, cos));
+            let (dx, dy) = if LATERAL {
+                mid.rotate(mean_v, mean_vy)
+            } else {
+                (mid.cos * mean_v, mid.sin * mean_v)
+            };
+            self.pose.x += dx * dt;
+            self.pose.y += dy * dt;
+            self.pose.yaw += turn;
+            self.heading = self
+                .heading
+                .turned((2.0 * sin * cos, 1.0 - 2.0 * sin * sin));
+            done.steps += 1;
+            let sum = self.pose.x + self.pose.y + self.pose.yaw + v + vy + w;
+            let outside = bounds.is_some_and(|b| !b.contains(self.pose.x, self.pose.y));
+            if outside || (!sum.is_finite() && escaped(&self.pose, &self.velocity, bounds)) {
+                done.escaped = true;
+                break;
+            }
+        }
+        if done.steps > 0 {
+            // Only the last step's limit counts: found again from its start.
+            let limited = |before: f64, target: f64, f: f64, max: f64| {
+                let wanted = (target - before) * f;
+                wanted.clamp(-max, max) != wanted
+            };
+            done.rate_limited = limited(before.v, target.v, c.fv, c.max_dv)
+                || (LATERAL && limited(before.vy, target.vy, c.fv, c.max_dv))
+                || limited(before.w, target.w, c.fw, c.max_dw);
+        }
+        done
+    }
 }
 
 impl Plant for RealisticPlant {
@@ -290,75 +706,25 @@ impl Plant for RealisticPlant {
     }
 
     fn advance(&mut self, t_us: i64) {
-        let dt = (t_us - self.now_us) as f64 * 1e-6;
-        if dt <= 0.0 {
-            return;
-        }
-        while let Some(&(at, cmd)) = self.pending.front() {
-            // A command acts from its effective time on: on the steps that start at or after it.
-            if at > self.now_us {
-                break;
-            }
-            self.target = cmd;
-            self.last_cmd_us = Some(at);
-            self.pending.pop_front();
-        }
-        let timeout = self.timeout_us;
-        if self.last_cmd_us.is_some_and(|at| t_us - at > timeout) {
-            self.target = Twist::default();
-        }
-        let p = self.params;
-        let v_target = self.target.v.clamp(-p.max_vel, p.max_vel);
-        let vy_target = self.target.vy.clamp(-p.max_vel, p.max_vel);
-        let w_target = self.target.w.clamp(-p.max_ang_vel, p.max_ang_vel);
-        let clamped =
-            v_target != self.target.v || vy_target != self.target.vy || w_target != self.target.w;
-        let before = self.velocity;
-        let (fv, fw) = (self.lag_v.get(dt, p.tau_v), self.lag_w.get(dt, p.tau_w));
-        let (v, v_limited) = lag(before.v, v_target, fv, p.max_acc, dt);
-        let (vy, vy_limited) = lag(before.vy, vy_target, fv, p.max_acc, dt);
-        let (w, w_limited) = lag(before.w, w_target, fw, p.max_ang_acc, dt);
-        self.velocity = Twist { v, vy, w };
-        self.limited = clamped || v_limited || vy_limited || w_limited;
-        // Trapezoidal in velocity over the step, Euler in heading: second-order accurate at
-        // the 1 kHz default.
-        let mean = Twist {
-            v: 0.5 * (before.v + self.velocity.v),
-            vy: 0.5 * (before.vy + self.velocity.vy),
-            w: 0.5 * (before.w + self.velocity.w),
-        };
-        let before_pose = self.pose;
-        let mid_yaw = self.pose.yaw + 0.5 * mean.w * dt;
-        let linear_in_world = mean.linear_in_world(mid_yaw);
-        self.pose.x += linear_in_world.x * dt;
-        self.pose.y += linear_in_world.y * dt;
-        self.pose.yaw += mean.w * dt;
+        self.advance_steps(t_us, 1, t_us, None);
+    }
 
-        let same_bits = |a: Pose2, b: Pose2| {
-            a.x.to_bits() == b.x.to_bits()
-                && a.y.to_bits() == b.y.to_bits()
-                && a.yaw.to_bits() == b.yaw.to_bits()
-        };
-        if p.odom_noise_lin <= 0.0 && p.odom_noise_ang <= 0.0 && same_bits(self.odom, before_pose) {
-            // Without noise, odometry integrates the same numbers as the true pose did: the
-            // same result, without computing it twice.
-            self.odom = self.pose;
-            self.now_us = t_us;
-            return;
+    /// The steps in one loop on local copies of the state (see [`RealisticPlant::steps`]).
+    fn advance_steps(
+        &mut self,
+        first_us: i64,
+        step_us: i64,
+        last_us: i64,
+        bounds: Option<&Bounds>,
+    ) -> Option<i64> {
+        let lateral = self.velocity.vy != 0.0
+            || self.target.vy != 0.0
+            || self.pending.iter().any(|(_, cmd)| cmd.vy != 0.0);
+        if lateral {
+            self.steps::<true>(first_us, step_us, last_us, bounds)
+        } else {
+            self.steps::<false>(first_us, step_us, last_us, bounds)
         }
-        let mut measured = mean;
-        if p.odom_noise_lin > 0.0 {
-            measured.v += p.odom_noise_lin * self.gaussian();
-        }
-        if p.odom_noise_ang > 0.0 {
-            measured.w += p.odom_noise_ang * self.gaussian();
-        }
-        let odom_mid_yaw = self.odom.yaw + 0.5 * measured.w * dt;
-        let linear_in_odom = measured.linear_in_world(odom_mid_yaw);
-        self.odom.x += linear_in_odom.x * dt;
-        self.odom.y += linear_in_odom.y * dt;
-        self.odom.yaw += measured.w * dt;
-        self.now_us = t_us;
     }
 
     fn true_pose(&self) -> Pose2 {
@@ -503,6 +869,150 @@ mod tests {
         let (b, _) = run();
         assert_eq!(a, b);
         assert_ne!(a, truth);
+    }
+
+    #[test]
+    fn small_angle_sine_and_cosine_agree_with_sin_cos_to_rounding() {
+        // Over both polynomial ranges and past them: within 2 ulp of the library's values.
+        for k in -2000..=2000 {
+            let angle = k as f64 * 7.3e-6;
+            let (sin, cos) = small_sin_cos(angle);
+            let (exact_sin, exact_cos) = angle.sin_cos();
+            assert!(
+                (sin - exact_sin).abs() <= 2.0 * f64::EPSILON * exact_sin.abs(),
+                "sin {angle}: {sin} against {exact_sin}"
+            );
+            assert!(
+                (cos - exact_cos).abs() <= 2.0 * f64::EPSILON,
+                "cos {angle}: {cos} against {exact_cos}"
+            );
+        }
+    }
+
+    #[test]
+    fn steady_steps_stop_before_a_command_acts_or_the_timeout_fires() {
+        // Steps of 1 ms after t = 10 ms, up to 20 ms: ten of them.
+        assert_eq!(steady_steps(10_000, 1000, 20_000, i64::MAX, i64::MAX), 10);
+        // A command effective at 13.5 ms acts on the step starting at 14 ms: the steps starting
+        // at 10..13 ms (four) go first.
+        assert_eq!(steady_steps(10_000, 1000, 20_000, 13_500, i64::MAX), 4);
+        // Effective at 13 ms exactly: it acts on the step starting at 13 ms, three go first.
+        assert_eq!(steady_steps(10_000, 1000, 20_000, 13_000, i64::MAX), 3);
+        // Already due: none.
+        assert_eq!(steady_steps(10_000, 1000, 20_000, 9_000, i64::MAX), 0);
+        // The timeout acts on the first step ending after 12.5 ms: two steps (ending 11, 12 ms).
+        assert_eq!(steady_steps(10_000, 1000, 20_000, i64::MAX, 12_500), 2);
+    }
+
+    /// A realistic plant driven through turns, speed changes and lateral commands by a 20 Hz
+    /// command stream, advanced by `advance` once per step (`batch` 1) or `batch` steps per
+    /// `advance_steps` call; its state after each 10 ms.
+    fn driven(params: RealisticParams, batch: i64, lateral: bool) -> Vec<(Pose2, Twist, bool)> {
+        let mut plant = RealisticPlant::new(Pose2::new(1.0, 2.0, 0.3), params);
+        let mut states = Vec::new();
+        for t_ms in 0..4000i64 {
+            if t_ms % 50 == 0 {
+                let k = t_ms / 50;
+                plant.command(
+                    t_ms * 1000,
+                    Twist {
+                        v: 0.2 + 0.3 * ((k % 7) as f64 / 7.0) - 0.6 * f64::from(k % 11 == 0),
+                        vy: if lateral {
+                            0.1 * ((k % 3) as f64 - 1.0)
+                        } else {
+                            0.0
+                        },
+                        w: 1.5 * ((k % 5) as f64 - 2.0),
+                    },
+                );
+            }
+            let t_us = (t_ms + 1) * 1000;
+            if batch == 1 {
+                plant.advance(t_us);
+            } else if (t_ms + 1) % batch == 0 {
+                plant.advance_steps(t_us - (batch - 1) * 1000, 1000, t_us, None);
+            }
+            if (t_ms + 1) % 10 == 0 {
+                states.push((plant.true_pose(), plant.velocity(), plant.at_limit()));
+            }
+        }
+        states
+    }
+
+    #[test]
+    fn steps_in_one_call_are_the_steps_one_by_one() {
+        // Latency, lag, limits that act (2 rad/s commands against a 1 rad/s limit), a timeout
+        // between commands: the velocities and limit flags are the same bits whether the steps
+        // come one by one or ten per call, the poses agree to rounding.
+        let params = RealisticParams {
+            cmd_latency: 0.012,
+            cmd_timeout: 0.03,
+            max_ang_vel: 1.0,
+            tau_v: 0.2,
+            tau_w: 0.05,
+            ..RealisticParams::default()
+        };
+        for lateral in [false, true] {
+            let one = driven(params, 1, lateral);
+            let ten = driven(params, 10, lateral);
+            assert!(one.iter().any(|s| s.2) && one.iter().any(|s| !s.2));
+            for (a, b) in one.iter().zip(&ten) {
+                assert_eq!(a.1, b.1);
+                assert_eq!(a.2, b.2);
+                let d = (a.0.x - b.0.x).abs() + (a.0.y - b.0.y).abs() + (a.0.yaw - b.0.yaw).abs();
+                assert!(d < 1e-12, "{a:?} against {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_carried_heading_integrates_as_the_exact_one_to_rounding() {
+        // A constant turn at 1 rad/s and 0.5 m/s for 20 s (20 000 steps, three circles): the
+        // carried heading (exact again every 1000 steps) ends where the exact one does, to
+        // 1e-12 m, with the same yaw.
+        let params = RealisticParams {
+            tau_v: 0.0,
+            tau_w: 0.0,
+            max_acc: 1e9,
+            max_ang_acc: 1e9,
+            cmd_timeout: 100.0,
+            ..RealisticParams::default()
+        };
+        let mut plant = RealisticPlant::new(Pose2::default(), params);
+        plant.command(
+            0,
+            Twist {
+                v: 0.5,
+                vy: 0.0,
+                w: 1.0,
+            },
+        );
+        for k in 0..2000 {
+            plant.advance_steps(1000 + k * 10_000, 1000, 10_000 + k * 10_000, None);
+        }
+        let p = plant.true_pose();
+        assert!(p.yaw > 19.99 && p.yaw < 20.0, "{p:?}");
+        // The same steps with the heading computed exactly at every one.
+        let mut exact = RealisticPlant::new(Pose2::default(), params);
+        exact.command(
+            0,
+            Twist {
+                v: 0.5,
+                vy: 0.0,
+                w: 1.0,
+            },
+        );
+        for t in 1..=20_000 {
+            exact.heading = Heading::of(exact.pose.yaw);
+            exact.steps_since_exact = 0;
+            exact.advance(t * 1000);
+        }
+        let q = exact.true_pose();
+        assert!(
+            (p.x - q.x).abs() < 1e-12 && (p.y - q.y).abs() < 1e-12,
+            "{p:?} {q:?}"
+        );
+        assert_eq!(p.yaw, q.yaw);
     }
 
     #[test]

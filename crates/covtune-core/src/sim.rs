@@ -1,7 +1,8 @@
 //! The wiring of the pipeline: a fixed-step scheduler on an integer microsecond clock.
 //!
 //! At every instant that is a multiple of the base step, in this order:
-//! 1. the plant integrates up to the instant (realistic plant, `plant_rate`);
+//! 1. the plant integrates up to the instant (realistic plant, `plant_rate`; the steps between
+//!    the instants at which anything else is due in one call);
 //! 2. the plant's state is sampled for the trace (every 10 ms);
 //! 3. pose feedback is sampled (`feedback_rate`) and delivered after `feedback_latency`;
 //! 4. the interpolator ticks (`rate`, 50 Hz);
@@ -18,6 +19,7 @@
 use std::collections::VecDeque;
 
 use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
+pub use crate::geom::Bounds;
 use crate::geom::Pose2;
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
 use crate::robot::{Plant, PlantConfig, Twist};
@@ -74,26 +76,6 @@ pub struct Scenario {
     pub bounds: Option<Bounds>,
 }
 
-/// A rectangle of the map frame \[m\].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Bounds {
-    /// Smallest x \[m\].
-    pub min_x: f64,
-    /// Smallest y \[m\].
-    pub min_y: f64,
-    /// Largest x \[m\].
-    pub max_x: f64,
-    /// Largest y \[m\].
-    pub max_y: f64,
-}
-
-impl Bounds {
-    /// Whether (`x`, `y`) lies inside \[m\].
-    pub fn contains(&self, x: f64, y: f64) -> bool {
-        x >= self.min_x && x <= self.max_x && y >= self.min_y && y <= self.max_y
-    }
-}
-
 /// A robot farther than this from every segment of its path has diverged \[m\].
 pub const DIVERGED_DISTANCE_M: f64 = 5.0;
 
@@ -116,9 +98,10 @@ fn distance_to_path(path: &[Pose2], x: f64, y: f64) -> f64 {
             } else {
                 0.0
             };
-            (a.x + t * dx - x).hypot(a.y + t * dy - y)
+            (a.x + t * dx - x).powi(2) + (a.y + t * dy - y).powi(2)
         })
         .fold(f64::INFINITY, f64::min)
+        .sqrt()
 }
 
 /// Period of a rate on the microsecond clock (at least 1 us).
@@ -291,19 +274,41 @@ impl Sim {
             .set_paused(paused, self.now_us, self.scenario.timing.interp_rate);
     }
 
-    /// Advance by one base step. Returns false once the run has stopped.
+    /// Advance to the next instant at which anything but the plant is due (a trace sample,
+    /// feedback, an interpolator or controller tick, the end), the plant's fine steps up to it
+    /// included. Returns false once the run has stopped.
+    ///
+    /// Between those instants nothing but the plant changes, so its steps there are integrated
+    /// in one call ([`Plant::advance_steps`]); once the run can settle (the path done and the
+    /// controller idle) every plant step is an instant of its own, since the run stops at the
+    /// first step at rest.
     pub fn step(&mut self) -> bool {
         if self.done {
             return false;
         }
-        let t = self.next_us;
+        let t = self.next_instant();
         self.now_us = t;
         self.next_us = t + self.base_us;
-        if self.plant_due.due(t) {
-            self.plant.advance(t);
-            if let Some(reason) = self.divergence(t) {
+        if self.plant_due.next <= t {
+            let period = self.plant_due.period;
+            let last = t - (t - self.plant_due.next) % period;
+            let escaped = self.plant.advance_steps(
+                self.plant_due.next,
+                period,
+                last,
+                self.scenario.bounds.as_ref(),
+            );
+            self.plant_due.next = last + period;
+            let check = match escaped {
+                Some(at) => Some(at),
+                None => (last == t && t % STRAY_CHECK_US == 0).then_some(t),
+            };
+            if let Some(at) = check
+                && let Some(reason) = self.divergence(at)
+            {
+                self.now_us = at;
                 self.done = true;
-                self.trace.end_s = t as f64 / 1e6;
+                self.trace.end_s = at as f64 / 1e6;
                 self.trace.diverged = Some(Divergence {
                     t_s: self.trace.end_s,
                     reason,
@@ -398,6 +403,31 @@ impl Sim {
             }
         }
         None
+    }
+
+    /// The next instant, on the base step's grid, at which anything but the plant is due (and
+    /// the plant's next step too once the run can settle).
+    fn next_instant(&self) -> i64 {
+        let from = self.next_us;
+        let on_grid = |t: i64| (t.max(from) + self.base_us - 1) / self.base_us * self.base_us;
+        let mut t = [
+            self.trace_due.next,
+            self.feedback_due.next,
+            self.interp_due.next,
+            self.loop_due.next,
+            on_grid(self.max_us),
+            on_grid((from + STRAY_CHECK_US - 1) / STRAY_CHECK_US * STRAY_CHECK_US),
+        ]
+        .into_iter()
+        .min()
+        .unwrap_or(from);
+        if let Some(&(at, _)) = self.feedback_queue.front() {
+            t = t.min(on_grid(at));
+        }
+        if self.interp.is_finished() && self.node.waiting {
+            t = t.min(self.plant_due.next);
+        }
+        t
     }
 
     fn at_rest(&self) -> bool {
@@ -597,6 +627,30 @@ mod tests {
         assert_eq!(trace.end_s, d.t_s);
         let last = trace.plant.last().unwrap().world_from_robot;
         assert!(last.x <= 2.0 && last.x > 1.9, "{last:?}");
+    }
+
+    #[test]
+    fn a_realistic_base_that_leaves_the_map_stops_at_its_first_step_outside() {
+        // The realistic plant integrates its 1 ms steps between the simulator's events in one
+        // call: the run still stops at the step that crossed x = 2 m, not at the next event.
+        let mut scenario = straight(PlantModel::Realistic);
+        scenario.bounds = Some(Bounds {
+            min_x: -1.0,
+            min_y: -1.0,
+            max_x: 2.0,
+            max_y: 1.0,
+        });
+        let mut sim = Sim::new(scenario);
+        sim.run(&mut |_| {});
+        let end_us = sim.now_us();
+        let x = sim.true_pose().x;
+        let trace = sim.into_trace();
+        assert!(trace.diverged.is_some());
+        assert_eq!(end_us % 1000, 0);
+        // One step of at most 1 m/s moves at most 1 mm (the 10 ms to the next trace sample
+        // would be 5 mm at the path's 0.5 m/s).
+        assert!(x > 2.0 && x - 2.0 < 1e-3, "{x}");
+        assert_eq!(trace.end_s, end_us as f64 / 1e6);
     }
 
     #[test]

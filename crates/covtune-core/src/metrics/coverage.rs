@@ -1,11 +1,13 @@
 //! Coverage: of the floor the tool can reach (independent of the planner's tiles), and of the
 //! plan's area.
 //!
-//! The tool is a disc of the tool radius centred on base_link. It is stamped onto the map at
-//! the first plant sample, then each time base_link has travelled [`STAMP_SPACING_M`] since
-//! the last stamp, and at the last sample; a cell is passed over when its centre lies within
-//! the tool radius of a stamp. It is passed over again (overlap) when a stamp reaches it after
-//! at least [`OVERLAP_GAP_S`] without one.
+//! The tool is a disc of the tool radius centred on base_link. base_link's track is taken at
+//! the first plant sample, then each time it has travelled [`STAMP_SPACING_M`] since the last
+//! point, and at the last sample; the tool sweeps the disc along the straight pieces between
+//! those points, so a cell is passed over when its centre lies within the tool radius of the
+//! track, to [`ROUNDING_TOLERANCE_M`] (where along a lane the points fall does not matter).
+//! It is passed over again (overlap) when the sweep reaches it after at least
+//! [`OVERLAP_GAP_S`] without one.
 
 use crate::map::OccupancyGrid;
 use crate::plan::{TileGrid, value_blocks};
@@ -14,6 +16,12 @@ use crate::trace::PlantSample;
 
 /// Travel between two footprint stamps \[m\].
 pub const STAMP_SPACING_M: f64 = 0.05;
+/// Lengths this close count as equal \[m\]: a cell centre this far outside the tool's edge is
+/// still reached, and a track point is taken once base_link has travelled the spacing less
+/// this. Coverage runs meet both ties exactly (a converged robot moves exactly 2.5 mm per
+/// sample at 0.25 m/s, twenty of them are the 5 cm spacing; cell centres lie exactly one tool
+/// radius from a lane), so without it the last bit of the track's rounding would decide.
+pub const ROUNDING_TOLERANCE_M: f64 = 1e-9;
 /// A cell counts as passed over again when the tool returns after at least this long \[s\].
 pub const OVERLAP_GAP_S: f64 = 1.0;
 
@@ -145,45 +153,58 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
     let mut passes = vec![0u8; n];
     let res = map.resolution;
     let r_cells = (input.tool_radius / res).ceil() as i64 + 1;
-    let r2 = input.tool_radius * input.tool_radius;
-    let mut stamp = |p: &PlantSample| {
-        let (x, y) = (p.world_from_robot.x, p.world_from_robot.y);
-        let ci = ((x - map.origin_x) / res).floor() as i64;
-        let cj = ((y - map.origin_y) / res).floor() as i64;
-        for j in (cj - r_cells).max(0)..=(cj + r_cells).min(map.height as i64 - 1) {
+    // A cell centre at the tool's edge counts whichever way the last bit of the track rounded.
+    let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
+    let r2 = reach * reach;
+    // The disc swept from `a` to `b` \[m\], reaching its cells at `t_s`.
+    let mut sweep = |a: (f64, f64), b: (f64, f64), t_s: f64| {
+        let cell = |v: f64, origin: f64| ((v - origin) / res).floor() as i64;
+        let i0 = (cell(a.0.min(b.0), map.origin_x) - r_cells).max(0);
+        let i1 = (cell(a.0.max(b.0), map.origin_x) + r_cells).min(map.width as i64 - 1);
+        let j0 = (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0);
+        let j1 = (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        for j in j0..=j1 {
             let (_, cy) = map.cell_center(0, j as usize);
-            let dy2 = (cy - y).powi(2);
-            if dy2 > r2 {
-                continue;
-            }
-            for i in (ci - r_cells).max(0)..=(ci + r_cells).min(map.width as i64 - 1) {
+            for i in i0..=i1 {
                 let (cx, _) = map.cell_center(i as usize, 0);
-                if (cx - x).powi(2) + dy2 > r2 {
+                let along = if len2 > 0.0 {
+                    (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let (px, py) = (a.0 + along * dx, a.1 + along * dy);
+                if (cx - px).powi(2) + (cy - py).powi(2) > r2 {
                     continue;
                 }
                 let k = j as usize * map.width + i as usize;
-                if p.t_s - last_seen[k] >= OVERLAP_GAP_S {
+
+                if t_s - last_seen[k] >= OVERLAP_GAP_S {
                     passes[k] = passes[k].saturating_add(1);
                 }
-                last_seen[k] = p.t_s;
+                last_seen[k] = t_s;
             }
         }
     };
     let Some(first) = input.plant.first() else {
         return passes;
     };
-    stamp(first);
+    let at = |p: &PlantSample| (p.world_from_robot.x, p.world_from_robot.y);
+    let mut last = at(first);
+    sweep(last, last, first.t_s);
     let mut travelled = 0.0;
     for w in input.plant.windows(2) {
         let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
         travelled += (b.x - a.x).hypot(b.y - a.y);
-        if travelled >= STAMP_SPACING_M {
-            stamp(&w[1]);
+        if travelled >= STAMP_SPACING_M - ROUNDING_TOLERANCE_M {
+            sweep(last, at(&w[1]), w[1].t_s);
+            last = at(&w[1]);
             travelled = 0.0;
         }
     }
-    if input.plant.len() > 1 {
-        stamp(&input.plant[input.plant.len() - 1]);
+    if let [_, .., end] = input.plant {
+        sweep(last, at(end), end.t_s);
     }
     passes
 }

@@ -33,6 +33,19 @@ pub enum Better {
     Neither,
 }
 
+impl Better {
+    /// Whether a change of `delta` (new less old, in the metric's unit) is an improvement:
+    /// `None` for no change (below 1e-9) or a metric without a direction.
+    pub fn verdict(self, delta: f64) -> Option<bool> {
+        match self {
+            _ if delta.abs() < 1e-9 => None,
+            Better::Lower => Some(delta < 0.0),
+            Better::Higher => Some(delta > 0.0),
+            Better::Neither => None,
+        }
+    }
+}
+
 /// The groups the metrics are shown in, in display order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MetricGroup {
@@ -318,8 +331,9 @@ metrics! {
     /// radius of a base_link position reachable from the start with the robot radius clear of
     /// obstacles (free space eroded by the robot radius, flood-filled from the start, grown
     /// again by the tool radius), independent of the planner's tiles. A cell is passed over
-    /// when its centre is within the tool radius of base_link at a footprint stamp: one every
-    /// 5 cm of travel, and at the first and last samples.
+    /// when its centre is within the tool radius (to 1 nm) of base_link's track: the straight
+    /// pieces between its positions at the first sample, every 5 cm of travel and the last
+    /// sample, so that where along a lane those positions fall does not matter.
     floor_coverage_pct: f64, "%", Coverage, Higher;
     /// Share of the reachable floor (see `floor_coverage_pct`) passed over more than once: the
     /// tool came back to the cell after at least 1 s away.

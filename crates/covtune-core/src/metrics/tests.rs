@@ -640,6 +640,26 @@ fn floor_coverage_counts_the_floor_the_tool_can_reach_from_the_start() {
 }
 
 #[test]
+fn a_cell_within_the_tool_radius_of_the_track_is_covered_wherever_the_track_points_fall() {
+    // The wall of column 4 leaves 20 cells of floor. base_link drives along y = 2.9999 from
+    // x = 0.3 + phase to 3.7, samples 1 cm apart: the centres of row 2 (y = 2.5) lie 0.4999 m
+    // from the track, inside the 0.5 m tool, those of row 3 0.5001 m, outside. Footprints only
+    // at the track points (every 5 cm) would reach a centre of row 2 only within 1 cm of one
+    // of them in x (sqrt(0.5^2 - 0.4999^2)), so most phases would miss cells; the swept tool
+    // covers the 4 cells of row 2 at every phase: 4 / 20.
+    let walled = toy_map(6, 5, &[(4, 0), (4, 1), (4, 2), (4, 3), (4, 4)]);
+    for k in 0..10 {
+        let phase = 0.005 * k as f64;
+        let n = ((3.4 - phase) / 0.01) as usize;
+        let drive: Vec<_> = (0..=n)
+            .map(|i| sample(i, 0.3 + phase + 0.01 * i as f64, 2.9999, 0.0, 1.0))
+            .collect();
+        let c = cover(&walled, &drive, 0.0, 0.5);
+        assert!(close(c.floor_pct, 20.0, 1e-12), "phase {phase}: {c:?}");
+    }
+}
+
+#[test]
 fn floor_coverage_does_not_depend_on_the_planners_tiles() {
     // The same floor, run and tool: plan coverage changes with the tile grid, floor coverage
     // does not. Tiles of 3 m: the left tile column (cells x 0..3) is free, the right blocked.
