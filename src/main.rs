@@ -15,6 +15,9 @@ use covtune_core::preset::{Preset, SCHEMA};
 use covtune_core::setup::Setup;
 use covtune_rerun::{SceneInfo, write_rrd};
 
+mod plot;
+mod sweep_cmd;
+
 /// Tune the tracking PID of a coverage robot on a simulated coverage run.
 #[derive(Parser)]
 #[command(name = "covtune", version, about)]
@@ -65,6 +68,71 @@ enum Command {
         #[arg(long)]
         update: bool,
     },
+    /// Run several presets and show their metrics side by side: the difference of each from
+    /// the first, marked better or worse by the metric's direction.
+    Compare {
+        /// Preset TOML files (the first is the reference).
+        #[arg(required = true, num_args = 2.., value_name = "PRESET")]
+        presets: Vec<PathBuf>,
+        /// Override a key in every preset, e.g. `--set sim.max_time=600` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
+    /// Run a grid of settings on every core: one CSV row per point with every metric.
+    Sweep {
+        #[command(flatten)]
+        input: Input,
+        /// A key and its values: SECTION.KEY=LO:HI:N (N values from LO to HI), or
+        /// SECTION.KEY=LO:HI:N:log (evenly in the logarithm). Repeat for a 2-D (or larger)
+        /// grid of every combination.
+        #[arg(long = "vary", required = true, value_name = "KEY=LO:HI:N[:log]")]
+        vary: Vec<String>,
+        /// The CSV to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Print the best point by this metric: the smallest, or with `:max` the largest.
+        #[arg(long, value_name = "METRIC[:max]")]
+        objective: Option<String>,
+        /// Draw the objective over the grid as a PNG: a curve for one key, a heatmap for two.
+        #[arg(long, value_name = "FILE.png", requires = "objective")]
+        plot: Option<PathBuf>,
+        /// Run only one shard of the grid: K/N (the points numbered K modulo N, K from 0), or
+        /// `auto` (from a Slurm job array's or a Kubernetes Indexed Job's environment).
+        /// `covtune merge` joins the shards' CSVs.
+        #[arg(long, value_name = "K/N|auto")]
+        shard: Option<String>,
+    },
+    /// Write a preset's settings as the parameter file of a real robot's nodes.
+    Export {
+        #[command(flatten)]
+        input: Input,
+        /// Output format: `ros`, the parameter YAML of tracking_pid's `controller` and
+        /// `interpolator` nodes with upstream's names, for `rosparam load`.
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// Write to this file instead of standard output.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// Turn a robot's parameter YAML (a `rosparam dump`, or a file `covtune export` wrote) into a
+    /// preset; every key covtune does not know is listed.
+    Import {
+        /// The parameter YAML file.
+        #[arg(value_name = "FILE.yaml")]
+        file: PathBuf,
+        /// The preset TOML to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// Join the CSVs of a sharded sweep into the CSV of the whole sweep.
+    Merge {
+        /// The shards' CSV files.
+        #[arg(required = true, value_name = "FILE")]
+        files: Vec<PathBuf>,
+        /// The CSV to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
     /// List every preset key: section, type and range, default, unit, live or restart.
     Keys,
     /// Time full runs without recording (wall-clock speed of the core) and their metrics.
@@ -74,6 +142,10 @@ enum Command {
         /// Number of timed runs.
         #[arg(long, default_value_t = 5)]
         runs: usize,
+        /// Also time a sweep of this many runs of the preset on every core (as `covtune sweep`
+        /// runs them) and report its throughput in runs per second.
+        #[arg(long, value_name = "N")]
+        sweep: Option<usize>,
     },
 }
 
@@ -95,6 +167,14 @@ enum Format {
     Text,
     Csv,
     Json,
+    /// The path as a `nav_msgs/Path` YAML file, the layout of tracking_pid's trajectory files.
+    PathYaml,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ExportFormat {
+    /// tracking_pid's parameter YAML.
+    Ros,
 }
 
 impl Input {
@@ -259,6 +339,9 @@ fn plan(input: &Input, format: Format) -> Result<()> {
                 sections.iter().filter(|s| s.duration_ns == 0).count()
             ));
         }
+        Format::PathYaml => {
+            out.push_str(&covtune_core::pathfile::write_path_yaml(&setup.path, "map"));
+        }
         Format::Csv => {
             out.push_str("index,from_x,from_y,from_yaw,to_x,to_y,to_yaw,length_m,yaw_change_rad,duration_s\n");
             for s in &sections {
@@ -342,6 +425,56 @@ fn bench(input: &Input, runs: usize) -> Result<()> {
     Ok(())
 }
 
+fn export(input: &Input, format: ExportFormat, out: Option<&Path>) -> Result<()> {
+    let mut preset = Preset::load(&input.preset)?;
+    for text in &input.overrides {
+        preset.set_from_str(text)?;
+    }
+    let text = match format {
+        ExportFormat::Ros => covtune_core::rosparams::export_ros(&preset),
+    };
+    match out {
+        Some(path) => write_text(path, &text)?,
+        None => std::io::stdout().write_all(text.as_bytes())?,
+    }
+    Ok(())
+}
+
+fn import(file: &Path, out: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", file.display()))?;
+    let imported = covtune_core::rosparams::import_ros(&text, &file.display().to_string())?;
+    let mut preset_text = format!(
+        "# Imported from {} by covtune import {}.\n",
+        file.display(),
+        env!("CARGO_PKG_VERSION")
+    );
+    if !imported.unknown.is_empty() {
+        preset_text.push_str("# Keys covtune does not know (not imported):\n");
+        for key in &imported.unknown {
+            preset_text.push_str(&format!("#   {key}\n"));
+        }
+    }
+    preset_text.push_str(&imported.preset.to_toml());
+    write_text(out, &preset_text)?;
+    let changed = imported.preset.differences_from_defaults();
+    println!(
+        "wrote {}: {} setting(s) differ from covtune's defaults",
+        out.display(),
+        changed.len()
+    );
+    if !imported.unknown.is_empty() {
+        eprintln!(
+            "{} key(s) not known to covtune, not imported:",
+            imported.unknown.len()
+        );
+        for key in &imported.unknown {
+            eprintln!("  {key}");
+        }
+    }
+    Ok(())
+}
+
 fn keys() -> Result<()> {
     let mut out = String::from(
         "| key | type / range | default | unit | applies | origin | meaning |\n|---|---|---|---|---|---|---|\n",
@@ -399,8 +532,41 @@ fn main() -> ExitCode {
             csv,
         }) => run(input, rrd.as_deref(), metrics.as_deref(), csv.as_deref()),
         Some(Command::Plan { input, format }) => plan(input, *format),
-        Some(Command::Bench { input, runs }) => bench(input, *runs),
+        Some(Command::Bench { input, runs, sweep }) => {
+            bench(input, *runs).and_then(|()| match sweep {
+                Some(n) => sweep_cmd::bench(
+                    input.preset.as_path(),
+                    input.path.as_deref(),
+                    &input.overrides,
+                    *n,
+                ),
+                None => Ok(()),
+            })
+        }
         Some(Command::Keys) => keys(),
+        Some(Command::Compare { presets, overrides }) => sweep_cmd::compare(presets, overrides),
+        Some(Command::Sweep {
+            input,
+            vary,
+            out,
+            objective,
+            plot,
+            shard,
+        }) => sweep_cmd::sweep(
+            &input.preset,
+            input.path.as_deref(),
+            &input.overrides,
+            &sweep_cmd::SweepArgs {
+                vary,
+                out,
+                objective: objective.as_deref(),
+                plot: plot.as_deref(),
+                shard: shard.as_deref(),
+            },
+        ),
+        Some(Command::Merge { files, out }) => sweep_cmd::merge(files, out),
+        Some(Command::Export { input, format, out }) => export(input, *format, out.as_deref()),
+        Some(Command::Import { file, out }) => import(file, out),
         Some(Command::Check {
             input,
             expect,

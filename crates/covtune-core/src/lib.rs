@@ -13,6 +13,7 @@
 
 pub mod atomic;
 pub mod check;
+pub mod compare;
 pub mod control;
 pub mod geom;
 pub mod interp;
@@ -23,7 +24,9 @@ pub mod plan;
 pub mod preset;
 mod raster;
 pub mod robot;
+pub mod rosparams;
 pub mod rostime;
 pub mod setup;
 pub mod sim;
+pub mod sweep;
 pub mod trace;

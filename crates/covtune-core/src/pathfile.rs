@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde_yaml_ng::Value;
 
-use crate::geom::{Pose2, yaw_from_quaternion};
+use crate::geom::{Pose2, quaternion_from_yaw, yaw_from_quaternion};
+use crate::rosparams::{yaml_float, yaml_quoted};
 
 /// Why a path file could not be read. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -214,6 +215,36 @@ fn parse_yaml(text: &str, path: &Path) -> Result<Vec<Pose2>, PathFileError> {
             Ok(Pose2::new(x, y, yaw_from_quaternion(q)))
         })
         .collect()
+}
+
+/// The plan as a `nav_msgs/Path` YAML file in the layout of tracking_pid's `trajectories/`
+/// (the `rostopic echo` layout, which `rostopic pub --file` publishes and [`read_path`] reads):
+/// a header with `frame_id`, then one `PoseStamped` per pose with the same `frame_id`, its
+/// position \[m\] (z = 0) and its yaw \[rad\] as a quaternion ([`quaternion_from_yaw`]).
+/// Numbers are written so that they read back bit for bit; yaws read back wrapped into
+/// (-pi, pi], through the quaternion. Stamps are zero, as in upstream's files.
+pub fn write_path_yaml(poses: &[Pose2], frame_id: &str) -> String {
+    let frame = yaml_quoted(frame_id);
+    // Upstream's files carry seq 1 in the path's header and count the poses from 0.
+    let mut out = format!(
+        "header:\n  seq: 1\n  stamp:\n    secs: 0\n    nsecs:         0\n  frame_id: {frame}\n"
+    );
+    if poses.is_empty() {
+        out.push_str("poses: []\n");
+        return out;
+    }
+    out.push_str("poses:\n");
+    for (seq, pose) in poses.iter().enumerate() {
+        let [qx, qy, qz, qw] = quaternion_from_yaw(pose.yaw).map(yaml_float);
+        let (x, y) = (yaml_float(pose.x), yaml_float(pose.y));
+        out.push_str(&format!(
+            "  -\n    header:\n      seq: {seq}\n      stamp:\n        secs: 0\n        \
+             nsecs:         0\n      frame_id: {frame}\n    pose:\n      position:\n        \
+             x: {x}\n        y: {y}\n        z: 0.0\n      orientation:\n        x: {qx}\n        \
+             y: {qy}\n        z: {qz}\n        w: {qw}\n"
+        ));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -439,5 +470,54 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("absent.csv: cannot read path file"), "{msg}");
+    }
+
+    #[test]
+    fn written_yaml_path_reads_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let poses = [
+            Pose2::new(0.0, 0.0, 0.0),
+            Pose2::new(5.0, -1.25, FRAC_PI_2),
+            Pose2::new(1.0 / 3.0, 2.0e-7, -3.0),
+            Pose2::new(-4.5, 1e17, std::f64::consts::PI),
+            Pose2::new(0.1, 0.2, 2.5),
+        ];
+        let text = write_path_yaml(&poses, "map");
+        let back = read_path(&write(&dir, "plan.yaml", &text)).unwrap();
+        assert_eq!(back.len(), poses.len());
+        for (got, want) in back.iter().zip(&poses) {
+            assert_eq!((got.x, got.y), (want.x, want.y), "{text}");
+            let dyaw = crate::geom::normalize_angle(got.yaw - want.yaw);
+            assert!(dyaw.abs() < 1e-12, "{want:?} read back as {got:?}");
+        }
+    }
+
+    #[test]
+    fn written_yaml_path_has_upstreams_layout() {
+        // The header and first pose of upstream's trajectories/coverage_map.yaml, verbatim.
+        let upstream = "header:\n  seq: 1\n  stamp:\n    secs: 0\n    nsecs:         0\n  \
+                        frame_id: 'map'\nposes:\n  -\n    header:\n      seq: 0\n      stamp:\n        \
+                        secs: 0\n        nsecs:         0\n      frame_id: 'map'\n    pose:\n      \
+                        position:\n        x: 0.0\n        y: 0.0\n        z: 0.0\n      \
+                        orientation:\n        x: 0.0\n        y: 0.0\n        z: 0.0\n        \
+                        w: 1.0\n";
+        assert_eq!(
+            write_path_yaml(&[Pose2::new(0.0, 0.0, 0.0)], "map"),
+            upstream
+        );
+        let two = write_path_yaml(
+            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
+            "map",
+        );
+        assert!(two.starts_with(upstream), "{two}");
+        assert!(
+            two[upstream.len()..].starts_with("  -\n    header:\n      seq: 1\n"),
+            "{two}"
+        );
+        assert_eq!(
+            write_path_yaml(&[], "it's"),
+            "header:\n  seq: 1\n  stamp:\n    secs: 0\n    nsecs:         0\n  \
+             frame_id: 'it''s'\nposes: []\n"
+        );
     }
 }

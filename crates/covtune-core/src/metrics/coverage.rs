@@ -167,8 +167,25 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
         let len2 = dx * dx + dy * dy;
         for j in j0..=j1 {
             let (_, cy) = map.cell_center(0, j as usize);
-            for i in i0..=i1 {
+            // Only the cells around the swept disc's extent on this row need the exact test.
+            let Some((x_lo, x_hi)) = capsule_row(a, b, reach, cy) else {
+                continue;
+            };
+            let i_lo = (cell(x_lo, map.origin_x) - 1).max(i0);
+            let i_hi = (cell(x_hi, map.origin_x) + 1).min(i1);
+            // A centre more than a cell inside both ends of the extent is within reach by far
+            // more than rounding (by at least res^2 / 2r): no test needed.
+            let (sure_lo, sure_hi) = (x_lo + res, x_hi - res);
+            for i in i_lo..=i_hi {
                 let (cx, _) = map.cell_center(i as usize, 0);
+                let k = j as usize * map.width + i as usize;
+                if cx > sure_lo && cx < sure_hi {
+                    if t_s - last_seen[k] >= OVERLAP_GAP_S {
+                        passes[k] = passes[k].saturating_add(1);
+                    }
+                    last_seen[k] = t_s;
+                    continue;
+                }
                 let along = if len2 > 0.0 {
                     (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
                 } else {
@@ -178,8 +195,6 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
                 if (cx - px).powi(2) + (cy - py).powi(2) > r2 {
                     continue;
                 }
-                let k = j as usize * map.width + i as usize;
-
                 if t_s - last_seen[k] >= OVERLAP_GAP_S {
                     passes[k] = passes[k].saturating_add(1);
                 }
@@ -209,6 +224,45 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
     passes
 }
 
+/// The x extent \[m\] of the disc of radius `r` swept from `a` to `b` on the line y = `y`
+/// (`None` if the line misses it): the union of the two end discs' chords and the band
+/// between them, one interval since the swept disc is convex.
+fn capsule_row(a: (f64, f64), b: (f64, f64), r: f64, y: f64) -> Option<(f64, f64)> {
+    let mut extent: Option<(f64, f64)> = None;
+    let mut add = |lo: f64, hi: f64| {
+        if lo <= hi {
+            extent = Some(extent.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
+        }
+    };
+    for end in [a, b] {
+        let dy = y - end.1;
+        if dy.abs() <= r {
+            let half = (r * r - dy * dy).sqrt();
+            add(end.0 - half, end.0 + half);
+        }
+    }
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len = dx.hypot(dy);
+    if len > 0.0 {
+        let (ux, uy) = (dx / len, dy / len);
+        // Across: |-uy (x - ax) + ux (y - ay)| <= r; along: 0 <= ux (x - ax) + uy (y - ay) <= len.
+        let within = |slope: f64, offset: f64, lo: f64, hi: f64| -> Option<(f64, f64)> {
+            if slope == 0.0 {
+                (offset >= lo && offset <= hi).then_some((f64::NEG_INFINITY, f64::INFINITY))
+            } else {
+                let (p, q) = ((lo - offset) / slope, (hi - offset) / slope);
+                Some((p.min(q), p.max(q)))
+            }
+        };
+        let across = within(-uy, ux * (y - a.1) + uy * a.0, -r, r);
+        let along = within(ux, uy * (y - a.1) - ux * a.0, 0.0, len);
+        if let (Some(c), Some(l)) = (across, along) {
+            add(c.0.max(l.0), c.1.min(l.1));
+        }
+    }
+    extent
+}
+
 /// Floor coverage, overlap and plan coverage of a run.
 pub fn coverage(input: &CoverageInput) -> Coverage {
     let Some(first) = input.plant.first() else {
@@ -232,5 +286,58 @@ pub fn coverage(input: &CoverageInput) -> Coverage {
         plan_pct: input
             .grid
             .map_or(0.0, |grid| share(&plan_area(input, grid, start), 1)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance from `p` to the segment from `a` to `b` \[m\].
+    fn distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        let t = if len2 > 0.0 {
+            (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+    }
+
+    #[test]
+    fn a_rows_extent_of_the_swept_disc_holds_exactly_the_points_within_its_radius() {
+        // Horizontal, vertical, diagonal, short, long and degenerate segments; rows through,
+        // beside and off them: every x within 0.4 of the segment lies in the row's extent, and
+        // every x farther than 0.4 + 1e-9 lies outside it.
+        let segments = [
+            ((0.0, 0.0), (2.0, 0.0)),
+            ((0.0, 0.0), (0.0, 2.0)),
+            ((0.0, 0.0), (1.5, 1.0)),
+            ((1.0, 1.0), (0.3, -0.7)),
+            ((0.5, 0.5), (0.5, 0.5)),
+            ((0.0, 0.0), (0.01, 0.002)),
+        ];
+        let r = 0.4;
+        for (a, b) in segments {
+            for k in -30..=50 {
+                let y = k as f64 * 0.05 - 0.3;
+                let extent = capsule_row(a, b, r, y);
+                for m in -200..=300 {
+                    let x = m as f64 * 0.01 - 0.5;
+                    let d = distance((x, y), a, b);
+                    let inside = extent.is_some_and(|(lo, hi)| x >= lo - 1e-12 && x <= hi + 1e-12);
+                    if d <= r - 1e-9 {
+                        assert!(
+                            inside,
+                            "{a:?}-{b:?} row {y}: x {x} at {d} not in {extent:?}"
+                        );
+                    }
+                    if d > r + 1e-9 {
+                        assert!(!inside, "{a:?}-{b:?} row {y}: x {x} at {d} in {extent:?}");
+                    }
+                }
+            }
+        }
     }
 }

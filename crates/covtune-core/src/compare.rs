@@ -1,0 +1,149 @@
+//! Runs side by side: every metric of each run, its difference from the first run, and whether
+//! that difference is better or worse by the metric's own direction.
+
+use std::fmt::Write as _;
+
+use crate::metrics::{Better, METRICS, MetricValue, Metrics};
+
+/// The word for a difference: `better`, `worse`, or nothing (no change, or no direction).
+fn mark(verdict: Option<bool>) -> &'static str {
+    match verdict {
+        Some(true) => "better",
+        Some(false) => "worse",
+        None => "",
+    }
+}
+
+/// One cell: the value, and from the second run on the difference from the first and its mark.
+fn cell(value: MetricValue, first: MetricValue, better: Better) -> String {
+    let text = value.text();
+    let delta = value.as_f64() - first.as_f64();
+    if delta.is_nan() {
+        // A NaN on either side: no difference to state.
+        return text;
+    }
+    let shown = match value {
+        // Too small for four decimals: two significant digits, so it never reads as +0.0000.
+        MetricValue::Real(_) if delta.abs() < 5e-5 => format!("{delta:+.1e}"),
+        MetricValue::Real(_) => format!("{delta:+.4}"),
+        MetricValue::Count(_) => format!("{:+}", delta as i64),
+        MetricValue::Flag(_) => String::new(),
+    };
+    if delta.abs() < 1e-9 {
+        return text;
+    }
+    let m = mark(better.verdict(delta));
+    match (shown.is_empty(), m.is_empty()) {
+        (true, true) => text,
+        (true, false) => format!("{text} ({m})"),
+        (false, true) => format!("{text} ({shown})"),
+        (false, false) => format!("{text} ({shown}, {m})"),
+    }
+}
+
+/// The comparison table: a row per metric (key, unit, then one column per run named by
+/// `names`), the runs after the first with their difference from it and `better`/`worse`.
+pub fn table(names: &[String], runs: &[Metrics]) -> String {
+    let Some(first) = runs.first() else {
+        return String::new();
+    };
+    let mut rows: Vec<Vec<String>> = Vec::with_capacity(METRICS.len() + 1);
+    let mut header = vec!["metric".to_owned(), "unit".to_owned()];
+    header.extend(names.iter().cloned());
+    rows.push(header);
+    for info in METRICS {
+        let base = info.of(first);
+        let mut row = vec![info.key.to_owned(), info.unit.to_owned(), base.text()];
+        for run in &runs[1..] {
+            row.push(cell(info.of(run), base, info.better));
+        }
+        rows.push(row);
+    }
+    let columns = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let widths: Vec<usize> = (0..columns)
+        .map(|c| {
+            rows.iter()
+                .filter_map(|r| r.get(c))
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    for row in &rows {
+        let mut line = String::new();
+        for (c, text) in row.iter().enumerate() {
+            let _ = write!(line, "{text:<width$}  ", width = widths[c]);
+        }
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn differences_are_from_the_first_run_and_marked_by_the_metrics_direction() {
+        let a = Metrics {
+            path_deviation_rms_m: 0.05,
+            floor_coverage_pct: 90.0,
+            reversing_events: 4,
+            turns: 10,
+            diverged: false,
+            ..Metrics::default()
+        };
+        let b = Metrics {
+            // Lower is better: 0.03 is 0.02 better.
+            path_deviation_rms_m: 0.03,
+            // Higher is better: 85 is 5 worse.
+            floor_coverage_pct: 85.0,
+            // Lower is better: 6 is 2 worse.
+            reversing_events: 6,
+            // No direction: the difference, no mark.
+            turns: 12,
+            diverged: true,
+            ..a.clone()
+        };
+        let t = table(&["a".into(), "b".into()], &[a.clone(), b]);
+        let row = |key: &str| {
+            t.lines()
+                .find(|l| l.split_whitespace().next() == Some(key))
+                .unwrap_or_else(|| panic!("no row {key} in\n{t}"))
+                .to_owned()
+        };
+        assert!(
+            t.lines()
+                .next()
+                .is_some_and(|h| h.ends_with("a  b") || h.contains(" a "))
+        );
+        assert!(
+            row("path_deviation_rms_m").ends_with("0.0300 (-0.0200, better)"),
+            "{t}"
+        );
+        assert!(
+            row("floor_coverage_pct").ends_with("85.0000 (-5.0000, worse)"),
+            "{t}"
+        );
+        assert!(row("reversing_events").ends_with("6 (+2, worse)"), "{t}");
+        assert!(row("turns").ends_with("12 (+2)"), "{t}");
+        assert!(row("diverged").ends_with("true (worse)"), "{t}");
+        // A metric that did not change shows the value alone.
+        let tiny = Metrics {
+            path_deviation_rms_m: 0.05 + 2e-6,
+            ..a.clone()
+        };
+        let t2 = table(&["a".into(), "c".into()], &[a.clone(), tiny]);
+        assert!(t2.contains("0.0500 (+2.0e-6, worse)"), "{t2}");
+        let same = row("jerk_rms_mps3");
+        assert!(
+            same.split_whitespace().skip(2).eq(["0.0000", "0.0000"]),
+            "{t}"
+        );
+        // One run: its values, no differences.
+        let one = table(&["a".into()], &[a]);
+        assert!(!one.contains("better") && !one.contains("worse"));
+    }
+}

@@ -1,0 +1,213 @@
+//! `covtune compare`, `covtune sweep` and `covtune merge`: many runs at once, over the core's
+//! `compare` and `sweep` modules.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result};
+
+use covtune_core::atomic::write_text;
+use covtune_core::compare;
+use covtune_core::preset::Preset;
+use covtune_core::setup::Setup;
+use covtune_core::sweep::{self, Axis, Grid, Shard};
+
+/// `covtune compare`: every preset run (with `overrides` applied to each), the table printed.
+pub fn compare(presets: &[PathBuf], overrides: &[String]) -> Result<()> {
+    let mut names = Vec::new();
+    let mut setups = Vec::new();
+    for path in presets {
+        let mut preset = Preset::load(path)?;
+        for text in overrides {
+            preset.set_from_str(text)?;
+        }
+        names.push(preset.name());
+        setups.push(Setup::build(preset, None)?);
+    }
+    // Two presets of the same name (from different folders) are told apart by their paths.
+    let unique: Vec<String> = names
+        .iter()
+        .zip(presets)
+        .map(|(name, path)| {
+            if names.iter().filter(|n| *n == name).count() > 1 {
+                path.display().to_string()
+            } else {
+                name.clone()
+            }
+        })
+        .collect();
+    let bar = progress(setups.len() as u64, "runs");
+    let runs: Vec<_> = {
+        use rayon::prelude::*;
+        setups
+            .par_iter()
+            .map(|setup| {
+                let trace = setup.run(&mut |_| {});
+                let metrics = setup.metrics(&trace);
+                bar.inc(1);
+                metrics
+            })
+            .collect()
+    };
+    bar.finish_and_clear();
+    print!("{}", compare::table(&unique, &runs));
+    Ok(())
+}
+
+/// The options of `covtune sweep` beyond the preset.
+pub struct SweepArgs<'a> {
+    /// `--vary` texts.
+    pub vary: &'a [String],
+    /// `--out`.
+    pub out: &'a Path,
+    /// `--objective METRIC[:max]`.
+    pub objective: Option<&'a str>,
+    /// `--plot FILE.png`.
+    pub plot: Option<&'a Path>,
+    /// `--shard K/N|auto`.
+    pub shard: Option<&'a str>,
+}
+
+/// A progress bar on stderr with the count, the elapsed time and the time left.
+fn progress(total: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {what} ({{percent}} %), {{elapsed}} elapsed, ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// `covtune sweep`.
+pub fn sweep(
+    preset_path: &Path,
+    path_file: Option<&Path>,
+    overrides: &[String],
+    args: &SweepArgs,
+) -> Result<()> {
+    let mut base = Preset::load(preset_path)?;
+    for text in overrides {
+        base.set_from_str(text)?;
+    }
+    let axes = args
+        .vary
+        .iter()
+        .map(|text| Axis::parse(text))
+        .collect::<Result<Vec<_>, _>>()?;
+    let grid = Grid::new(axes)?;
+    let shard = match args.shard {
+        None => Shard::ALL,
+        Some("auto") => Shard::from_env(|name| std::env::var(name).ok())?,
+        Some(text) => Shard::parse(text)?,
+    };
+    let objective = args.objective.map(|text| match text.strip_suffix(":max") {
+        Some(key) => (key, true),
+        None => (text, false),
+    });
+    // An unknown objective is an error before the runs, not after.
+    if let Some((key, maximise)) = objective {
+        sweep::best(&[], key, maximise)?;
+    }
+    let points = shard.points(grid.len()).count();
+    eprintln!(
+        "sweep of {} ({} points{}) on {} threads",
+        base.name(),
+        grid.len(),
+        if shard == Shard::ALL {
+            String::new()
+        } else {
+            format!("; shard {}/{}: {points} of them", shard.index, shard.count)
+        },
+        rayon::current_num_threads()
+    );
+    let bar = progress(points as u64, "points");
+    let results = sweep::run(&base, path_file, &grid, shard, &|done, _| {
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    write_text(args.out, &sweep::csv(&grid, &results))
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    println!("wrote {} rows to {}", results.len(), args.out.display());
+    if let Some((key, maximise)) = objective {
+        match sweep::best(&results, key, maximise)? {
+            Some(index) => {
+                let result = results
+                    .iter()
+                    .find(|r| r.index == index)
+                    .context("the best point is among the results")?;
+                let info = covtune_core::metrics::METRICS
+                    .iter()
+                    .find(|m| m.key == key)
+                    .context("the objective is a metric")?;
+                println!(
+                    "best by {key} ({}): point {index}: {} -> {} {}",
+                    if maximise { "largest" } else { "smallest" },
+                    grid.describe(index),
+                    info.of(&result.metrics).text(),
+                    info.unit
+                );
+            }
+            None => println!("best by {key}: no point (every run diverged or gave no value)"),
+        }
+        if let Some(path) = args.plot {
+            crate::plot::sweep_png(path, &grid, &results, key)?;
+            println!("wrote the plot to {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+/// `covtune merge`.
+pub fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
+    let texts = files
+        .iter()
+        .map(|f| {
+            std::fs::read_to_string(f)
+                .map(|text| (f.display().to_string(), text))
+                .with_context(|| format!("reading {}", f.display()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let merged = sweep::merge(&texts)?;
+    write_text(out, &merged).with_context(|| format!("writing {}", out.display()))?;
+    println!(
+        "merged {} files: {} rows to {}",
+        files.len(),
+        merged.lines().count().saturating_sub(1),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `covtune bench --sweep N`: `n` runs of the preset (a grid of `n` equal points) on every
+/// core; their throughput.
+pub fn bench(
+    preset_path: &Path,
+    path_file: Option<&Path>,
+    overrides: &[String],
+    n: usize,
+) -> Result<()> {
+    let mut base = Preset::load(preset_path)?;
+    for text in overrides {
+        base.set_from_str(text)?;
+    }
+    let kp = base.settings.pid.long.kp;
+    let grid = Grid::new(vec![Axis::parse(&format!(
+        "controller.Kp_long={kp}:{kp}:{}",
+        n.max(1)
+    ))?])?;
+    let start = std::time::Instant::now();
+    let results = sweep::run(&base, path_file, &grid, Shard::ALL, &|_, _| {})?;
+    let elapsed = start.elapsed().as_secs_f64();
+    println!(
+        "sweep of {} runs of {} on {} threads: {elapsed:.2} s wall time, {:.1} runs per second",
+        results.len(),
+        base.name(),
+        rayon::current_num_threads(),
+        results.len() as f64 / elapsed
+    );
+    Ok(())
+}

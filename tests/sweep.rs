@@ -1,0 +1,252 @@
+//! `covtune compare`, `sweep` and `merge` as a user runs them: a 2-D sweep and its plot,
+//! shards that merge into the unsharded sweep byte for byte, shards from a batch engine's
+//! environment, and bad input.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn covtune_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_covtune"));
+    cmd.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    for var in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_COUNT",
+        "JOB_COMPLETION_INDEX",
+        "JOB_COMPLETIONS",
+    ] {
+        cmd.env_remove(var);
+    }
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("covtune runs")
+}
+
+fn covtune(args: &[&str]) -> Output {
+    covtune_env(args, &[])
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().expect("utf-8 temp path")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "stdout {}\nstderr {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A sweep of the first 40 s of the default preset over `vary`, with `extra` arguments.
+fn sweep(out: &Path, vary: &[&str], extra: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut args = vec![
+        "sweep",
+        "--preset",
+        "presets/default.toml",
+        "--set",
+        "sim.max_time=40",
+        "--out",
+        p(out),
+    ];
+    for v in vary {
+        args.extend_from_slice(&["--vary", v]);
+    }
+    args.extend_from_slice(extra);
+    covtune_env(&args, env)
+}
+
+const KP_LONG: &str = "controller.Kp_long=0.5:2:3";
+const KP_LAT: &str = "controller.Kp_lat=0.5:4:2:log";
+
+#[test]
+fn a_two_dimensional_sweep_writes_a_row_per_point_the_best_point_and_a_heatmap() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, png) = (dir.path().join("s.csv"), dir.path().join("s.png"));
+    let stdout = ok(&sweep(
+        &csv,
+        &[KP_LONG, KP_LAT],
+        &["--objective", "tracking_lag_mean_m", "--plot", p(&png)],
+        &[],
+    ));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 1 + 6, "{text}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(
+        &header[..4],
+        &["point", "points", "controller.Kp_long", "controller.Kp_lat"]
+    );
+    let lag = header
+        .iter()
+        .position(|k| *k == "tracking_lag_mean_m")
+        .unwrap();
+    // Rows in point order: Kp_long 0.5, 1.25, 2 (slow), Kp_lat 0.5, 4 (fast).
+    let rows: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    let values: Vec<(&str, &str)> = rows.iter().map(|r| (r[2], r[3])).collect();
+    assert_eq!(
+        values,
+        vec![
+            ("0.5", "0.5"),
+            ("0.5", "4"),
+            ("1.25", "0.5"),
+            ("1.25", "4"),
+            ("2", "0.5"),
+            ("2", "4")
+        ]
+    );
+    // The best point printed is the row with the smallest lag.
+    let best = rows
+        .iter()
+        .min_by(|a, b| {
+            a[lag]
+                .parse::<f64>()
+                .unwrap()
+                .total_cmp(&b[lag].parse::<f64>().unwrap())
+        })
+        .unwrap();
+    assert!(
+        stdout.contains(&format!(
+            "point {}: controller.Kp_long={}, controller.Kp_lat={}",
+            best[0], best[2], best[3]
+        )),
+        "{stdout}"
+    );
+    let image = image::open(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (1000, 700));
+}
+
+#[test]
+fn merged_shards_are_the_unsharded_sweep_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole.csv");
+    ok(&sweep(&whole, &[KP_LONG, KP_LAT], &[], &[]));
+    let mut shards = Vec::new();
+    for k in 0..4 {
+        let file = dir.path().join(format!("shard{k}.csv"));
+        ok(&sweep(
+            &file,
+            &[KP_LONG, KP_LAT],
+            &["--shard", &format!("{k}/4")],
+            &[],
+        ));
+        shards.push(file);
+    }
+    let merged = dir.path().join("merged.csv");
+    // Any order of the shards.
+    let mut args = vec!["merge", "--out", p(&merged)];
+    args.extend(shards.iter().rev().map(|f| p(f)));
+    ok(&covtune(&args));
+    assert_eq!(
+        std::fs::read(&merged).unwrap(),
+        std::fs::read(&whole).unwrap()
+    );
+    // Without one shard the merge fails and writes nothing.
+    let partial = dir.path().join("partial.csv");
+    let out = covtune(&["merge", "--out", p(&partial), p(&shards[0]), p(&shards[1])]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("points missing") && err.contains("point 2"),
+        "{err}"
+    );
+    assert!(!partial.exists());
+}
+
+#[test]
+fn the_shard_is_taken_from_slurm_or_kubernetes() {
+    let dir = tempfile::tempdir().unwrap();
+    let explicit = dir.path().join("explicit.csv");
+    ok(&sweep(&explicit, &[KP_LONG], &["--shard", "1/2"], &[]));
+    let slurm = dir.path().join("slurm.csv");
+    ok(&sweep(
+        &slurm,
+        &[KP_LONG],
+        &["--shard", "auto"],
+        &[
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "2"),
+        ],
+    ));
+    let k8s = dir.path().join("k8s.csv");
+    ok(&sweep(
+        &k8s,
+        &[KP_LONG],
+        &["--shard", "auto"],
+        &[("JOB_COMPLETION_INDEX", "1"), ("JOB_COMPLETIONS", "2")],
+    ));
+    let expected = std::fs::read(&explicit).unwrap();
+    assert_eq!(std::fs::read(&slurm).unwrap(), expected);
+    assert_eq!(std::fs::read(&k8s).unwrap(), expected);
+    // Shard 1 of 2 of three points: point 1 only.
+    let text = String::from_utf8(expected).unwrap();
+    assert_eq!(text.lines().count(), 2, "{text}");
+    assert!(
+        text.lines().nth(1).unwrap().starts_with("1,3,1.25,"),
+        "{text}"
+    );
+    let none = dir.path().join("none.csv");
+    let out = sweep(&none, &[KP_LONG], &["--shard", "auto"], &[]);
+    assert!(!out.status.success() && !none.exists());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("JOB_COMPLETION_INDEX"));
+}
+
+#[test]
+fn bad_sweeps_name_what_is_wrong_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_file = dir.path().join("never.csv");
+    for (vary, extra, needle) in [
+        ("controller.Kp_long=1:2", &[][..], "LO:HI:N"),
+        ("controller.nope=1:2:3", &[], "no such key"),
+        ("controller.Kp_long=0:20:3", &[], "HI 20 is out of range"),
+        (
+            KP_LONG,
+            &["--objective", "nope"][..],
+            "\"nope\": not a metric key",
+        ),
+        (KP_LONG, &["--shard", "2/2"], "0 <= K < N"),
+    ] {
+        let out = sweep(&out_file, &[vary], extra, &[]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{vary} {extra:?} succeeded");
+        assert!(err.contains(needle), "{vary} {extra:?}: {err}");
+        assert!(!out_file.exists());
+    }
+}
+
+#[test]
+fn compare_shows_each_run_against_the_first_with_better_and_worse() {
+    let dir = tempfile::tempdir().unwrap();
+    // The same preset with a 4x larger longitudinal gain: the lag behind the target shrinks.
+    let fast = dir.path().join("fast.toml");
+    let default =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/default.toml"))
+            .unwrap();
+    assert!(!default.contains("[controller]"));
+    std::fs::write(&fast, format!("{default}\n[controller]\nKp_long = 4.0\n")).unwrap();
+    let stdout = ok(&covtune(&[
+        "compare",
+        "presets/default.toml",
+        p(&fast),
+        "--set",
+        "sim.max_time=40",
+    ]));
+    let header = stdout.lines().next().unwrap();
+    assert!(
+        header.contains("default") && header.contains("fast"),
+        "{stdout}"
+    );
+    let lag = stdout
+        .lines()
+        .find(|l| l.starts_with("tracking_lag_mean_m"))
+        .unwrap();
+    assert!(lag.ends_with(", better)"), "{stdout}");
+    let out = covtune(&["compare", "presets/default.toml"]);
+    assert!(!out.status.success());
+}
