@@ -124,6 +124,37 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
+    /// Search the best values of some keys (Nelder-Mead within their ranges) on a weighted cost
+    /// over several scenarios; write the preset with them, and the before/after metrics of every
+    /// scenario as comments.
+    Tune {
+        /// The preset whose keys are tuned (its values are the start).
+        #[arg(long, value_name = "FILE")]
+        preset: PathBuf,
+        /// Override a key in the preset and every scenario (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// The keys to tune, comma-separated: SECTION.KEY,SECTION.KEY...
+        #[arg(long, value_delimiter = ',', required = true, value_name = "KEYS")]
+        params: Vec<String>,
+        /// The scenarios the cost is taken over, comma-separated presets (the tuned keys are
+        /// set in each) [default: the preset alone].
+        #[arg(long, value_delimiter = ',', value_name = "FILES")]
+        scenarios: Vec<PathBuf>,
+        /// The cost file ([weights] metric = weight, [penalties]) [default: the seed study's
+        /// cost, see the README].
+        #[arg(long, value_name = "FILE")]
+        cost: Option<PathBuf>,
+        /// The preset to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Evaluations allowed (each runs every scenario).
+        #[arg(long, default_value_t = 60)]
+        evals: usize,
+        /// Seed of the first simplex (the same seed, the same search).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Join the CSVs of a sharded sweep into the CSV of the whole sweep.
     Merge {
         /// The shards' CSV files.
@@ -565,6 +596,25 @@ fn main() -> ExitCode {
             },
         ),
         Some(Command::Merge { files, out }) => sweep_cmd::merge(files, out),
+        Some(Command::Tune {
+            preset,
+            overrides,
+            params,
+            scenarios,
+            cost,
+            out,
+            evals,
+            seed,
+        }) => sweep_cmd::tune(&sweep_cmd::TuneArgs {
+            preset,
+            overrides,
+            params,
+            scenarios,
+            cost: cost.as_deref(),
+            out,
+            evals: *evals,
+            seed: *seed,
+        }),
         Some(Command::Export { input, format, out }) => export(input, *format, out.as_deref()),
         Some(Command::Import { file, out }) => import(file, out),
         Some(Command::Check {

@@ -30,3 +30,4 @@ pub mod setup;
 pub mod sim;
 pub mod sweep;
 pub mod trace;
+pub mod tune;

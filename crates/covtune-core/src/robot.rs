@@ -709,7 +709,8 @@ impl Plant for RealisticPlant {
         self.advance_steps(t_us, 1, t_us, None);
     }
 
-    /// The steps in one loop on local copies of the state (see [`RealisticPlant::steps`]).
+    /// The steps in one tight loop on local copies of the state, the heading carried by small
+    /// rotations (exact again every 1000 steps).
     fn advance_steps(
         &mut self,
         first_us: i64,

@@ -1,0 +1,127 @@
+//! `covtune tune` as a user runs it: a search that lowers its cost, the same result for the
+//! same seed, a tuned preset that runs, and bad input.
+// A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn covtune(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_covtune"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("covtune runs")
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().expect("utf-8 temp path")
+}
+
+/// `cost A -> B` from the last line of a tune's output.
+fn costs(out: &Output) -> (f64, f64) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout.lines().find(|l| l.starts_with("cost ")).unwrap();
+    let words: Vec<&str> = line.split_whitespace().collect();
+    (
+        words[1].parse().unwrap(),
+        words[3].trim_end_matches(',').parse().unwrap(),
+    )
+}
+
+fn tune(out: &Path, seed: &str) -> Output {
+    covtune(&[
+        "tune",
+        "--preset",
+        "presets/seed-0.85.toml",
+        "--scenarios",
+        "presets/seed-0.25.toml,presets/seed-0.85.toml",
+        "--set",
+        "sim.max_time=60",
+        "--params",
+        "controller.Kp_long,controller.Kp_lat",
+        "--evals",
+        "14",
+        "--seed",
+        seed,
+        "--out",
+        p(out),
+    ])
+}
+
+#[test]
+fn a_tune_over_two_speeds_lowers_its_cost_the_same_way_for_the_same_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tuned.toml");
+    let first = tune(&out, "3");
+    let (before, after) = costs(&first);
+    // The untuned setting costs one per weighted metric (each relative to itself): 5.
+    assert!((before - 5.0).abs() < 1e-9, "{before}");
+    assert!(after < before, "{before} -> {after}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    // One progress line per evaluation.
+    let stderr = String::from_utf8_lossy(&first.stderr);
+    assert_eq!(
+        stderr.lines().filter(|l| l.starts_with("eval ")).count(),
+        14,
+        "{stderr}"
+    );
+    assert!(
+        text.contains("# scenario seed-0.25: before -> after"),
+        "{text}"
+    );
+    assert!(
+        text.contains("# scenario seed-0.85: before -> after"),
+        "{text}"
+    );
+    assert!(text.contains("# controller.Kp_long: 2 -> "), "{text}");
+    // The same seed, the same search, the same file.
+    let again = tune(&out, "3");
+    assert_eq!(costs(&again), (before, after));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), text);
+    // The tuned preset runs, with the cost's metrics as the comments say.
+    let run = covtune(&["run", "--preset", p(&out)]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+#[test]
+fn bad_tunes_name_what_is_wrong_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never.toml");
+    let cost = dir.path().join("cost.toml");
+    std::fs::write(&cost, "[weights]\nnot_a_metric = 1\n").unwrap();
+    for (extra, needle) in [
+        (&["--params", "controller.nope"][..], "no such key"),
+        (
+            &["--params", "controller.track_base_link"],
+            "only number keys",
+        ),
+        (
+            &["--params", "controller.Kp_long", "--cost", p(&cost)],
+            "weights.not_a_metric",
+        ),
+        (
+            &["--params", "controller.Kp_long", "--scenarios", "nope.toml"],
+            "nope.toml",
+        ),
+    ] {
+        let mut args = vec!["tune", "--preset", "presets/default.toml", "--out", p(&out)];
+        args.extend_from_slice(extra);
+        let o = covtune(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(needle),
+            "{extra:?}: {err}"
+        );
+        assert!(!out.exists());
+    }
+}
