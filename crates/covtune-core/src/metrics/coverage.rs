@@ -145,81 +145,187 @@ pub fn plan_area(input: &CoverageInput, grid: &TileGrid, start: (f64, f64)) -> V
     area
 }
 
+/// A straight piece of the track: from, to \[m\], and when its end was reached \[s\].
+type Piece = ((f64, f64), (f64, f64), f64);
+
+/// The straight pieces of base_link's track the tool is swept along: from the first sample to
+/// itself, then to each sample after [`STAMP_SPACING_M`] of travel, then to the last sample.
+fn track(plant: &[PlantSample]) -> Vec<Piece> {
+    let Some(first) = plant.first() else {
+        return Vec::new();
+    };
+    let at = |p: &PlantSample| (p.world_from_robot.x, p.world_from_robot.y);
+    let mut pieces = vec![(at(first), at(first), first.t_s)];
+    let mut last = at(first);
+    let mut travelled = 0.0;
+    for w in plant.windows(2) {
+        let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
+        travelled += (b.x - a.x).hypot(b.y - a.y);
+        if travelled >= STAMP_SPACING_M - ROUNDING_TOLERANCE_M {
+            pieces.push((last, at(&w[1]), w[1].t_s));
+            last = at(&w[1]);
+            travelled = 0.0;
+        }
+    }
+    if let [_, .., end] = plant {
+        pieces.push((last, at(end), end.t_s));
+    }
+    pieces
+}
+
+/// The map cells the disc of radius `reach` swept from `a` to `b` reaches (centre within
+/// `reach` of the segment), row by row: on row `j`, the contiguous range of columns (the swept
+/// disc is convex) it reaches, if any.
+struct Swept<'a> {
+    map: &'a OccupancyGrid,
+    a: (f64, f64),
+    b: (f64, f64),
+    reach: f64,
+    /// Rows and columns of the bounding box.
+    rows: (i64, i64),
+    cols: (i64, i64),
+}
+
+impl<'a> Swept<'a> {
+    fn new(map: &'a OccupancyGrid, a: (f64, f64), b: (f64, f64), reach: f64) -> Self {
+        let res = map.resolution;
+        let r_cells = (reach / res).ceil() as i64 + 1;
+        let cell = |v: f64, origin: f64| ((v - origin) / res).floor() as i64;
+        Self {
+            map,
+            a,
+            b,
+            reach,
+            rows: (
+                (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0),
+                (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1),
+            ),
+            cols: (
+                (cell(a.0.min(b.0), map.origin_x) - r_cells).max(0),
+                (cell(a.0.max(b.0), map.origin_x) + r_cells).min(map.width as i64 - 1),
+            ),
+        }
+    }
+
+    /// Whether the centre of cell (`i`, `j`) is within reach of the segment.
+    fn reaches(&self, i: i64, j: i64) -> bool {
+        let (cx, cy) = self.map.cell_center(i as usize, j as usize);
+        let (a, b) = (self.a, self.b);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        let along = if len2 > 0.0 {
+            (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (px, py) = (a.0 + along * dx, a.1 + along * dy);
+        (cx - px).powi(2) + (cy - py).powi(2) <= self.reach * self.reach
+    }
+
+    /// The columns reached on row `j` (first, last), from the row's extent, each end tested.
+    fn row(&self, j: i64) -> Option<(i64, i64)> {
+        if j < self.rows.0 || j > self.rows.1 {
+            return None;
+        }
+        let map = self.map;
+        let (_, cy) = map.cell_center(0, j as usize);
+        let (x_lo, x_hi) = capsule_row(self.a, self.b, self.reach, cy)?;
+        // The columns whose centres lie in the extent, then each end moved by the exact test
+        // (rounding can put an end cell on the other side of the extent's edge).
+        let column = |x: f64| (x - map.origin_x) / map.resolution - 0.5;
+        let (mut first, mut last) = (
+            (column(x_lo).ceil() as i64).max(self.cols.0),
+            (column(x_hi).floor() as i64).min(self.cols.1),
+        );
+        while first > self.cols.0 && self.reaches(first - 1, j) {
+            first -= 1;
+        }
+        while first <= last && !self.reaches(first, j) {
+            first += 1;
+        }
+        while last < self.cols.1 && self.reaches(last + 1, j) {
+            last += 1;
+        }
+        while last >= first && !self.reaches(last, j) {
+            last -= 1;
+        }
+        (first <= last).then_some((first, last))
+    }
+}
+
+/// The columns of `a` that are not in `b` (at most two ranges).
+fn minus(a: Option<(i64, i64)>, b: Option<(i64, i64)>) -> [Option<(i64, i64)>; 2] {
+    let Some((a0, a1)) = a else {
+        return [None, None];
+    };
+    let Some((b0, b1)) = b else {
+        return [Some((a0, a1)), None];
+    };
+    let left = (a0, (b0 - 1).min(a1));
+    let right = ((b1 + 1).max(a0), a1);
+    [
+        (left.0 <= left.1).then_some(left),
+        (right.0 <= right.1).then_some(right),
+    ]
+}
+
 /// How many separate passes of the tool reached each map cell (saturating at 255).
+///
+/// Each piece of the track reaches its cells at its time; a cell is passed again when reached
+/// at least [`OVERLAP_GAP_S`] after it was last reached. Consecutive pieces overlap almost
+/// wholly, so a piece visits only the cells that enter (not reached by the piece before) and
+/// that leave (reached by the piece before, not by this one: last reached then); the cells in
+/// both are reached again less than the gap after the piece before, which changes nothing
+/// until they leave, unless the pieces are the gap apart (then each counts a pass).
 pub fn passes(input: &CoverageInput) -> Vec<u8> {
     let map = input.map;
     let n = map.width * map.height;
     let mut last_seen = vec![f64::NEG_INFINITY; n];
     let mut passes = vec![0u8; n];
-    let res = map.resolution;
-    let r_cells = (input.tool_radius / res).ceil() as i64 + 1;
     // A cell centre at the tool's edge counts whichever way the last bit of the track rounded.
     let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
-    let r2 = reach * reach;
-    // The disc swept from `a` to `b` \[m\], reaching its cells at `t_s`.
-    let mut sweep = |a: (f64, f64), b: (f64, f64), t_s: f64| {
-        let cell = |v: f64, origin: f64| ((v - origin) / res).floor() as i64;
-        let i0 = (cell(a.0.min(b.0), map.origin_x) - r_cells).max(0);
-        let i1 = (cell(a.0.max(b.0), map.origin_x) + r_cells).min(map.width as i64 - 1);
-        let j0 = (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0);
-        let j1 = (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1);
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let len2 = dx * dx + dy * dy;
-        for j in j0..=j1 {
-            let (_, cy) = map.cell_center(0, j as usize);
-            // Only the cells around the swept disc's extent on this row need the exact test.
-            let Some((x_lo, x_hi)) = capsule_row(a, b, reach, cy) else {
-                continue;
-            };
-            let i_lo = (cell(x_lo, map.origin_x) - 1).max(i0);
-            let i_hi = (cell(x_hi, map.origin_x) + 1).min(i1);
-            // A centre more than a cell inside both ends of the extent is within reach by far
-            // more than rounding (by at least res^2 / 2r): no test needed.
-            let (sure_lo, sure_hi) = (x_lo + res, x_hi - res);
-            for i in i_lo..=i_hi {
-                let (cx, _) = map.cell_center(i as usize, 0);
-                let k = j as usize * map.width + i as usize;
-                if cx > sure_lo && cx < sure_hi {
+    // Row by row, the columns the previous piece reached; its rows and time.
+    let mut previous: Vec<Option<(i64, i64)>> = vec![None; map.height];
+    let mut previous_rows = (0i64, -1i64);
+    let mut previous_t = f64::NEG_INFINITY;
+    for (a, b, t_s) in track(input.plant) {
+        let swept = Swept::new(map, a, b, reach);
+        let long_gap = t_s - previous_t >= OVERLAP_GAP_S;
+        let rows = if previous_rows.0 <= previous_rows.1 {
+            (
+                swept.rows.0.min(previous_rows.0),
+                swept.rows.1.max(previous_rows.1),
+            )
+        } else {
+            swept.rows
+        };
+        for j in rows.0..=rows.1 {
+            let now = swept.row(j);
+            let before = previous[j as usize];
+            let index = |i: i64| j as usize * map.width + i as usize;
+            for (first, last) in minus(before, now).into_iter().flatten() {
+                for i in first..=last {
+                    last_seen[index(i)] = previous_t;
+                }
+            }
+            for (first, last) in minus(now, before).into_iter().flatten() {
+                for i in first..=last {
+                    let k = index(i);
                     if t_s - last_seen[k] >= OVERLAP_GAP_S {
                         passes[k] = passes[k].saturating_add(1);
                     }
                     last_seen[k] = t_s;
-                    continue;
                 }
-                let along = if len2 > 0.0 {
-                    (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let (px, py) = (a.0 + along * dx, a.1 + along * dy);
-                if (cx - px).powi(2) + (cy - py).powi(2) > r2 {
-                    continue;
-                }
-                if t_s - last_seen[k] >= OVERLAP_GAP_S {
-                    passes[k] = passes[k].saturating_add(1);
-                }
-                last_seen[k] = t_s;
             }
+            if long_gap && let (Some((n0, n1)), Some((b0, b1))) = (now, before) {
+                for i in n0.max(b0)..=n1.min(b1) {
+                    passes[index(i)] = passes[index(i)].saturating_add(1);
+                }
+            }
+            previous[j as usize] = now;
         }
-    };
-    let Some(first) = input.plant.first() else {
-        return passes;
-    };
-    let at = |p: &PlantSample| (p.world_from_robot.x, p.world_from_robot.y);
-    let mut last = at(first);
-    sweep(last, last, first.t_s);
-    let mut travelled = 0.0;
-    for w in input.plant.windows(2) {
-        let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
-        travelled += (b.x - a.x).hypot(b.y - a.y);
-        if travelled >= STAMP_SPACING_M - ROUNDING_TOLERANCE_M {
-            sweep(last, at(&w[1]), w[1].t_s);
-            last = at(&w[1]);
-            travelled = 0.0;
-        }
-    }
-    if let [_, .., end] = input.plant {
-        sweep(last, at(end), end.t_s);
+        previous_rows = swept.rows;
+        previous_t = t_s;
     }
     passes
 }
@@ -303,6 +409,89 @@ mod tests {
             0.0
         };
         (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+    }
+
+    /// Every piece of the track stamped cell by cell: the definition `passes` must equal.
+    fn passes_one_by_one(input: &CoverageInput) -> Vec<u8> {
+        let map = input.map;
+        let mut last_seen = vec![f64::NEG_INFINITY; map.width * map.height];
+        let mut passes = vec![0u8; map.width * map.height];
+        let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
+        for (a, b, t_s) in track(input.plant) {
+            let swept = Swept::new(map, a, b, reach);
+            for j in swept.rows.0..=swept.rows.1 {
+                for i in swept.cols.0..=swept.cols.1 {
+                    if swept.reaches(i, j) {
+                        let k = j as usize * map.width + i as usize;
+                        if t_s - last_seen[k] >= OVERLAP_GAP_S {
+                            passes[k] = passes[k].saturating_add(1);
+                        }
+                        last_seen[k] = t_s;
+                    }
+                }
+            }
+        }
+        passes
+    }
+
+    #[test]
+    fn passes_visiting_only_entering_and_leaving_cells_equal_stamping_every_cell() {
+        use rand::{Rng, SeedableRng};
+        // Random drives on a 4 x 3 m map of 5 cm cells: straight runs, turns on the spot,
+        // waits of up to 3 s, slow creeping (pieces more than 1 s apart), returns over the
+        // same ground, and leaving the map; three tool sizes.
+        let map = OccupancyGrid {
+            width: 80,
+            height: 60,
+            resolution: 0.05,
+            origin_x: 0.0,
+            origin_y: 0.0,
+            data: vec![0; 80 * 60],
+        };
+        let mut with_overlap = 0;
+        for seed in 0..40u64 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let (mut x, mut y, mut yaw, mut t) = (2.0, 1.5, 0.0f64, 0.0);
+            let mut plant = Vec::new();
+            for _ in 0..60 {
+                let (speed, turn, steps) = match rng.random_range(0..4) {
+                    0 => (rng.random_range(0.1..1.0), 0.0, rng.random_range(10..200)),
+                    1 => (0.0, rng.random_range(-1.5..1.5), rng.random_range(10..100)),
+                    2 => (0.0, 0.0, rng.random_range(10..300)),
+                    _ => (
+                        rng.random_range(0.001..0.04),
+                        rng.random_range(-0.3..0.3),
+                        200,
+                    ),
+                };
+                for _ in 0..steps {
+                    x += speed * yaw.cos() * 0.01;
+                    y += speed * yaw.sin() * 0.01;
+                    yaw += turn * 0.01;
+                    t += 0.01;
+                    plant.push(PlantSample {
+                        t_s: t,
+                        world_from_robot: crate::geom::Pose2::new(x, y, yaw),
+                        ..PlantSample::default()
+                    });
+                }
+            }
+            for tool in [0.05, 0.125, 0.5] {
+                let input = CoverageInput {
+                    map: &map,
+                    grid: None,
+                    plant: &plant,
+                    robot_radius: 0.0,
+                    tool_radius: tool,
+                    unknown_is_free: false,
+                };
+                let fast = passes(&input);
+                with_overlap += usize::from(fast.iter().any(|&p| p > 1));
+                assert_eq!(fast, passes_one_by_one(&input), "seed {seed}, tool {tool}");
+            }
+        }
+        // Most drives come back over their own ground.
+        assert!(with_overlap > 60, "{with_overlap} of 120 drives overlap");
     }
 
     #[test]
