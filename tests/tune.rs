@@ -4,19 +4,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn covtune(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_covtune"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("covtune runs")
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().expect("utf-8 temp path")
-}
+mod common;
+use common::{covtune, p};
 
 /// `cost A -> B` from the last line of a tune's output.
 fn costs(out: &Output) -> (f64, f64) {
