@@ -144,12 +144,15 @@ impl Axis {
         } else if i + 1 == self.count {
             self.hi
         } else {
-            let f = i as f64 / (self.count - 1) as f64;
-            if self.log {
-                (self.lo.ln() + (self.hi.ln() - self.lo.ln()) * f).exp()
+            let (i, last) = (i as f64, (self.count - 1) as f64);
+            let v = if self.log {
+                ((self.lo.ln() * (last - i) + self.hi.ln() * i) / last).exp()
             } else {
-                self.lo + (self.hi - self.lo) * f
-            }
+                (self.lo * (last - i) + self.hi * i) / last
+            };
+            // To 12 significant digits, so that 0.05:0.6:6 reads 0.16, 0.27, ... in the CSV
+            // rather than 0.15999999999999998 (a change below 1e-12 of the value).
+            format!("{v:.11e}").parse().unwrap_or(v)
         };
         if matches!(self.param.kind, Kind::Int { .. }) {
             v.round()
@@ -577,6 +580,10 @@ mod tests {
         assert_eq!((v[0], v[2]), (0.1, 10.0));
         assert!((v[1] - 1.0).abs() < 1e-12, "{v:?}");
         assert_eq!(axis("controller.Kp_long=2:2:1").values(), vec![2.0]);
+        assert_eq!(
+            axis("controller.l=0.05:0.6:6").values(),
+            vec![0.05, 0.16, 0.27, 0.38, 0.49, 0.6]
+        );
     }
 
     #[test]
