@@ -77,6 +77,11 @@ enum Command {
         /// Override a key in every preset, e.g. `--set sim.max_time=600` (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
+        /// Also write one Rerun recording (.rrd) of every run, each under `runs/<name>/`, with
+        /// a layout that overlays their velocities and errors and draws their trails on one
+        /// map.
+        #[arg(long, value_name = "FILE")]
+        rrd: Option<PathBuf>,
     },
     /// Run a grid of settings on every core: one CSV row per point with every metric.
     Sweep {
@@ -575,7 +580,11 @@ fn main() -> ExitCode {
             })
         }
         Some(Command::Keys) => keys(),
-        Some(Command::Compare { presets, overrides }) => sweep_cmd::compare(presets, overrides),
+        Some(Command::Compare {
+            presets,
+            overrides,
+            rrd,
+        }) => sweep_cmd::compare(presets, overrides, rrd.as_deref()),
         Some(Command::Sweep {
             input,
             vary,

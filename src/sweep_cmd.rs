@@ -13,7 +13,7 @@ use covtune_core::sweep::{self, Axis, Grid, Shard};
 use covtune_core::tune;
 
 /// `covtune compare`: every preset run (with `overrides` applied to each), the table printed.
-pub fn compare(presets: &[PathBuf], overrides: &[String]) -> Result<()> {
+pub fn compare(presets: &[PathBuf], overrides: &[String], rrd: Option<&Path>) -> Result<()> {
     let mut names = Vec::new();
     let mut setups = Vec::new();
     for path in presets {
@@ -45,13 +45,53 @@ pub fn compare(presets: &[PathBuf], overrides: &[String]) -> Result<()> {
                 let trace = setup.run(&mut |_| {});
                 let metrics = setup.metrics(&trace);
                 bar.inc(1);
-                metrics
+                (trace, metrics)
             })
             .collect()
     };
     bar.finish_and_clear();
-    print!("{}", compare::table(&unique, &runs));
+    let metrics: Vec<_> = runs.iter().map(|(_, m)| m.clone()).collect();
+    let table = compare::table(&unique, &metrics);
+    print!("{table}");
+    if let Some(path) = rrd {
+        let compared: Vec<_> = recording_names(&unique)
+            .into_iter()
+            .zip(&setups)
+            .zip(&runs)
+            .map(
+                |((name, setup), (trace, metrics))| covtune_rerun::ComparedRun {
+                    name,
+                    scene: covtune_rerun::SceneInfo::of(setup),
+                    trace,
+                    metrics,
+                },
+            )
+            .collect();
+        covtune_rerun::write_compare_rrd(path, &compared, &format!("```text\n{table}```\n"))?;
+        eprintln!(
+            "wrote {} ({} runs under runs/)",
+            path.display(),
+            compared.len()
+        );
+    }
     Ok(())
+}
+
+/// The runs' names as entity path parts: made fit ([`covtune_rerun::entity_name`]), and told
+/// apart by `_2`, `_3`, ... where that makes two the same.
+fn recording_names(names: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for name in names {
+        let base = covtune_rerun::entity_name(name);
+        let mut candidate = base.clone();
+        let mut k = 2;
+        while out.contains(&candidate) {
+            candidate = format!("{base}_{k}");
+            k += 1;
+        }
+        out.push(candidate);
+    }
+    out
 }
 
 /// The options of `covtune sweep` beyond the preset.
@@ -363,4 +403,18 @@ pub fn tune(args: &TuneArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recording_names_are_fit_for_entity_paths_and_unique() {
+        let names = ["default", "default", "presets/a b.toml", "default_2"].map(String::from);
+        assert_eq!(
+            recording_names(&names),
+            ["default", "default_2", "presets_a_b.toml", "default_2_2"]
+        );
+    }
 }

@@ -217,3 +217,39 @@ fn compare_shows_each_run_against_the_first_with_better_and_worse() {
     let out = covtune(&["compare", "presets/default.toml"]);
     assert!(!out.status.success());
 }
+
+#[test]
+fn compare_rrd_writes_one_recording_of_every_run() {
+    // What is in such a file is tested in covtune-rerun (decoded), how twins are named in
+    // sweep_cmd's unit tests.
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("both.rrd");
+    let out = covtune(&[
+        "compare",
+        "presets/default.toml",
+        "presets/seed-0.85.toml",
+        "--set",
+        "sim.max_time=10",
+        "--rrd",
+        p(&rrd),
+    ]);
+    let stdout = ok(&out);
+    assert!(stdout.starts_with("metric"), "{stdout}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("2 runs under runs/"), "{stderr}");
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
+    // A directory in place of the file: a clear error naming it, no half-written file.
+    let bad = covtune(&[
+        "compare",
+        "presets/default.toml",
+        "presets/default.toml",
+        "--set",
+        "sim.max_time=10",
+        "--rrd",
+        p(dir.path()),
+    ]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains(&dir.path().display().to_string()), "{err}");
+}

@@ -47,27 +47,41 @@ pub(crate) fn squared_distance(
     // Stands in for "no goal in this column": larger than any real squared distance on the
     // grid, yet small enough that all the arithmetic below stays exact in f64.
     let big = 4.0 * ((cols + rows) as f64).powi(2) + 1.0;
-    // Pass 1: distance along each column to the nearest goal in that column.
+    let target: Vec<bool> = (0..cols * rows).map(is_target).collect();
+    // Pass 1: distance along each column to the nearest goal in that column, row by row (down,
+    // then up) with each column's nearest goal so far.
     let mut col_d2 = vec![big; cols * rows];
-    for x in 0..cols {
-        let mut last: Option<usize> = None;
-        for y in 0..rows {
-            if is_target(y * cols + x) {
-                last = Some(y);
+    let mut nearest: Vec<Option<usize>> = vec![None; cols];
+    for y in 0..rows {
+        let row = y * cols..(y + 1) * cols;
+        for ((n, &t), d2) in nearest
+            .iter_mut()
+            .zip(&target[row.clone()])
+            .zip(&mut col_d2[row])
+        {
+            if t {
+                *n = Some(y);
             }
-            if let Some(l) = last {
-                col_d2[y * cols + x] = ((y - l) as f64).powi(2);
+            if let Some(l) = *n {
+                *d2 = ((y - l) as f64).powi(2);
             }
         }
-        last = None;
-        for y in (0..rows).rev() {
-            if is_target(y * cols + x) {
-                last = Some(y);
+    }
+    nearest.fill(None);
+    for y in (0..rows).rev() {
+        let row = y * cols..(y + 1) * cols;
+        for ((n, &t), d2) in nearest
+            .iter_mut()
+            .zip(&target[row.clone()])
+            .zip(&mut col_d2[row])
+        {
+            if t {
+                *n = Some(y);
             }
-            if let Some(l) = last {
-                let d2 = ((l - y) as f64).powi(2);
-                if d2 < col_d2[y * cols + x] {
-                    col_d2[y * cols + x] = d2;
+            if let Some(l) = *n {
+                let up = ((l - y) as f64).powi(2);
+                if up < *d2 {
+                    *d2 = up;
                 }
             }
         }

@@ -7,6 +7,7 @@
 
 use crate::geom::{Bounds, Pose2, UnitComplex, Vector2};
 use crate::rostime::roscpp_to_sec;
+use crate::trace::PlantSample;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -113,17 +114,20 @@ pub trait Plant: Send {
     }
     /// [`Plant::advance`] at `first_us`, `first_us + step_us`, ... up to `last_us`, stopping
     /// at the first instant after which the base has escaped (see [`escaped`]) `bounds`; that
-    /// instant, if it did. The simulator calls this for the fine steps between its other
-    /// events, so a plant may integrate them in one go.
+    /// instant, if it did. Before each step it records the `samples` due before the step ends
+    /// (see [`Samples::record_before`]). The simulator calls this for the fine steps between
+    /// its other events, so a plant may integrate them in one go.
     fn advance_steps(
         &mut self,
         first_us: i64,
         step_us: i64,
         last_us: i64,
         bounds: Option<&Bounds>,
+        samples: &mut Samples,
     ) -> Option<i64> {
         let mut t = first_us;
         while t <= last_us {
+            samples.record_before(t, self.true_pose(), self.velocity(), self.at_limit());
             self.advance(t);
             if escaped(&self.true_pose(), &self.velocity(), bounds) {
                 return Some(t);
@@ -131,6 +135,46 @@ pub trait Plant: Send {
             t += step_us;
         }
         None
+    }
+}
+
+/// The true state's samples a plant takes while it steps, for the trace: at `next_us`, then
+/// every `period_us` \[us\], each of the state after the steps that end by then.
+#[derive(Debug)]
+pub struct Samples {
+    /// The next sample's time \[us\].
+    pub next_us: i64,
+    /// The time between samples \[us\].
+    pub period_us: i64,
+    /// The samples taken.
+    pub out: Vec<PlantSample>,
+}
+
+impl Samples {
+    /// No samples (the next one never due).
+    pub fn none() -> Self {
+        Self {
+            next_us: i64::MAX,
+            period_us: 1,
+            out: Vec::new(),
+        }
+    }
+
+    /// Records the samples due before `end_us` (the end of the step about to be taken), of the
+    /// state before that step.
+    #[inline]
+    pub fn record_before(&mut self, end_us: i64, pose: Pose2, velocity: Twist, at_limit: bool) {
+        while self.next_us < end_us {
+            self.out.push(PlantSample {
+                t_s: self.next_us as f64 / 1e6,
+                world_from_robot: pose,
+                v: velocity.v,
+                vy: velocity.vy,
+                w: velocity.w,
+                at_limit,
+            });
+            self.next_us += self.period_us;
+        }
     }
 }
 
@@ -458,6 +502,7 @@ impl RealisticPlant {
         step_us: i64,
         last_us: i64,
         bounds: Option<&Bounds>,
+        samples: &mut Samples,
     ) -> Option<i64> {
         let p = self.params;
         let (mut pose, mut odom, mut velocity) = (self.pose, self.odom, self.velocity);
@@ -484,6 +529,35 @@ impl RealisticPlant {
             if t_us <= now_us {
                 t_us += step_us;
                 continue;
+            }
+            samples.record_before(t_us, pose, velocity, limited);
+            // The steps from here in which nothing but the motion changes, in a tight loop.
+            if odom_is_pose && t_us - now_us == step_us {
+                let n = steady_steps(
+                    now_us,
+                    step_us,
+                    last_us.min(samples.next_us),
+                    command_at,
+                    timeout_at,
+                );
+                if n > 0 {
+                    let mut motion = Motion {
+                        pose,
+                        velocity,
+                        heading,
+                    };
+                    let run = motion.run::<LATERAL>(n, &step, &limits, bounds);
+                    (pose, velocity, heading) = (motion.pose, motion.velocity, motion.heading);
+                    now_us += i64::from(run.steps) * step_us;
+                    t_us = now_us + step_us;
+                    self.steps_since_exact += run.steps;
+                    limited = limits.clamped || run.rate_limited;
+                    if run.escaped {
+                        escaped_at = Some(now_us);
+                        break;
+                    }
+                    continue;
+                }
             }
             if now_us >= command_at || t_us > timeout_at {
                 while let Some(&(at, cmd)) = self.pending.front() {
@@ -566,27 +640,6 @@ impl RealisticPlant {
                 break;
             }
             t_us += step_us;
-            // The steps after it in which nothing but the motion changes, in a tight loop.
-            if odom_is_pose {
-                let n = steady_steps(now_us, step_us, last_us, command_at, timeout_at);
-                let mut motion = Motion {
-                    pose,
-                    velocity,
-                    heading,
-                };
-                let run = motion.run::<LATERAL>(n, &step, &limits, bounds);
-                (pose, velocity, heading) = (motion.pose, motion.velocity, motion.heading);
-                now_us += run.steps as i64 * step_us;
-                t_us = now_us + step_us;
-                self.steps_since_exact += run.steps;
-                if run.steps > 0 {
-                    limited = limits.clamped || run.rate_limited;
-                }
-                if run.escaped {
-                    escaped_at = Some(now_us);
-                    break;
-                }
-            }
         }
         if odom_is_pose {
             odom = pose;
@@ -602,17 +655,25 @@ impl RealisticPlant {
 /// start before `command_at` and end by `timeout_at` \[us\]: the steps in which no command
 /// takes effect and the timeout does not act.
 fn steady_steps(now_us: i64, step_us: i64, last_us: i64, command_at: i64, timeout_at: i64) -> u32 {
-    // Step j (1, 2, ...) starts at now + (j - 1) step and ends at now + j step.
-    let by_end = (last_us - now_us).div_euclid(step_us);
-    let by_command = (command_at
-        .saturating_sub(now_us)
-        .saturating_add(step_us - 1))
-    .div_euclid(step_us);
-    let by_timeout = timeout_at.saturating_sub(now_us).div_euclid(step_us);
-    by_end
-        .min(by_command)
-        .min(by_timeout)
-        .clamp(0, i64::from(u32::MAX)) as u32
+    // Step j (1, 2, ...) starts at now + (j - 1) step and ends at now + j step: it may end by
+    // `last_us` and `timeout_at`, and start before `command_at`, i.e. end before
+    // `command_at + step`. Each bound is a floor of a quotient by `step_us`, and the floor is
+    // monotone: one division of the smallest numerator.
+    let span = (last_us - now_us)
+        .min(
+            command_at
+                .saturating_sub(now_us)
+                .saturating_add(step_us - 1),
+        )
+        .min(timeout_at.saturating_sub(now_us));
+    if span < step_us {
+        return 0;
+    }
+    // Nearly always a few steps: a 32-bit division where it fits.
+    match (u32::try_from(span), u32::try_from(step_us)) {
+        (Ok(span), Ok(step)) => span / step,
+        _ => (span / step_us).min(i64::from(u32::MAX)) as u32,
+    }
 }
 
 /// The state a step without commands, timeout or noise changes.
@@ -635,8 +696,68 @@ struct Run {
 impl Motion {
     /// `n` steps towards `limits.target`, the same arithmetic as the general step of
     /// [`RealisticPlant::steps`]; stops after a step at which the base escaped `bounds`.
+    ///
+    /// When the base cannot reach the bounds in `n` steps (its speed only moves between its
+    /// present value and the target) the steps run without a test each; a state that became
+    /// non-finite stays so, so one test at the end finds it, and the steps are then run again
+    /// with a test each, to stop at the first.
     #[inline]
     fn run<const LATERAL: bool>(
+        &mut self,
+        n: u32,
+        c: &StepConstants,
+        limits: &Limits,
+        bounds: Option<&Bounds>,
+    ) -> Run {
+        if self.cannot_leave::<LATERAL>(n, c, limits, bounds) {
+            let start = *self;
+            let done = self.run_steps::<LATERAL, false>(n, c, limits, bounds);
+            if self.is_finite() {
+                return done;
+            }
+            *self = start;
+        }
+        self.run_steps::<LATERAL, true>(n, c, limits, bounds)
+    }
+
+    /// Whether `n` steps cannot take the base out of `bounds`: the farthest it can travel,
+    /// at the larger of its present and its target speed, is less than its distance to every
+    /// edge.
+    fn cannot_leave<const LATERAL: bool>(
+        &self,
+        n: u32,
+        c: &StepConstants,
+        limits: &Limits,
+        bounds: Option<&Bounds>,
+    ) -> bool {
+        let Some(b) = bounds else {
+            return true;
+        };
+        let v = self.velocity.v.abs().max(limits.target.v.abs());
+        let vy = if LATERAL {
+            self.velocity.vy.abs().max(limits.target.vy.abs())
+        } else {
+            0.0
+        };
+        // With room for the rounding of the carried heading's length.
+        let reach = (v + vy) * c.dt * f64::from(n) * (1.0 + 1e-9) + 1e-9;
+        let (x, y) = (self.pose.x, self.pose.y);
+        let margin = (x - b.min_x)
+            .min(b.max_x - x)
+            .min(y - b.min_y)
+            .min(b.max_y - y);
+        // NaN anywhere makes the comparison false: the checked steps then run.
+        margin > reach
+    }
+
+    fn is_finite(&self) -> bool {
+        !escaped(&self.pose, &self.velocity, None)
+    }
+
+    /// The steps of [`Motion::run`], with (`CHECKED`) or without a test for an escape after
+    /// each.
+    #[inline(always)]
+    fn run_steps<const LATERAL: bool, const CHECKED: bool>(
         &mut self,
         n: u32,
         c: &StepConstants,
@@ -678,11 +799,13 @@ impl Motion {
                 .heading
                 .turned((2.0 * sin * cos, 1.0 - 2.0 * sin * sin));
             done.steps += 1;
-            let sum = self.pose.x + self.pose.y + self.pose.yaw + v + vy + w;
-            let outside = bounds.is_some_and(|b| !b.contains(self.pose.x, self.pose.y));
-            if outside || (!sum.is_finite() && escaped(&self.pose, &self.velocity, bounds)) {
-                done.escaped = true;
-                break;
+            if CHECKED {
+                let sum = self.pose.x + self.pose.y + self.pose.yaw + v + vy + w;
+                let outside = bounds.is_some_and(|b| !b.contains(self.pose.x, self.pose.y));
+                if outside || (!sum.is_finite() && escaped(&self.pose, &self.velocity, bounds)) {
+                    done.escaped = true;
+                    break;
+                }
             }
         }
         if done.steps > 0 {
@@ -706,7 +829,7 @@ impl Plant for RealisticPlant {
     }
 
     fn advance(&mut self, t_us: i64) {
-        self.advance_steps(t_us, 1, t_us, None);
+        self.advance_steps(t_us, 1, t_us, None, &mut Samples::none());
     }
 
     /// The steps in one tight loop on local copies of the state, the heading carried by small
@@ -717,14 +840,15 @@ impl Plant for RealisticPlant {
         step_us: i64,
         last_us: i64,
         bounds: Option<&Bounds>,
+        samples: &mut Samples,
     ) -> Option<i64> {
         let lateral = self.velocity.vy != 0.0
             || self.target.vy != 0.0
             || self.pending.iter().any(|(_, cmd)| cmd.vy != 0.0);
         if lateral {
-            self.steps::<true>(first_us, step_us, last_us, bounds)
+            self.steps::<true>(first_us, step_us, last_us, bounds, samples)
         } else {
-            self.steps::<false>(first_us, step_us, last_us, bounds)
+            self.steps::<false>(first_us, step_us, last_us, bounds, samples)
         }
     }
 
@@ -905,11 +1029,56 @@ mod tests {
         assert_eq!(steady_steps(10_000, 1000, 20_000, i64::MAX, 12_500), 2);
     }
 
+    #[test]
+    fn steady_steps_count_the_steps_that_end_start_and_end_in_time() {
+        // Against counting step by step: step j (from 1) starts at now + (j - 1) step and
+        // ends at now + j step; it must end by `last` and by the timeout and start before the
+        // command.
+        for step in [1, 700, 1000, 3000] {
+            for last in (-5..40).map(|k| k * 450) {
+                for command in (-5..40).map(|k| k * 530).chain([i64::MAX]) {
+                    for timeout in (-5..40).step_by(3).map(|k| k * 610).chain([i64::MAX]) {
+                        let now = 0;
+                        let counted = (1..)
+                            .take_while(|j| {
+                                now + j * step <= last
+                                    && now + j * step <= timeout
+                                    && now + (j - 1) * step < command
+                            })
+                            .count();
+                        assert_eq!(
+                            steady_steps(now, step, last, command, timeout) as usize,
+                            counted,
+                            "step {step}, last {last}, command {command}, timeout {timeout}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     /// A realistic plant driven through turns, speed changes and lateral commands by a 20 Hz
     /// command stream, advanced by `advance` once per step (`batch` 1) or `batch` steps per
-    /// `advance_steps` call; its state after each 10 ms.
+    /// `advance_steps` call; its state after each 10 ms, read after the step that ends there.
     fn driven(params: RealisticParams, batch: i64, lateral: bool) -> Vec<(Pose2, Twist, bool)> {
+        driven_sampled(params, batch, lateral, false)
+    }
+
+    /// [`driven`], the states after each 10 ms read from the samples `advance_steps` takes
+    /// between its steps when `sampled` (those due at a call's end taken after it, as the
+    /// simulator does).
+    fn driven_sampled(
+        params: RealisticParams,
+        batch: i64,
+        lateral: bool,
+        sampled: bool,
+    ) -> Vec<(Pose2, Twist, bool)> {
         let mut plant = RealisticPlant::new(Pose2::new(1.0, 2.0, 0.3), params);
+        let mut samples = Samples {
+            next_us: 10_000,
+            period_us: 10_000,
+            out: Vec::new(),
+        };
         let mut states = Vec::new();
         for t_ms in 0..4000i64 {
             if t_ms % 50 == 0 {
@@ -931,13 +1100,64 @@ mod tests {
             if batch == 1 {
                 plant.advance(t_us);
             } else if (t_ms + 1) % batch == 0 {
-                plant.advance_steps(t_us - (batch - 1) * 1000, 1000, t_us, None);
+                let first = t_us - (batch - 1) * 1000;
+                if sampled {
+                    plant.advance_steps(first, 1000, t_us, None, &mut samples);
+                    let (pose, velocity) = (plant.true_pose(), plant.velocity());
+                    samples.record_before(t_us + 1, pose, velocity, plant.at_limit());
+                } else {
+                    plant.advance_steps(first, 1000, t_us, None, &mut Samples::none());
+                }
             }
             if (t_ms + 1) % 10 == 0 {
                 states.push((plant.true_pose(), plant.velocity(), plant.at_limit()));
             }
         }
+        if sampled {
+            for (k, s) in samples.out.iter().enumerate() {
+                assert_eq!(s.t_s, ((k as i64 + 1) * 10_000) as f64 / 1e6, "sample {k}");
+            }
+            let twist = |s: &PlantSample| Twist {
+                v: s.v,
+                vy: s.vy,
+                w: s.w,
+            };
+            return samples
+                .out
+                .iter()
+                .map(|s| (s.world_from_robot, twist(s), s.at_limit))
+                .collect();
+        }
         states
+    }
+
+    #[test]
+    fn samples_taken_between_steps_are_the_states_at_their_times() {
+        // Batches of 50 steps (one per command) and of 7 (out of step with both the commands
+        // and the 10 ms samples): each sample is the state after the step ending at its time,
+        // the same velocity and limit bits as read one step at a time, the pose to rounding.
+        let params = RealisticParams {
+            cmd_latency: 0.012,
+            cmd_timeout: 0.03,
+            max_ang_vel: 1.0,
+            tau_v: 0.2,
+            tau_w: 0.05,
+            ..RealisticParams::default()
+        };
+        for lateral in [false, true] {
+            let one = driven(params, 1, lateral);
+            for batch in [50, 7] {
+                let sampled = driven_sampled(params, batch, lateral, true);
+                assert!(sampled.len() >= one.len() - 1, "{batch}: {}", sampled.len());
+                for (a, b) in one.iter().zip(&sampled) {
+                    assert_eq!(a.1, b.1, "{batch}");
+                    assert_eq!(a.2, b.2, "{batch}");
+                    let d =
+                        (a.0.x - b.0.x).abs() + (a.0.y - b.0.y).abs() + (a.0.yaw - b.0.yaw).abs();
+                    assert!(d < 1e-12, "{batch}: {a:?} against {b:?}");
+                }
+            }
+        }
     }
 
     #[test]
@@ -989,7 +1209,13 @@ mod tests {
             },
         );
         for k in 0..2000 {
-            plant.advance_steps(1000 + k * 10_000, 1000, 10_000 + k * 10_000, None);
+            plant.advance_steps(
+                1000 + k * 10_000,
+                1000,
+                10_000 + k * 10_000,
+                None,
+                &mut Samples::none(),
+            );
         }
         let p = plant.true_pose();
         assert!(p.yaw > 19.99 && p.yaw < 20.0, "{p:?}");

@@ -22,7 +22,7 @@ use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
 pub use crate::geom::Bounds;
 use crate::geom::Pose2;
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
-use crate::robot::{Plant, PlantConfig, Twist};
+use crate::robot::{Plant, PlantConfig, Samples, Twist};
 use crate::rostime::roscpp_to_sec;
 use crate::trace::{CarrotSample, Divergence, PlantSample, SectionRecord, TickRecord, Trace};
 
@@ -113,6 +113,11 @@ fn gcd(a: i64, b: i64) -> i64 {
     if b == 0 { a } else { gcd(b, a % b) }
 }
 
+/// The smallest multiple of `step` at or after `t` (`step` > 0, `t` >= 0).
+fn round_up(t: i64, step: i64) -> i64 {
+    t.saturating_add(step - 1) / step * step
+}
+
 const TRACE_PERIOD_US: i64 = 10_000;
 /// Below this the plant counts as at rest [m/s, rad/s].
 const REST_SPEED: f64 = 1e-3;
@@ -136,6 +141,16 @@ struct Every {
 impl Every {
     fn new(period: i64) -> Self {
         Self { period, next: 0 }
+    }
+
+    /// Whether the event was due by `t`; moves on to the next one if so.
+    fn due_by(&mut self, t: i64) -> bool {
+        if self.next <= t {
+            self.next += self.period;
+            true
+        } else {
+            false
+        }
     }
 
     /// Whether the event is due at `t` (`t % period == 0`); moves on to the next one if so.
@@ -162,11 +177,17 @@ pub struct Sim {
     feedback_due: Every,
     interp_due: Every,
     loop_due: Every,
+    /// The check for a robot that strayed from its path.
+    stray_due: Every,
     feedback_delay_us: i64,
     max_us: i64,
+    /// `max_us` on the base step's grid (rounded up).
+    max_on_grid_us: i64,
     interp: Interpolator,
     controller: Box<dyn Controller>,
     plant: Box<dyn Plant>,
+    /// Odometry on its way to the node: the instant it arrives (on the base step's grid) and
+    /// the pose.
     feedback_queue: VecDeque<(i64, Pose2)>,
     feedback: Option<Pose2>,
     node: Node,
@@ -188,6 +209,7 @@ impl Sim {
         let base_us = [interp_us, loop_us, feedback_us, plant_us, TRACE_PERIOD_US]
             .into_iter()
             .fold(0, gcd);
+        let max_us = (t.max_time * 1e6).round() as i64;
         Self {
             interp: Interpolator::new(&scenario.path, scenario.interp),
             controller: Box::new(TrackingPid::new(scenario.pid)),
@@ -201,8 +223,10 @@ impl Sim {
             feedback_due: Every::new(feedback_us),
             interp_due: Every::new(interp_us),
             loop_due: Every::new(loop_us),
+            stray_due: Every::new(STRAY_CHECK_US),
             feedback_delay_us: (t.feedback_latency * 1e6).round() as i64,
-            max_us: (t.max_time * 1e6).round() as i64,
+            max_us,
+            max_on_grid_us: round_up(max_us, base_us),
             feedback_queue: VecDeque::new(),
             feedback: None,
             node: Node {
@@ -274,12 +298,14 @@ impl Sim {
             .set_paused(paused, self.now_us, self.scenario.timing.interp_rate);
     }
 
-    /// Advance to the next instant at which anything but the plant is due (a trace sample,
-    /// feedback, an interpolator or controller tick, the end), the plant's fine steps up to it
-    /// included. Returns false once the run has stopped.
+    /// Advance to the next instant at which anything but the plant is due (feedback, an
+    /// interpolator or controller tick, a stray check, the end), the plant's fine steps up to
+    /// it included. Returns false once the run has stopped.
     ///
     /// Between those instants nothing but the plant changes, so its steps there are integrated
-    /// in one call ([`Plant::advance_steps`]); once the run can settle (the path done and the
+    /// in one call ([`Plant::advance_steps`]), which also records the trace's plant samples
+    /// that fall between its steps (the state after the last step at or before each sample's
+    /// time, as if the run had stopped there); once the run can settle (the path done and the
     /// controller idle) every plant step is an instant of its own, since the run stops at the
     /// first step at rest.
     pub fn step(&mut self) -> bool {
@@ -289,19 +315,34 @@ impl Sim {
         let t = self.next_instant();
         self.now_us = t;
         self.next_us = t + self.base_us;
+        let stray_check = self.stray_due.due(t);
         if self.plant_due.next <= t {
             let period = self.plant_due.period;
-            let last = t - (t - self.plant_due.next) % period;
+            // The last plant step by `t` (`t` itself when the plant steps on every instant).
+            let last = if period == self.base_us {
+                t
+            } else {
+                t - (t - self.plant_due.next) % period
+            };
+            // The plant takes the trace's samples between its steps.
+            let mut samples = Samples {
+                next_us: self.trace_due.next,
+                period_us: self.trace_due.period,
+                out: std::mem::take(&mut self.trace.plant),
+            };
             let escaped = self.plant.advance_steps(
                 self.plant_due.next,
                 period,
                 last,
                 self.scenario.bounds.as_ref(),
+                &mut samples,
             );
+            self.trace.plant = samples.out;
+            self.trace_due.next = samples.next_us;
             self.plant_due.next = last + period;
             let check = match escaped {
                 Some(at) => Some(at),
-                None => (last == t && t % STRAY_CHECK_US == 0).then_some(t),
+                None => (last == t && stray_check).then_some(t),
             };
             if let Some(at) = check
                 && let Some(reason) = self.divergence(at)
@@ -316,10 +357,11 @@ impl Sim {
                 return false;
             }
         }
-        if self.trace_due.due(t) {
+        // The samples due by now that no later step has taken.
+        while self.trace_due.due_by(t) {
             let vel = self.plant.velocity();
             self.trace.plant.push(PlantSample {
-                t_s: t as f64 / 1e6,
+                t_s: (self.trace_due.next - self.trace_due.period) as f64 / 1e6,
                 world_from_robot: self.plant.true_pose(),
                 v: vel.v,
                 vy: vel.vy,
@@ -328,8 +370,10 @@ impl Sim {
             });
         }
         if self.feedback_due.due(t) {
+            // It acts at the first instant at or after its arrival.
+            let arrival = round_up(t + self.feedback_delay_us, self.base_us);
             self.feedback_queue
-                .push_back((t + self.feedback_delay_us, self.plant.odom_pose()));
+                .push_back((arrival, self.plant.odom_pose()));
         }
         while let Some(&(at, pose)) = self.feedback_queue.front() {
             if at > t {
@@ -409,20 +453,20 @@ impl Sim {
     /// the plant's next step too once the run can settle).
     fn next_instant(&self) -> i64 {
         let from = self.next_us;
-        let on_grid = |t: i64| (t.max(from) + self.base_us - 1) / self.base_us * self.base_us;
         let mut t = [
-            self.trace_due.next,
             self.feedback_due.next,
             self.interp_due.next,
             self.loop_due.next,
-            on_grid(self.max_us),
-            on_grid((from + STRAY_CHECK_US - 1) / STRAY_CHECK_US * STRAY_CHECK_US),
+            self.stray_due.next,
+            self.max_on_grid_us,
         ]
         .into_iter()
         .min()
-        .unwrap_or(from);
+        .unwrap_or(from)
+        .max(from);
+        // The feedback queue holds its arrival times on the grid.
         if let Some(&(at, _)) = self.feedback_queue.front() {
-            t = t.min(on_grid(at));
+            t = t.min(at.max(from));
         }
         if self.interp.is_finished() && self.node.waiting {
             t = t.min(self.plant_due.next);

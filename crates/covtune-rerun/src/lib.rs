@@ -146,6 +146,12 @@ pub struct Recorder {
     stream: RecordingStream,
     /// Trail and section state carried from one batch to the next.
     state: Mutex<BatchState>,
+    /// Put before every entity path: empty for a run of its own, `runs/<name>/` for one of
+    /// several in one recording.
+    prefix: String,
+    /// The run's name and colour when it is one of several: its trail and its measured and
+    /// error series are drawn in that colour and named after it.
+    run: Option<(String, Color)>,
 }
 
 /// What consecutive batches share.
@@ -350,6 +356,19 @@ impl Recorder {
         Self {
             stream,
             state: Mutex::new(BatchState::default()),
+            prefix: String::new(),
+            run: None,
+        }
+    }
+
+    /// A recorder logging one of several runs into `stream`, everything under
+    /// `runs/<name>/`, its trail and its measured velocity and error series in `colour` and
+    /// named after it (see [`write_compare_rrd`]).
+    pub fn for_run(stream: RecordingStream, name: &str, colour: Color) -> Self {
+        Self {
+            prefix: format!("runs/{name}/"),
+            run: Some((name.to_owned(), colour)),
+            ..Self::new(stream)
         }
     }
 
@@ -443,6 +462,11 @@ impl Recorder {
         )?;
 
         for &(path, name, color, _) in SERIES {
+            // One of several runs: the series compared across runs take the run's colour.
+            let (name, color) = match &self.run {
+                Some((run, colour)) if is_compared(path) => (format!("{run} {name}"), *colour),
+                _ => (name.to_owned(), color),
+            };
             self.static_(
                 path,
                 &SeriesLines::new()
@@ -558,7 +582,7 @@ impl Recorder {
                 self.static_(
                     &path,
                     &LineStrips2D::update_fields()
-                        .with_colors([TRAIL])
+                        .with_colors([self.run.as_ref().map_or(TRAIL, |r| r.1)])
                         .with_radii([-1.5]),
                 )?;
                 state.trail_pieces_styled = piece + 1;
@@ -666,9 +690,10 @@ impl Recorder {
         path: &str,
         data: &AS,
     ) -> Result<(), RecordError> {
+        let path = format!("{}{path}", self.prefix);
         self.stream
-            .log_static(path, data)
-            .map_err(|source| log_error(path, source))
+            .log_static(path.as_str(), data)
+            .map_err(|source| log_error(&path, source))
     }
 
     /// Logs a pinned baseline run's measured velocities and errors next to the live series
@@ -718,10 +743,11 @@ impl Recorder {
     where
         C: IntoIterator<Item = rerun::SerializedComponentColumn>,
     {
-        let columns = columns.map_err(|e| log_error(path, e.into()))?;
+        let path = format!("{}{path}", self.prefix);
+        let columns = columns.map_err(|e| log_error(&path, e.into()))?;
         self.stream
-            .send_columns(path, [time], columns)
-            .map_err(|source| log_error(path, source))
+            .send_columns(path.as_str(), [time], columns)
+            .map_err(|source| log_error(&path, source))
     }
 }
 
@@ -759,6 +785,147 @@ pub fn write_rrd(
         })?;
     // Dropping the last handle closes the file sink, which writes the footer.
     drop(recorder);
+    Ok(file.commit()?)
+}
+
+/// The series [`write_compare_rrd`] overlays across runs: measured velocities and the errors.
+fn is_compared(path: &str) -> bool {
+    path.ends_with("/measured") || path.starts_with("plots/errors/")
+}
+
+/// Colours of compared runs, in order (then again from the first).
+const RUN_COLOURS: [Color; 8] = [
+    rgb(31, 119, 180),
+    rgb(214, 39, 40),
+    rgb(44, 160, 44),
+    rgb(255, 127, 14),
+    rgb(148, 103, 189),
+    rgb(23, 190, 207),
+    rgb(140, 86, 75),
+    rgb(227, 119, 194),
+];
+
+/// The colour of the `index`-th compared run.
+pub fn run_colour(index: usize) -> Color {
+    RUN_COLOURS[index % RUN_COLOURS.len()]
+}
+
+/// One run of several in one recording (see [`write_compare_rrd`]).
+pub struct ComparedRun<'a> {
+    /// Its name in entity paths and legends: letters, digits, `_`, `-`, `.` only (see
+    /// [`entity_name`]), unique among the runs.
+    pub name: String,
+    /// Its scene.
+    pub scene: SceneInfo<'a>,
+    /// Its trace.
+    pub trace: &'a Trace,
+    /// Its metrics.
+    pub metrics: &'a Metrics,
+}
+
+/// `name` made fit for one part of an entity path: every character other than a letter, a
+/// digit, `_`, `-` or `.` becomes `_`.
+pub fn entity_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The layout of a recording of several runs: their maps, plans and trails in one 2-D view;
+/// their measured velocities and their errors overlaid, one plot per quantity (the first run's
+/// target velocities with them); the comparison table.
+pub fn compare_blueprint(names: &[String]) -> Blueprint {
+    let each = |suffix: &str| -> Vec<String> {
+        names
+            .iter()
+            .map(|n| format!("/runs/{n}/{suffix}"))
+            .collect()
+    };
+    let with_target = |quantity: &str| {
+        let mut contents = each(&format!("plots/{quantity}/measured"));
+        if let Some(first) = names.first() {
+            contents.push(format!("/runs/{first}/plots/{quantity}/target"));
+        }
+        contents
+    };
+    let plot = |name: &str, contents: Vec<String>| {
+        TimeSeriesView::new(name)
+            .with_origin("/")
+            .with_contents(contents)
+            .into()
+    };
+    let plots = Grid::new([
+        plot("Linear velocity [m/s]", with_target("linear_velocity")),
+        plot("Angular velocity [rad/s]", with_target("angular_velocity")),
+        plot("Along-track error e_long [m]", each("plots/errors/long")),
+        plot("Cross-track error e_lat [m]", each("plots/errors/lat")),
+        plot("Heading error e_ang [rad]", each("plots/errors/ang")),
+    ])
+    .with_grid_columns(2)
+    .with_name("Runs");
+    let table = TextDocumentView::new("Comparison")
+        .with_origin("compare/table")
+        .into();
+    Blueprint::new(
+        Horizontal::new([
+            Spatial2DView::new("Map")
+                .with_origin("/")
+                .with_contents(each("world/**"))
+                .into(),
+            Tabs::new([plots.into(), table]).into(),
+        ])
+        .with_column_shares([0.55, 0.45]),
+    )
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel(TimePanel::new().with_timeline(TIMELINE))
+}
+
+/// Writes several runs into one `.rrd` file at `path`: each run's scene, ticks, sections and
+/// metrics under `runs/<name>/` (its trail and compared series in [`run_colour`] of its
+/// index), `table` (markdown: the comparison) at `compare/table`, and [`compare_blueprint`].
+/// Written and committed as [`write_rrd`] does: `path` never holds a half-written recording.
+pub fn write_compare_rrd(
+    path: &Path,
+    runs: &[ComparedRun],
+    table: &str,
+) -> Result<(), RecordError> {
+    let names: Vec<String> = runs.iter().map(|r| r.name.clone()).collect();
+    let file = AtomicFile::new(path)?;
+    let stream = RecordingStreamBuilder::new(APPLICATION_ID)
+        .with_blueprint(compare_blueprint(&names))
+        .enabled(true)
+        .save(file.tmp_path())
+        .map_err(|source| RecordError::Create {
+            path: path.to_owned(),
+            source,
+        })?;
+    let top = Recorder::new(stream.clone());
+    top.static_(
+        "compare/table",
+        &TextDocument::from_markdown(table.to_owned()),
+    )?;
+    for (index, run) in runs.iter().enumerate() {
+        let recorder = Recorder::for_run(stream.clone(), &run.name, run_colour(index));
+        recorder.log_scene(&run.scene)?;
+        recorder.log_ticks(&run.trace.ticks, &run.trace.plant)?;
+        recorder.log_sections(&run.trace.sections)?;
+        recorder.log_metrics(run.metrics, run.trace.end_s)?;
+    }
+    drop(top);
+    stream
+        .flush_blocking()
+        .map_err(|source| RecordError::Flush {
+            path: path.to_owned(),
+            source,
+        })?;
+    drop(stream);
     Ok(file.commit()?)
 }
 

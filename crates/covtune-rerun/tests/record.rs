@@ -10,7 +10,10 @@ use covtune_core::geom::{Point2, Pose2};
 use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use covtune_core::metrics::Metrics;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
-use covtune_rerun::{RecordError, Recorder, SceneInfo, tick_series_paths, write_rrd};
+use covtune_rerun::{
+    ComparedRun, RecordError, Recorder, SceneInfo, entity_name, run_colour, tick_series_paths,
+    write_compare_rrd, write_rrd,
+};
 use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
@@ -457,4 +460,64 @@ fn consecutive_batches_log_the_same_rows_as_one() {
     {
         assert_eq!(entity.static_rows, 1, "{path}");
     }
+}
+
+#[test]
+fn a_comparison_holds_every_run_under_its_name_and_one_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("compare.rrd");
+    let (map, plan) = (map(), plan());
+    let (trace, metrics) = (trace(), metrics());
+    // The second run drives 1 cm/s slower: its samples differ from the first's.
+    let mut slower = trace.clone();
+    for t in &mut slower.ticks {
+        t.v -= 0.01;
+    }
+    let runs = [("a", &trace), ("b-2", &slower)].map(|(name, trace)| ComparedRun {
+        name: name.to_owned(),
+        scene: scene(&map, &plan),
+        trace,
+        metrics: &metrics,
+    });
+    write_compare_rrd(&path, &runs, "| run | v |\n|---|---|\n").unwrap();
+    let (entities, blueprint) = decode(&path);
+    assert!(blueprint, "the comparison layout was not written");
+    assert_eq!(entities["/compare/table"].static_rows, 1);
+    for name in ["a", "b-2"] {
+        for series in tick_series_paths() {
+            let entity = &entities[&format!("/runs/{name}/{series}")];
+            assert_eq!(entity.temporal_rows, TICKS, "{name}: {series}");
+        }
+        for part in ["world", "world/map", "world/trail/0000", "metrics/table"] {
+            let key = format!("/runs/{name}/{part}");
+            assert!(entities.contains_key(&key), "{key} missing");
+        }
+    }
+    // Nothing outside runs/ but the table (and Rerun's own `__` entities): each run's scene is
+    // its own.
+    assert!(
+        entities
+            .keys()
+            .all(|k| k.starts_with("/runs/") || k == "/compare/table" || k.starts_with("/__")),
+        "{:?}",
+        entities.keys().collect::<Vec<_>>()
+    );
+    let v =
+        |name: &str| scalars(&entities[&format!("/runs/{name}/plots/linear_velocity/measured")]);
+    let (a, b) = (v("a"), v("b-2"));
+    assert!(a.iter().zip(&b).all(|(a, b)| (a - b - 0.01).abs() < 1e-12));
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["compare.rrd"]);
+}
+
+#[test]
+fn entity_names_keep_letters_digits_and_marks_only() {
+    assert_eq!(entity_name("seed-0.25_tuned"), "seed-0.25_tuned");
+    assert_eq!(entity_name("presets/a b.toml"), "presets_a_b.toml");
+    assert_eq!(entity_name("ä"), "_");
+    assert_ne!(run_colour(0), run_colour(1));
+    assert_eq!(run_colour(0), run_colour(8));
 }

@@ -72,23 +72,23 @@ pub fn reachable_floor(input: &CoverageInput, start: (f64, f64)) -> Vec<bool> {
         .collect();
     // Distances to the nearest non-free cell, on the map padded by a non-free border.
     let (pw, ph) = (w + 2, h + 2);
+    let mut blocked = vec![true; pw * ph];
+    for (padded, row) in blocked[pw..].chunks_exact_mut(pw).zip(free.chunks_exact(w)) {
+        for (b, &f) in padded[1..=w].iter_mut().zip(row) {
+            *b = !f;
+        }
+    }
     let mut d2 = Vec::new();
-    squared_distance(
-        pw,
-        ph,
-        |k| {
-            let (x, y) = (k % pw, k / pw);
-            x == 0 || y == 0 || x == pw - 1 || y == ph - 1 || !free[(y - 1) * w + (x - 1)]
-        },
-        &mut d2,
-    );
+    squared_distance(pw, ph, |k| blocked[k], &mut d2);
     let r_cells = input.robot_radius / map.resolution;
-    let standable: Vec<bool> = (0..w * h)
-        .map(|k| {
-            let (x, y) = (k % w, k / w);
-            free[k] && (d2[(y + 1) * pw + x + 1] as f64) > r_cells * r_cells
-        })
-        .collect();
+    let mut standable = Vec::with_capacity(w * h);
+    for (row, d2_row) in free.chunks_exact(w).zip(d2[pw..].chunks_exact(pw)) {
+        standable.extend(
+            row.iter()
+                .zip(&d2_row[1..=w])
+                .map(|(&f, &d)| f && (d as f64) > r_cells * r_cells),
+        );
+    }
     let Some(seed) = start_cell(map, &standable, start) else {
         return vec![false; w * h];
     };
@@ -128,18 +128,24 @@ pub fn plan_area(input: &CoverageInput, grid: &TileGrid, start: (f64, f64)) -> V
     let reachable_tile = flood_fill(grid.cols, grid.rows, sy * grid.cols + sx, |t| {
         !grid.blocked[t]
     });
+    // The tile column of each map column and the tile row of each map row, if inside the grid.
+    let tile = |centre: f64, origin: f64, count: usize| {
+        let t = ((centre - origin) / grid.tile_size).floor();
+        (t >= 0.0 && t < count as f64).then_some(t as usize)
+    };
+    let tile_cols: Vec<Option<usize>> = (0..map.width)
+        .map(|ix| tile(map.cell_center(ix, 0).0, grid.origin_x, grid.cols))
+        .collect();
     for iy in 0..map.height {
-        for ix in 0..map.width {
-            if !is_free(map.get(ix, iy), input.unknown_is_free) {
-                continue;
+        let Some(ty) = tile(map.cell_center(0, iy).1, grid.origin_y, grid.rows) else {
+            continue;
+        };
+        for (ix, tx) in tile_cols.iter().enumerate() {
+            if let Some(tx) = *tx
+                && is_free(map.get(ix, iy), input.unknown_is_free)
+            {
+                area[iy * map.width + ix] = reachable_tile[ty * grid.cols + tx];
             }
-            let (cx, cy) = map.cell_center(ix, iy);
-            let tx = ((cx - grid.origin_x) / grid.tile_size).floor();
-            let ty = ((cy - grid.origin_y) / grid.tile_size).floor();
-            if tx < 0.0 || ty < 0.0 || tx >= grid.cols as f64 || ty >= grid.rows as f64 {
-                continue;
-            }
-            area[iy * map.width + ix] = reachable_tile[ty as usize * grid.cols + tx as usize];
         }
     }
     area
@@ -179,8 +185,12 @@ fn track(plant: &[PlantSample]) -> Vec<Piece> {
 struct Swept<'a> {
     map: &'a OccupancyGrid,
     a: (f64, f64),
-    b: (f64, f64),
     reach: f64,
+    /// The piece's shape, worked out once for all its rows.
+    capsule: Capsule,
+    /// `b - a` and its squared length \[m, m^2\].
+    d: (f64, f64),
+    len2: f64,
     /// Rows and columns of the bounding box.
     rows: (i64, i64),
     cols: (i64, i64),
@@ -194,8 +204,10 @@ impl<'a> Swept<'a> {
         Self {
             map,
             a,
-            b,
             reach,
+            capsule: Capsule::new(a, b, reach),
+            d: (b.0 - a.0, b.1 - a.1),
+            len2: (b.0 - a.0) * (b.0 - a.0) + (b.1 - a.1) * (b.1 - a.1),
             rows: (
                 (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0),
                 (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1),
@@ -207,12 +219,13 @@ impl<'a> Swept<'a> {
         }
     }
 
-    /// Whether the centre of cell (`i`, `j`) is within reach of the segment.
-    fn reaches(&self, i: i64, j: i64) -> bool {
-        let (cx, cy) = self.map.cell_center(i as usize, j as usize);
-        let (a, b) = (self.a, self.b);
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let len2 = dx * dx + dy * dy;
+    /// Whether the centre of cell (`i`, `j`) is within reach of the segment, `cy` being the
+    /// centre's y \[m\].
+    #[inline]
+    fn reaches(&self, i: i64, cy: f64) -> bool {
+        let map = self.map;
+        let cx = map.origin_x + (i as f64 + 0.5) * map.resolution;
+        let (a, (dx, dy), len2) = (self.a, self.d, self.len2);
         let along = if len2 > 0.0 {
             (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
         } else {
@@ -229,27 +242,47 @@ impl<'a> Swept<'a> {
         }
         let map = self.map;
         let (_, cy) = map.cell_center(0, j as usize);
-        let (x_lo, x_hi) = capsule_row(self.a, self.b, self.reach, cy)?;
+        let (x_lo, x_hi) = self.capsule.row(cy)?;
         // The columns whose centres lie in the extent, then each end moved by the exact test
         // (rounding can put an end cell on the other side of the extent's edge).
         let column = |x: f64| (x - map.origin_x) / map.resolution - 0.5;
         let (mut first, mut last) = (
-            (column(x_lo).ceil() as i64).max(self.cols.0),
-            (column(x_hi).floor() as i64).min(self.cols.1),
+            ceil_i64(column(x_lo)).max(self.cols.0),
+            floor_i64(column(x_hi)).min(self.cols.1),
         );
-        while first > self.cols.0 && self.reaches(first - 1, j) {
+        while first > self.cols.0 && self.reaches(first - 1, cy) {
             first -= 1;
         }
-        while first <= last && !self.reaches(first, j) {
+        while first <= last && !self.reaches(first, cy) {
             first += 1;
         }
-        while last < self.cols.1 && self.reaches(last + 1, j) {
+        while last < self.cols.1 && self.reaches(last + 1, cy) {
             last += 1;
         }
-        while last >= first && !self.reaches(last, j) {
+        while last >= first && !self.reaches(last, cy) {
             last -= 1;
         }
         (first <= last).then_some((first, last))
+    }
+}
+
+/// `x.ceil() as i64`, without the call to `ceil` that targets without SSE 4.1 make.
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
+/// `x.floor() as i64`, likewise.
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
     }
 }
 
@@ -330,43 +363,60 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
     passes
 }
 
-/// The x extent \[m\] of the disc of radius `r` swept from `a` to `b` on the line y = `y`
-/// (`None` if the line misses it): the union of the two end discs' chords and the band
-/// between them, one interval since the swept disc is convex.
-fn capsule_row(a: (f64, f64), b: (f64, f64), r: f64, y: f64) -> Option<(f64, f64)> {
-    let mut extent: Option<(f64, f64)> = None;
-    let mut add = |lo: f64, hi: f64| {
-        if lo <= hi {
-            extent = Some(extent.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
-        }
-    };
-    for end in [a, b] {
-        let dy = y - end.1;
-        if dy.abs() <= r {
-            let half = (r * r - dy * dy).sqrt();
-            add(end.0 - half, end.0 + half);
-        }
+/// The disc of radius `r` swept from `a` to `b`, with what every row's extent needs of the
+/// segment (its length and direction) worked out once.
+struct Capsule {
+    a: (f64, f64),
+    b: (f64, f64),
+    r: f64,
+    /// Unit direction and length of the segment, if it has a length.
+    axis: Option<((f64, f64), f64)>,
+}
+
+impl Capsule {
+    fn new(a: (f64, f64), b: (f64, f64), r: f64) -> Self {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len = dx.hypot(dy);
+        let axis = (len > 0.0).then(|| ((dx / len, dy / len), len));
+        Self { a, b, r, axis }
     }
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let len = dx.hypot(dy);
-    if len > 0.0 {
-        let (ux, uy) = (dx / len, dy / len);
-        // Across: |-uy (x - ax) + ux (y - ay)| <= r; along: 0 <= ux (x - ax) + uy (y - ay) <= len.
-        let within = |slope: f64, offset: f64, lo: f64, hi: f64| -> Option<(f64, f64)> {
-            if slope == 0.0 {
-                (offset >= lo && offset <= hi).then_some((f64::NEG_INFINITY, f64::INFINITY))
-            } else {
-                let (p, q) = ((lo - offset) / slope, (hi - offset) / slope);
-                Some((p.min(q), p.max(q)))
+
+    /// The x extent \[m\] of the swept disc on the line y = `y` (`None` if the line misses it):
+    /// the union of the two end discs' chords and the band between them, one interval since
+    /// the swept disc is convex.
+    fn row(&self, y: f64) -> Option<(f64, f64)> {
+        let (a, r) = (self.a, self.r);
+        let mut extent: Option<(f64, f64)> = None;
+        let mut add = |lo: f64, hi: f64| {
+            if lo <= hi {
+                extent = Some(extent.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
             }
         };
-        let across = within(-uy, ux * (y - a.1) + uy * a.0, -r, r);
-        let along = within(ux, uy * (y - a.1) - ux * a.0, 0.0, len);
-        if let (Some(c), Some(l)) = (across, along) {
-            add(c.0.max(l.0), c.1.min(l.1));
+        for end in [a, self.b] {
+            let dy = y - end.1;
+            if dy.abs() <= r {
+                let half = (r * r - dy * dy).sqrt();
+                add(end.0 - half, end.0 + half);
+            }
         }
+        if let Some(((ux, uy), len)) = self.axis {
+            // Across: |-uy (x - ax) + ux (y - ay)| <= r; along: 0 <= ux (x - ax) + uy (y - ay) <= len.
+            let within = |slope: f64, offset: f64, lo: f64, hi: f64| -> Option<(f64, f64)> {
+                if slope == 0.0 {
+                    (offset >= lo && offset <= hi).then_some((f64::NEG_INFINITY, f64::INFINITY))
+                } else {
+                    let (p, q) = ((lo - offset) / slope, (hi - offset) / slope);
+                    Some((p.min(q), p.max(q)))
+                }
+            };
+            let across = within(-uy, ux * (y - a.1) + uy * a.0, -r, r);
+            let along = within(ux, uy * (y - a.1) - ux * a.0, 0.0, len);
+            if let (Some(c), Some(l)) = (across, along) {
+                add(c.0.max(l.0), c.1.min(l.1));
+            }
+        }
+        extent
     }
-    extent
 }
 
 /// Floor coverage, overlap and plan coverage of a run.
@@ -375,7 +425,14 @@ pub fn coverage(input: &CoverageInput) -> Coverage {
         return Coverage::default();
     };
     let start = (first.world_from_robot.x, first.world_from_robot.y);
-    let passes = passes(input);
+    let (passes, (floor, plan)) = rayon::join(
+        || passes(input),
+        || {
+            let floor = reachable_floor(input, start);
+            let plan = input.grid.map(|grid| plan_area(input, grid, start));
+            (floor, plan)
+        },
+    );
     let share = |area: &[bool], min_passes: u8| {
         let total = area.iter().filter(|&&a| a).count();
         let hit = area
@@ -385,13 +442,10 @@ pub fn coverage(input: &CoverageInput) -> Coverage {
             .count();
         super::pct(hit, total)
     };
-    let floor = reachable_floor(input, start);
     Coverage {
         floor_pct: share(&floor, 1),
         floor_overlap_pct: share(&floor, 2),
-        plan_pct: input
-            .grid
-            .map_or(0.0, |grid| share(&plan_area(input, grid, start), 1)),
+        plan_pct: plan.map_or(0.0, |area| share(&area, 1)),
     }
 }
 
@@ -411,6 +465,21 @@ mod tests {
         (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
     }
 
+    #[test]
+    fn integer_ceil_and_floor_are_the_float_ones_cast() {
+        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300];
+        values.extend([1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+        values.extend([(1u64 << 53) as f64, -((1u64 << 53) as f64), 9.3e18, -9.3e18]);
+        for k in -2000..2000 {
+            let x = f64::from(k) * 0.037 + 1e-9 * f64::from(k % 3);
+            values.extend([x, x.next_up(), x.next_down(), f64::from(k)]);
+        }
+        for x in values {
+            assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x}");
+            assert_eq!(floor_i64(x), x.floor() as i64, "floor {x}");
+        }
+    }
+
     /// Every piece of the track stamped cell by cell: the definition `passes` must equal.
     fn passes_one_by_one(input: &CoverageInput) -> Vec<u8> {
         let map = input.map;
@@ -421,7 +490,7 @@ mod tests {
             let swept = Swept::new(map, a, b, reach);
             for j in swept.rows.0..=swept.rows.1 {
                 for i in swept.cols.0..=swept.cols.1 {
-                    if swept.reaches(i, j) {
+                    if swept.reaches(i, map.cell_center(0, j as usize).1) {
                         let k = j as usize * map.width + i as usize;
                         if t_s - last_seen[k] >= OVERLAP_GAP_S {
                             passes[k] = passes[k].saturating_add(1);
@@ -511,7 +580,7 @@ mod tests {
         for (a, b) in segments {
             for k in -30..=50 {
                 let y = k as f64 * 0.05 - 0.3;
-                let extent = capsule_row(a, b, r, y);
+                let extent = Capsule::new(a, b, r).row(y);
                 for m in -200..=300 {
                     let x = m as f64 * 0.01 - 0.5;
                     let d = distance((x, y), a, b);

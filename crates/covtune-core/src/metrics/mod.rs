@@ -489,18 +489,8 @@ pub(crate) fn pct(n: usize, of: usize) -> f64 {
 /// Computes every metric of a run.
 pub fn compute(input: &MetricsInput) -> Metrics {
     let trace = input.trace;
-    let lane_min = 4.0 * input.tool_radius;
-    let line = path::PathLine::new(input.path, lane_min);
-    let along = path::follow(&line, &trace.plant, path::look_ahead(input.l));
-    let phases = path::phases(trace);
-    let p = path::path_metrics(&line, &along, &phases, &trace.plant, input.l);
-    let tracking = motion::tracking(&trace.ticks, input.l, input.track_base_link);
-    let speed = motion::speed(trace, &line, &along, &phases);
-    let reversing = motion::reversing(&trace.plant, &line, &along, &phases);
-    let jerk = motion::jerk(&trace.plant);
-    let turn_list = turns::turns(trace);
-    let t = turns::summary(&turn_list);
-    let cov = match input.map {
+    // Coverage works on the map, the rest on the trace: on two threads when there are two.
+    let coverage = || match input.map {
         Some(map) => coverage::coverage(&coverage::CoverageInput {
             map,
             grid: input.grid,
@@ -511,6 +501,25 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         }),
         None => coverage::Coverage::default(),
     };
+    let along_the_path = || {
+        let lane_min = 4.0 * input.tool_radius;
+        let line = path::PathLine::new(input.path, lane_min);
+        let along = path::follow(&line, &trace.plant, path::look_ahead(input.l));
+        let phases = path::phases(trace);
+        let p = path::path_metrics(&line, &along, &phases, &trace.plant, input.l);
+        let speed = motion::speed(trace, &line, &along, &phases);
+        let reversing = motion::reversing(&trace.plant, &line, &along, &phases);
+        (line.length(), p, speed, reversing)
+    };
+    let of_the_motion = || {
+        let tracking = motion::tracking(&trace.ticks, input.l, input.track_base_link);
+        let jerk = motion::jerk(&trace.plant);
+        let turn_list = turns::turns(trace);
+        (tracking, jerk, turn_list)
+    };
+    let (cov, ((path_length, p, speed, reversing), (tracking, jerk, turn_list))) =
+        rayon::join(coverage, || rayon::join(along_the_path, of_the_motion));
+    let t = turns::summary(&turn_list);
     let plant = &trace.plant;
     let driven = plant
         .windows(2)
@@ -576,7 +585,7 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         floor_coverage_pct: cov.floor_pct,
         floor_overlap_pct: cov.floor_overlap_pct,
         plan_coverage_pct: cov.plan_pct,
-        path_length_m: line.length(),
+        path_length_m: path_length,
         driven_length_m: driven,
         completion_time_s: trace.end_s,
         sections: trace.sections.len() as u64,
