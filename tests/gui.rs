@@ -409,3 +409,23 @@ fn the_delta_is_an_improvement_in_the_metrics_own_direction() {
     assert_eq!(verdict(Better::Neither, 0.1), None);
     assert_eq!(verdict(Better::Lower, 0.0), None);
 }
+
+/// The Bode plots next to the cutoff sliders: upstream's fixed filter (all three unset in the
+/// default preset) and a 1 Hz cutoff on the longitudinal loop.
+#[test]
+fn cutoff_sliders_show_their_filters_bode_plots() {
+    let mut h = harness(2400.0);
+    h.run();
+    let p = find("controller", "cutoff_frequency_long").unwrap();
+    h.state_mut()
+        .panel
+        .edited
+        .set(p, covtune_core::preset::Value::Float(1.0))
+        .unwrap();
+    h.run();
+    // 1 Hz set: half power at 1 Hz; unset at a 20 Hz loop: c = 1, tan(pi f / 20) = 1, 5 Hz.
+    assert!(h.query_by_label("-3 dB, -90° at 1.00 Hz").is_some());
+    let fixed = "-3 dB, -90° at 5.00 Hz (upstream's fixed filter: a quarter of the 20 Hz loop)";
+    assert_eq!(h.query_all_by_label(fixed).count(), 2);
+    h.snapshot("panel_bode");
+}

@@ -414,9 +414,11 @@ impl Panel {
                 .labelled_by(id);
             }
             (Kind::Cutoff { max }, Value::Float(v)) => {
-                ui.horizontal(|ui| {
-                    let mut set = *v != CUTOFF_UNSET;
-                    if ui
+                let loop_rate = self.edited.settings.timing.loop_rate;
+                ui.vertical(|ui| {
+                    ui.horizontal(|ui| {
+                        let mut set = *v != CUTOFF_UNSET;
+                        if ui
                         .checkbox(&mut set, "set")
                         .on_hover_text(
                             "unset (-1) is upstream's fixed filter at a quarter of the loop rate",
@@ -425,18 +427,21 @@ impl Panel {
                     {
                         *v = if set { 2.0 } else { CUTOFF_UNSET };
                     }
-                    let mut shown = if set { *v } else { 2.0 };
-                    let slider = ui
-                        .add_enabled(
-                            set,
-                            egui::Slider::new(&mut shown, 0.1..=*max)
-                                .logarithmic(true)
-                                .suffix(" Hz"),
-                        )
-                        .labelled_by(id);
-                    if set && slider.changed() {
-                        *v = shown;
-                    }
+                        let mut shown = if set { *v } else { 2.0 };
+                        let slider = ui
+                            .add_enabled(
+                                set,
+                                egui::Slider::new(&mut shown, 0.1..=*max)
+                                    .logarithmic(true)
+                                    .suffix(" Hz"),
+                            )
+                            .labelled_by(id);
+                        if set && slider.changed() {
+                            *v = shown;
+                        }
+                    });
+                    let cutoff = (*v != CUTOFF_UNSET).then_some(*v);
+                    bode_ui(ui, p.key, cutoff, loop_rate);
                 });
             }
             (Kind::Int { min, max }, Value::Int(v)) => {
@@ -468,6 +473,92 @@ impl Panel {
             }
         }
     }
+}
+
+/// Width and height of each of a cutoff's two Bode plots \[points\].
+const BODE_SIZE: [f32; 2] = [112.0, 56.0];
+
+/// The Bode magnitude and phase of a loop's low-pass filter at `loop_rate` \[Hz\]: the filter
+/// `cutoff` \[Hz\] gives (upstream's fixed filter, a quarter of the loop rate, when `None`),
+/// from a hundredth of the loop rate to just below half of it, on a logarithmic frequency
+/// axis, with the half-power frequency marked.
+fn bode_ui(ui: &mut Ui, key: &str, cutoff: Option<f64>, loop_rate: f64) {
+    use covtune_core::control::{filter_constant, filter_response};
+    use egui_plot::{Line, Plot, VLine};
+    let dt = 1.0 / loop_rate;
+    let c = filter_constant(cutoff, dt);
+    let (lo, hi) = ((0.01 * loop_rate).log10(), (0.499 * loop_rate).log10());
+    let response: Vec<(f64, (f64, f64))> = (0..=120)
+        .map(|k| {
+            let x = lo + (hi - lo) * f64::from(k) / 120.0;
+            (x, filter_response(c, dt, 10f64.powf(x)))
+        })
+        .collect();
+    // Where tan(pi f dt) = 1 / c: -3.01 dB, -90 degrees.
+    let half_power = ((1.0 / c).atan() / (std::f64::consts::PI * dt)).log10();
+    let hz = |mark: egui_plot::GridMark, _: &std::ops::RangeInclusive<f64>| {
+        format!("{:.2} Hz", 10f64.powf(mark.value))
+    };
+    let plot = |name: &str, unit: &'static str| {
+        Plot::new((key, name))
+            .width(BODE_SIZE[0])
+            .height(BODE_SIZE[1])
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .allow_boxed_zoom(false)
+            .show_x(false)
+            .x_axis_formatter(hz)
+            .y_axis_formatter(move |mark, _| format!("{:.0} {unit}", mark.value))
+            .y_axis_min_width(34.0)
+            .default_x_bounds(lo, hi)
+    };
+    ui.horizontal(|ui| {
+        plot("magnitude", "dB")
+            .default_y_bounds(-40.0, 3.0)
+            .show(ui, |p| {
+                let points: Vec<[f64; 2]> = response
+                    .iter()
+                    .map(|&(x, (db, _))| [x, db.max(-40.0)])
+                    .collect();
+                p.line(Line::new("|H| [dB]", points));
+                p.vline(VLine::new("half power", half_power));
+            })
+            .response
+            .on_hover_text(format!(
+                "{key}: filter magnitude [dB] against frequency [Hz, log] at the {loop_rate} Hz \
+                 loop; -3 dB at {:.2} Hz",
+                10f64.powf(half_power)
+            ));
+        plot("phase", "°")
+            .default_y_bounds(-180.0, 0.0)
+            .show(ui, |p| {
+                let points: Vec<[f64; 2]> = response
+                    .iter()
+                    .map(|&(x, (_, phase))| [x, phase.to_degrees()])
+                    .collect();
+                p.line(Line::new("phase [deg]", points));
+                p.vline(VLine::new("half power", half_power));
+            })
+            .response
+            .on_hover_text(format!(
+                "{key}: filter phase [degrees] against frequency [Hz, log]; -90° at {:.2} Hz",
+                10f64.powf(half_power)
+            ));
+    });
+    let what = if cutoff.is_some() {
+        "".to_owned()
+    } else {
+        format!(" (upstream's fixed filter: a quarter of the {loop_rate} Hz loop)")
+    };
+    ui.label(
+        RichText::new(format!(
+            "-3 dB, -90° at {:.2} Hz{what}",
+            10f64.powf(half_power)
+        ))
+        .small()
+        .weak(),
+    );
 }
 
 /// A change from the baseline, green when better and red when worse.

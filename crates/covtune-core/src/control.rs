@@ -207,6 +207,33 @@ pub fn filter_constant(cutoff_hz: Option<f64>, dt: f64) -> f64 {
     1.0 / tan_filt
 }
 
+/// The frequency response of upstream's second-order low-pass (see [`lowpass`]) with filter
+/// constant `c` (from [`filter_constant`]) sampled every `dt` \[s\], at `f_hz` \[Hz\]: the
+/// magnitude \[dB\] and the phase \[rad\], in (-pi, 0]. The filter is
+/// `H(z) = (1 + 2 z^-1 + z^-2) / (a0 + a1 z^-1 + a2 z^-2)` with `a0 = 1 + c^2 + 1.414 c`,
+/// `a1 = 2 - 2 c^2`, `a2 = 1 + c^2 - 1.414 c`: 0 dB at 0 Hz, -20 log10(1.414) = -3.01 dB and
+/// -90 degrees where `tan(pi f dt) = 1 / c`, no output at all (-inf dB) at half the sample rate.
+pub fn filter_response(c: f64, dt: f64, f_hz: f64) -> (f64, f64) {
+    use nalgebra::Complex;
+    let z1 = Complex::from_polar(1.0, -std::f64::consts::TAU * f_hz * dt);
+    let z2 = z1 * z1;
+    let (a0, a1, a2) = (
+        1.0 + c * c + BUTTERWORTH * c,
+        -2.0 * c * c + 2.0,
+        c * c - BUTTERWORTH * c + 1.0,
+    );
+    let h = (1.0 + 2.0 * z1 + z2) / (a0 + a1 * z1 + a2 * z2);
+    let phase = h.arg();
+    (
+        20.0 * h.norm().log10(),
+        if phase > 0.0 {
+            phase - std::f64::consts::TAU
+        } else {
+            phase
+        },
+    )
+}
+
 /// The tracking PID of nobleo tracking_pid.
 #[derive(Clone, Debug)]
 pub struct TrackingPid {
@@ -378,6 +405,90 @@ pub fn coupling_scale(e_ang: f64, dead_zone: f64, max_error: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_filter_passes_dc_halves_power_where_the_tangent_is_one_over_c_and_stops_nyquist() {
+        // Upstream's fixed filter (c = 1) and cutoffs of 0.2 to 8 Hz at 20 and 50 Hz loops.
+        let mut cases = vec![(1.0, 0.05), (1.0, 0.02)];
+        for dt in [0.05, 0.02] {
+            for fc in [0.2, 0.5, 1.0, 2.0, 4.0, 8.0] {
+                cases.push((filter_constant(Some(fc), dt), dt));
+            }
+        }
+        for (c, dt) in cases {
+            let (dc_db, dc_phase) = filter_response(c, dt, 0.0);
+            assert!(dc_db.abs() < 1e-12 && dc_phase.abs() < 1e-12, "{c} {dt}");
+            // Analogue prototype 1 / (s^2 + 1.414 s + 1) at s = j: 1 / (1.414 j).
+            let f_half = (1.0 / c).atan() / (std::f64::consts::PI * dt);
+            let (db, phase) = filter_response(c, dt, f_half);
+            assert!(
+                (db + 20.0 * 1.414f64.log10()).abs() < 1e-9,
+                "{c} {dt}: {db}"
+            );
+            assert!(
+                (phase + std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+                "{c} {dt}"
+            );
+            let nyquist = 0.5 / dt;
+            let (db, _) = filter_response(c, dt, nyquist * (1.0 - 1e-6));
+            assert!(db < -200.0, "{c} {dt}: {db}");
+            // From 0 Hz to Nyquist the phase falls to -pi and the magnitude falls too, but for
+            // a rise at the lowest frequencies: 1.414 is a little less than sqrt(2), so
+            // |H(j W)|^2 = 1 / (1 - (2 - 1.414^2) W^2 + W^4) exceeds 1 below W^2 = 0.000604,
+            // by at most 1 / (1 - 0.000302^2) (1e-7 = 4e-7 dB).
+            let mut last: (f64, f64) = (1.0, 1.0);
+            for k in 1..1000 {
+                let r = filter_response(c, dt, nyquist * f64::from(k) / 1000.0);
+                assert!(r.0 < 4e-7 && r.0 < last.0.max(1e-6), "{c} {dt} {k}: {r:?}");
+                assert!(
+                    r.1 < last.1 && r.1 > -std::f64::consts::PI,
+                    "{c} {dt} {k}: {r:?}"
+                );
+                last = r;
+            }
+        }
+        // Upstream's fixed filter has its half-power point at a quarter of the loop rate.
+        let (db, _) = filter_response(1.0, 0.05, 5.0);
+        assert!((db + 3.0090).abs() < 1e-4, "{db}");
+    }
+
+    #[test]
+    fn the_response_is_what_the_filter_steps_do_to_a_sine() {
+        // A sine through `lowpass` itself: after the transient, its amplitude and phase are
+        // the response's (periods of whole samples, averaged over whole periods).
+        let dt = 0.05;
+        for c in [
+            1.0,
+            filter_constant(Some(0.7), dt),
+            filter_constant(Some(3.0), dt),
+        ] {
+            for samples_per_period in [8u32, 20, 40, 200] {
+                let w = std::f64::consts::TAU / f64::from(samples_per_period);
+                let (mut raw, mut filtered) = ([0.0; 3], [0.0; 3]);
+                let out: Vec<f64> = (0..6000)
+                    .map(|n| lowpass(&mut raw, &mut filtered, (w * f64::from(n)).sin(), c))
+                    .collect();
+                let tail = 4000u32..6000;
+                let len = f64::from(tail.end - tail.start);
+                let (mut in_phase, mut quadrature) = (0.0, 0.0);
+                for n in tail {
+                    let y = out[n as usize];
+                    in_phase += 2.0 * y * (w * f64::from(n)).sin() / len;
+                    quadrature += 2.0 * y * (w * f64::from(n)).cos() / len;
+                }
+                let f_hz = 1.0 / (f64::from(samples_per_period) * dt);
+                let (db, phase) = filter_response(c, dt, f_hz);
+                let gain = in_phase.hypot(quadrature);
+                assert!(
+                    (20.0 * gain.log10() - db).abs() < 1e-6,
+                    "{c} {f_hz}: {gain} {db}"
+                );
+                let measured = quadrature.atan2(in_phase);
+                let d = normalize_angle(measured - phase);
+                assert!(d.abs() < 1e-6, "{c} {f_hz}: {measured} against {phase}");
+            }
+        }
+    }
 
     const DT: f64 = 0.05;
 
