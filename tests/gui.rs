@@ -286,28 +286,69 @@ fn a_refused_setting_is_shown_and_changes_nothing() {
 }
 
 #[test]
-fn pinning_a_baseline_shows_differences() {
+fn pinned_runs_each_get_a_coloured_difference_column_and_can_be_unpinned() {
     let mut h = harness(6000.0);
     h.run();
-    for _ in 0..100 {
-        h.state_mut().session.apply(Action::Step);
+    let mut pinned_lengths = Vec::new();
+    // Three pins, 100 ticks apart.
+    for _ in 0..3 {
+        for _ in 0..100 {
+            h.state_mut().session.apply(Action::Step);
+        }
+        h.run();
+        h.get_by_label("📌 Pin this run").click();
+        h.run();
+        let status = h.state().session.status();
+        let last = status.pins.last().expect("pinned");
+        assert_eq!(Some(&last.metrics), status.metrics.as_ref());
+        pinned_lengths.push(last.metrics.driven_length_m);
     }
-    h.run();
-    h.get_by_label("📌 Pin as baseline").click();
-    h.run();
     let status = h.state().session.status();
-    let baseline = status.baseline.expect("baseline pinned");
-    assert_eq!(Some(&baseline), status.metrics.as_ref());
+    let names: Vec<_> = status.pins.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["pin 1", "pin 2", "pin 3"]);
+    // Each its own colour, as the recording draws it.
+    let colours: Vec<_> = status.pins.iter().map(|p| p.colour).collect();
+    assert!(colours[0] != colours[1] && colours[1] != colours[2] && colours[0] != colours[2]);
     for _ in 0..100 {
         h.state_mut().session.apply(Action::Step);
     }
     h.state_mut().session.update_metrics();
     h.run();
-    // The difference column shows a signed change for a metric that moved.
-    let later = h.state().session.status().metrics.unwrap();
-    let delta = later.driven_length_m - baseline.driven_length_m;
-    assert!(delta > 0.0);
-    assert!(h.query_by_label(&format!("{delta:+.4}")).is_some());
+    // One difference column per pin: the live run against each, signed.
+    let live = h.state().session.status().metrics.unwrap().driven_length_m;
+    for (k, then) in pinned_lengths.iter().enumerate() {
+        assert!(h.query_by_label(&format!("Δ pin {}", k + 1)).is_some());
+        let delta = live - then;
+        assert!(delta > 0.0);
+        assert!(
+            h.query_by_label(&format!("{delta:+.4}")).is_some(),
+            "pin {}",
+            k + 1
+        );
+    }
+    // Unpinning the second leaves the first and the third, and its column goes.
+    h.query_all_by_label("✖")
+        .nth(1)
+        .expect("an unpin button per pin")
+        .click();
+    h.run();
+    let names: Vec<_> = h
+        .state()
+        .session
+        .status()
+        .pins
+        .iter()
+        .map(|p| p.name.clone())
+        .collect();
+    assert_eq!(names, ["pin 1", "pin 3"]);
+    assert!(h.query_by_label("Δ pin 2").is_none());
+    // At most MAX_PINS: pinning more drops the oldest.
+    for _ in 0..covtune::app::session::MAX_PINS {
+        h.state_mut().session.apply(Action::Pin);
+    }
+    let status = h.state().session.status();
+    let names: Vec<_> = status.pins.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["pin 4", "pin 5", "pin 6", "pin 7"]);
 }
 
 /// Small image snapshots of the panel (software wgpu adapter; low thresholds).
@@ -320,7 +361,18 @@ fn control_panel_snapshots() {
         h.state_mut().session.apply(Action::Step);
     }
     h.state_mut().session.update_metrics();
-    h.get_by_label("📌 Pin as baseline").click();
+    h.get_by_label("📌 Pin this run").click();
+    h.run();
+    // A second pin 200 ticks later, then the live run 200 more: two coloured Δ columns.
+    for _ in 0..200 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.get_by_label("📌 Pin this run").click();
+    h.run();
+    for _ in 0..200 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.state_mut().session.update_metrics();
     h.run();
     h.snapshot("panel_with_metrics");
 }

@@ -1,10 +1,10 @@
 //! The control panel: a widget for every preset key (from the schema that validates presets),
-//! run controls, progress, metrics with baseline and what-if columns, preset load and save.
+//! run controls, progress, metrics with pinned-run and what-if columns, preset load and save.
 //! It only reads and changes its own state and returns [`Action`]s.
 
 use egui::{Color32, RichText, Ui};
 
-use super::session::{Action, SPEEDS, Status};
+use super::session::{Action, MAX_PINS, SPEEDS, Status};
 use covtune_core::atomic::write_text;
 use covtune_core::metrics::{Better, METRICS, MetricGroup, Metrics, TurnReport};
 use covtune_core::preset::{CUTOFF_UNSET, Group, Kind, Param, Preset, SCHEMA, Value};
@@ -220,8 +220,27 @@ impl Panel {
             .default_open(true)
             .show(ui, |ui| {
                 ui.horizontal(|ui| {
-                    if ui.button("📌 Pin as baseline").clicked() {
-                        actions.push(Action::PinBaseline);
+                    if ui
+                        .button("📌 Pin this run")
+                        .on_hover_text(format!(
+                            "keep its metrics and plots to compare with (up to {MAX_PINS}; \
+                             the oldest goes first)"
+                        ))
+                        .clicked()
+                    {
+                        actions.push(Action::Pin);
+                    }
+                    for (index, pin) in self.status.pins.iter().enumerate() {
+                        let [r, g, b] = pin.colour;
+                        ui.label(RichText::new("■").color(Color32::from_rgb(r, g, b)));
+                        ui.label(&pin.name).on_hover_text(&pin.origin);
+                        if ui
+                            .small_button("✖")
+                            .on_hover_text(format!("unpin {}", pin.name))
+                            .clicked()
+                        {
+                            actions.push(Action::Unpin(index));
+                        }
                     }
                     match &self.preview {
                         Preview::Pending => {
@@ -242,12 +261,26 @@ impl Panel {
                     Preview::Done(m) => Some(m.as_ref().clone()),
                     _ => None,
                 };
-                let baseline = self.status.baseline.as_ref();
+                let pins = &self.status.pins;
                 egui::Grid::new("metrics").striped(true).show(ui, |ui| {
                     ui.strong("metric");
                     ui.strong("live");
                     ui.strong("unit");
-                    ui.strong("Δ baseline");
+                    for pin in pins {
+                        let [r, g, b] = pin.colour;
+                        ui.label(
+                            RichText::new(format!("Δ {}", pin.name))
+                                .strong()
+                                .color(Color32::from_rgb(r, g, b)),
+                        )
+                        .on_hover_text(format!(
+                            "live minus {} ({}): green better, red worse",
+                            pin.name, pin.origin
+                        ));
+                    }
+                    if pins.is_empty() {
+                        ui.strong("Δ pin");
+                    }
                     ui.strong("what-if (end)");
                     ui.end_row();
                     for group in MetricGroup::ALL {
@@ -258,13 +291,12 @@ impl Panel {
                             ui.label(info.key).on_hover_text(info.definition());
                             ui.label(now.text());
                             ui.label(info.unit);
-                            match baseline {
-                                Some(b) => {
-                                    diff_label(ui, info.better, now.as_f64() - info.of(b).as_f64());
-                                }
-                                None => {
-                                    ui.label("");
-                                }
+                            for pin in pins {
+                                let then = info.of(&pin.metrics).as_f64();
+                                diff_label(ui, info.better, now.as_f64() - then);
+                            }
+                            if pins.is_empty() {
+                                ui.label("");
                             }
                             ui.label(
                                 what_if

@@ -8,7 +8,7 @@ use covtune_core::metrics::Metrics;
 use covtune_core::preset::{Apply, Preset, SCHEMA};
 use covtune_core::setup::{Setup, SetupError};
 use covtune_core::sim::Sim;
-use covtune_core::trace::TickRecord;
+use covtune_core::trace::{PlantSample, TickRecord};
 use covtune_rerun::{RecordError, Recorder, SceneInfo};
 use rerun::{RecordingStream, RecordingStreamError};
 
@@ -56,8 +56,37 @@ pub enum Action {
     Reset,
     /// Change the speed.
     SetSpeed(Speed),
-    /// Keep the current run's metrics and series as the baseline.
-    PinBaseline,
+    /// Keep the current run's metrics and series as a pinned run (at most [`MAX_PINS`]; the
+    /// oldest goes when one more is pinned).
+    Pin,
+    /// Drop the pinned run with this index.
+    Unpin(usize),
+}
+
+/// How many runs can be pinned at once.
+pub const MAX_PINS: usize = 4;
+
+/// A pinned run as the panel shows it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PinInfo {
+    /// `pin N`, counted over the session.
+    pub name: String,
+    /// Its colour in the table and the plots (RGB).
+    pub colour: [u8; 3],
+    /// Run and simulated time it was pinned at, for the tooltip.
+    pub origin: String,
+    /// Its metrics at that time.
+    pub metrics: Metrics,
+}
+
+/// A pinned run.
+struct Pinned {
+    /// Its number (from 1), which names its entities in the recording.
+    number: usize,
+    info: PinInfo,
+    /// Its ticks and plant samples, re-logged into every new recording.
+    ticks: Vec<TickRecord>,
+    plant: Vec<PlantSample>,
 }
 
 /// Snapshot of the session for the panel.
@@ -77,8 +106,9 @@ pub struct Status {
     pub speed: Option<Speed>,
     /// Metrics of the run so far.
     pub metrics: Option<Metrics>,
-    /// Pinned baseline metrics.
-    pub baseline: Option<Metrics>,
+    /// Pinned runs, oldest first: the metrics table shows each one's difference from the live
+    /// run.
+    pub pins: Vec<PinInfo>,
     /// Runs started (1 + restarts and resets).
     pub run_id: u64,
     /// The last error (a restart that could not be set up), if any.
@@ -115,9 +145,9 @@ pub struct Session {
     /// How much of the trace went to the recorder (ticks, plant samples, sections).
     logged: (usize, usize, usize),
     run_id: u64,
-    baseline: Option<Metrics>,
-    /// The pinned run's ticks, re-logged into every new recording.
-    baseline_ticks: Vec<TickRecord>,
+    pins: Vec<Pinned>,
+    /// Pins made so far (names them).
+    pins_made: usize,
     metrics: Option<Metrics>,
     error: Option<String>,
     recording_error: Option<String>,
@@ -142,8 +172,8 @@ impl Session {
             recorder: None,
             logged: (0, 0, 0),
             run_id: 0,
-            baseline: None,
-            baseline_ticks: Vec::new(),
+            pins: Vec::new(),
+            pins_made: 0,
             metrics: None,
             error: None,
             recording_error: None,
@@ -191,7 +221,8 @@ impl Session {
                 }
             }
             Action::SetSpeed(speed) => self.speed = speed,
-            Action::PinBaseline => self.pin_baseline(),
+            Action::Pin => self.pin(),
+            Action::Unpin(index) => self.unpin(index),
         }
     }
 
@@ -250,8 +281,8 @@ impl Session {
         }
         let result: Result<(), RecordError> = self.recorder.as_ref().map_or(Ok(()), |recorder| {
             recorder.log_scene(&SceneInfo::of(&self.setup))?;
-            if self.baseline.is_some() {
-                recorder.log_baseline(&self.baseline_ticks)?;
+            for pin in &self.pins {
+                log_pin(recorder, pin)?;
             }
             Ok(())
         });
@@ -325,12 +356,50 @@ impl Session {
         self.metrics = Some(self.setup.metrics(self.sim.trace()));
     }
 
-    fn pin_baseline(&mut self) {
+    fn pin(&mut self) {
         self.update_metrics();
-        self.baseline = self.metrics.clone();
-        self.baseline_ticks = self.sim.trace().ticks.clone();
+        let Some(metrics) = self.metrics.clone() else {
+            return;
+        };
+        if self.pins.len() == MAX_PINS {
+            self.unpin(0);
+        }
+        self.pins_made += 1;
+        let number = self.pins_made;
+        let colour = covtune_rerun::run_colour(number - 1);
+        let trace = self.sim.trace();
+        self.pins.push(Pinned {
+            number,
+            info: PinInfo {
+                name: format!("pin {number}"),
+                colour: {
+                    let [r, g, b, _] = colour.0.to_array();
+                    [r, g, b]
+                },
+                origin: format!(
+                    "run {} at {:.1} s",
+                    self.run_id,
+                    self.sim.now_us() as f64 / 1e6
+                ),
+                metrics,
+            },
+            ticks: trace.ticks.clone(),
+            plant: trace.plant.clone(),
+        });
+        if let (Some(recorder), Some(pin)) = (&self.recorder, self.pins.last()) {
+            let result = log_pin(recorder, pin);
+            self.report(result);
+        }
+    }
+
+    /// Drops pin `index` (of the list) and hides it in the current recording.
+    fn unpin(&mut self, index: usize) {
+        if index >= self.pins.len() {
+            return;
+        }
+        let pin = self.pins.remove(index);
         if let Some(recorder) = &self.recorder {
-            let result = recorder.log_baseline(&self.baseline_ticks);
+            let result = recorder.hide_pin(pin.number);
             self.report(result);
         }
     }
@@ -345,7 +414,7 @@ impl Session {
             done: self.sim.is_done(),
             speed: Some(self.speed),
             metrics: self.metrics.clone(),
-            baseline: self.baseline.clone(),
+            pins: self.pins.iter().map(|p| p.info.clone()).collect(),
             run_id: self.run_id,
             error: self.error.clone(),
             recording_error: self.recording_error.clone(),
@@ -444,4 +513,16 @@ impl Drop for Worker {
             let _ = handle.join();
         }
     }
+}
+
+/// Logs a pinned run into `recorder`.
+fn log_pin(recorder: &Recorder, pin: &Pinned) -> Result<(), RecordError> {
+    let [r, g, b] = pin.info.colour;
+    recorder.log_pin(
+        pin.number,
+        &pin.info.name,
+        rerun::Color::from_rgb(r, g, b),
+        &pin.ticks,
+        &pin.plant,
+    )
 }

@@ -207,9 +207,9 @@ pub fn filter_constant(cutoff_hz: Option<f64>, dt: f64) -> f64 {
     1.0 / tan_filt
 }
 
-/// The frequency response of upstream's second-order low-pass (see [`lowpass`]) with filter
-/// constant `c` (from [`filter_constant`]) sampled every `dt` \[s\], at `f_hz` \[Hz\]: the
-/// magnitude \[dB\] and the phase \[rad\], in (-pi, 0]. The filter is
+/// The frequency response of upstream's second-order low-pass (the controller's `lowpass`)
+/// with filter constant `c` (from [`filter_constant`]) sampled every `dt` \[s\], at `f_hz`
+/// \[Hz\]: the magnitude \[dB\] and the phase \[rad\], in (-pi, 0]. The filter is
 /// `H(z) = (1 + 2 z^-1 + z^-2) / (a0 + a1 z^-1 + a2 z^-2)` with `a0 = 1 + c^2 + 1.414 c`,
 /// `a1 = 2 - 2 c^2`, `a2 = 1 + c^2 - 1.414 c`: 0 dB at 0 Hz, -20 log10(1.414) = -3.01 dB and
 /// -90 degrees where `tan(pi f dt) = 1 / c`, no output at all (-inf dB) at half the sample rate.

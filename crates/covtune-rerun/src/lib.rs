@@ -350,6 +350,16 @@ pub fn default_blueprint() -> Blueprint {
     )
 }
 
+/// A pinned run's series: entity path (`#` stands for the pin's number), quantity, value.
+type PinnedColumn = (&'static str, &'static str, fn(&TickRecord) -> f64);
+const PINNED: &[PinnedColumn] = &[
+    ("plots/linear_velocity/pin#", "v [m/s]", |t| t.v),
+    ("plots/angular_velocity/pin#", "w [rad/s]", |t| t.w),
+    ("plots/errors/pin#_long", "e_long [m]", |t| t.e_long),
+    ("plots/errors/pin#_lat", "e_lat [m]", |t| t.e_lat),
+    ("plots/errors/pin#_ang", "e_ang [rad]", |t| t.e_ang),
+];
+
 impl Recorder {
     /// A recorder logging into `stream`.
     pub fn new(stream: RecordingStream) -> Self {
@@ -696,41 +706,66 @@ impl Recorder {
             .map_err(|source| log_error(&path, source))
     }
 
-    /// Logs a pinned baseline run's measured velocities and errors next to the live series
-    /// (`plots/*/baseline*`), so the plots overlay the two runs on `sim_time`.
-    pub fn log_baseline(&self, ticks: &[TickRecord]) -> Result<(), RecordError> {
-        type Column = (&'static str, &'static str, fn(&TickRecord) -> f64);
-        const BASELINE: &[Column] = &[
-            ("plots/linear_velocity/baseline", "baseline measured", |t| {
-                t.v
-            }),
-            (
-                "plots/angular_velocity/baseline",
-                "baseline measured",
-                |t| t.w,
-            ),
-            ("plots/errors/baseline_long", "baseline long", |t| t.e_long),
-            ("plots/errors/baseline_lat", "baseline lat", |t| t.e_lat),
-            ("plots/errors/baseline_ang", "baseline ang", |t| t.e_ang),
-        ];
-        for &(path, name, value) in BASELINE {
+    /// Logs pinned run `number` next to the live series, in `colour` and named `name`: its
+    /// measured velocities and errors (`plots/*/pin{number}*`, overlaid on the live plots on
+    /// `sim_time`) and its driven path (`world/pins/{number}`, static).
+    pub fn log_pin(
+        &self,
+        number: usize,
+        name: &str,
+        colour: Color,
+        ticks: &[TickRecord],
+        plant: &[PlantSample],
+    ) -> Result<(), RecordError> {
+        for &(template, quantity, value) in PINNED {
+            let path = template.replace('#', &number.to_string());
             self.static_(
-                path,
+                &path,
                 &SeriesLines::new()
-                    .with_names([name])
-                    .with_colors([rerun::Color::from_rgb(150, 150, 150)])
+                    .with_names([format!("{name} {quantity}")])
+                    .with_colors([colour])
                     .with_widths([1.0]),
             )?;
             if ticks.is_empty() {
                 continue;
             }
             self.columns(
-                path,
+                &path,
                 TimeColumn::new_duration_secs(TIMELINE, ticks.iter().map(|t| t.t_s)),
                 Scalars::new(ticks.iter().map(value)).columns_of_unit_batches(),
             )?;
         }
-        Ok(())
+        let mut trail: Vec<[f32; 2]> = Vec::new();
+        let mut last: Option<[f64; 2]> = None;
+        for s in plant {
+            let p = s.world_from_robot;
+            if last.is_none_or(|[x, y]| (p.x - x).hypot(p.y - y) >= TRAIL_MIN_STEP_M) {
+                trail.push(xy(p.x, p.y));
+                last = Some([p.x, p.y]);
+            }
+        }
+        self.static_(
+            &format!("world/pins/{number}"),
+            &LineStrips2D::new([trail])
+                .with_colors([colour])
+                .with_radii([-1.0]),
+        )
+    }
+
+    /// Hides pinned run `number` (see [`Recorder::log_pin`]): its series are no longer drawn
+    /// and its driven path is emptied.
+    pub fn hide_pin(&self, number: usize) -> Result<(), RecordError> {
+        for &(template, _, _) in PINNED {
+            let path = template.replace('#', &number.to_string());
+            self.static_(
+                &path,
+                &SeriesLines::update_fields().with_visible_series([false]),
+            )?;
+        }
+        self.static_(
+            &format!("world/pins/{number}"),
+            &LineStrips2D::new(Vec::<Vec<[f32; 2]>>::new()),
+        )
     }
 
     /// `send_columns` on one time column, with the entity named in the error.

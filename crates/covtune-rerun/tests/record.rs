@@ -521,3 +521,35 @@ fn entity_names_keep_letters_digits_and_marks_only() {
     assert_ne!(run_colour(0), run_colour(1));
     assert_eq!(run_colour(0), run_colour(8));
 }
+
+#[test]
+fn a_pinned_run_is_overlaid_in_its_colour_and_hidden_when_unpinned() {
+    let trace = trace();
+    let (stream, storage) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .enabled(true)
+        .memory()
+        .unwrap();
+    let recorder = Recorder::new(stream);
+    recorder
+        .log_pin(3, "pin 3", run_colour(2), &trace.ticks, &trace.plant)
+        .unwrap();
+    recorder.hide_pin(3).unwrap();
+    recorder.stream().flush_blocking().unwrap();
+    let (entities, _) = collect(storage.take());
+    for path in [
+        "/plots/linear_velocity/pin3",
+        "/plots/angular_velocity/pin3",
+        "/plots/errors/pin3_long",
+        "/plots/errors/pin3_lat",
+        "/plots/errors/pin3_ang",
+    ] {
+        let entity = &entities[path];
+        assert_eq!(entity.temporal_rows, TICKS, "{path}");
+        // The style, then the hiding.
+        assert_eq!(entity.static_rows, 2, "{path}");
+    }
+    let v = scalars(&entities["/plots/linear_velocity/pin3"]);
+    assert!(v.iter().zip(&trace.ticks).all(|(v, t)| *v == t.v));
+    // The driven path, then the emptied one.
+    assert_eq!(entities["/world/pins/3"].static_rows, 2);
+}
