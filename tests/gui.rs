@@ -481,3 +481,70 @@ fn cutoff_sliders_show_their_filters_bode_plots() {
     assert_eq!(h.query_all_by_label(fixed).count(), 2);
     h.snapshot("panel_bode");
 }
+
+#[test]
+fn a_sweep_runs_in_the_background_and_names_its_best_point() {
+    let mut h = harness(820.0);
+    h.run();
+    {
+        let panel = &mut h.state_mut().panel;
+        let max_time = find("sim", "max_time").unwrap();
+        panel
+            .edited
+            .set(max_time, covtune_core::preset::Value::Float(20.0))
+            .unwrap();
+        panel.sweep.two = true;
+        panel.sweep.first.count = 2;
+        panel.sweep.second.count = 2;
+        panel.sweep.objective = "tracking_lag_mean_m";
+    }
+    h.get_by_label("Sweep").click();
+    h.run();
+    h.get_by_label("▶ Run sweep").click();
+    h.run();
+    assert!(h.state().panel.sweep.running() || h.state().panel.sweep.finished.is_some());
+    let start = std::time::Instant::now();
+    while h.state().panel.sweep.finished.is_none() {
+        assert!(
+            h.state().panel.sweep.error.is_none(),
+            "{:?}",
+            h.state().panel.sweep.error
+        );
+        assert!(start.elapsed().as_secs() < 300, "the sweep did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run();
+    }
+    let finished = h.state().panel.sweep.finished.as_ref().unwrap();
+    assert_eq!(finished.results.len(), 4);
+    let describe: Vec<String> = (0..4).map(|k| finished.grid.describe(k)).collect();
+    // The best point is the one with the smallest lag, as `covtune sweep --objective` finds.
+    let lags: Vec<f64> = finished
+        .results
+        .iter()
+        .map(|r| r.metrics.tracking_lag_mean_m)
+        .collect();
+    let best = (0..4).min_by(|&a, &b| lags[a].total_cmp(&lags[b])).unwrap();
+    let text = format!("best: {} gives tracking_lag_mean_m", describe[best]);
+    h.run();
+    assert!(
+        h.query_by_label_contains(&text).is_some(),
+        "no label with {text}"
+    );
+    h.snapshot("panel_sweep");
+    // One key: three points on a curve.
+    h.state_mut().panel.sweep.two = false;
+    h.state_mut().panel.sweep.first.count = 3;
+    h.run();
+    h.get_by_label("▶ Run sweep").click();
+    h.run();
+    let start = std::time::Instant::now();
+    while h.state().panel.sweep.running() {
+        assert!(start.elapsed().as_secs() < 300, "the sweep did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run();
+    }
+    h.run();
+    let finished = h.state().panel.sweep.finished.as_ref().unwrap();
+    assert_eq!(finished.results.len(), 3);
+    assert_eq!(finished.grid.axes.len(), 1);
+}

@@ -13,6 +13,8 @@ pub mod preview;
 #[cfg(feature = "viewer")]
 pub mod session;
 #[cfg(feature = "viewer")]
+pub mod sweep;
+#[cfg(feature = "viewer")]
 mod window;
 
 #[cfg(feature = "viewer")]

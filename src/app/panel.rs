@@ -53,6 +53,8 @@ pub struct Panel {
     /// Simulated time \[s\] the viewer's time cursor should move to (a clicked turn); the
     /// window takes it.
     pub seek_s: Option<f64>,
+    /// The Sweep panel.
+    pub sweep: super::sweep::SweepPanel,
 }
 
 impl Panel {
@@ -70,6 +72,7 @@ impl Panel {
             setting_error: None,
             map_text,
             seek_s: None,
+            sweep: super::sweep::SweepPanel::default(),
         }
     }
 
@@ -84,6 +87,12 @@ impl Panel {
             .auto_shrink([false, false])
             .show(ui, |ui| {
                 self.metrics_ui(ui, &mut actions);
+                ui.separator();
+                if let Some(point) = self.sweep.ui(ui, &self.edited) {
+                    // A clicked point of the sweep: its values on the edited settings.
+                    self.edited = point;
+                    actions.push(Action::Settings(Box::new(self.edited.clone())));
+                }
                 ui.separator();
                 self.presets_ui(ui, &mut actions);
                 ui.separator();
