@@ -548,3 +548,46 @@ fn a_sweep_runs_in_the_background_and_names_its_best_point() {
     assert_eq!(finished.results.len(), 3);
     assert_eq!(finished.grid.axes.len(), 1);
 }
+
+#[test]
+fn tune_searches_in_the_background_and_apply_sets_the_values_found() {
+    let mut h = harness(900.0);
+    h.run();
+    {
+        let panel = &mut h.state_mut().panel;
+        let max_time = find("sim", "max_time").unwrap();
+        panel
+            .edited
+            .set(max_time, covtune_core::preset::Value::Float(20.0))
+            .unwrap();
+        panel.tune.keys = "controller.Kp_long".to_owned();
+        panel.tune.evals = 6;
+    }
+    h.get_by_label("Tune").click();
+    h.run();
+    h.get_by_label("🎯 Tune").click();
+    h.run();
+    let start = std::time::Instant::now();
+    while h.state().panel.tune.running() {
+        assert!(start.elapsed().as_secs() < 300, "the tune did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run();
+    }
+    h.run();
+    let tune = &h.state().panel.tune;
+    assert!(tune.error.is_none(), "{:?}", tune.error);
+    let tuned = tune.tuned.as_ref().expect("a result");
+    assert!(tuned.evals >= 2 && tuned.evals <= 6, "{}", tuned.evals);
+    // The search never ends worse than it started: the start is one of its points.
+    assert!(tuned.cost_after <= tuned.cost_before);
+    let (param, _, found) = tuned.keys[0];
+    assert_eq!(param.name(), "controller.Kp_long");
+    h.get_by_label("✔ Apply").click();
+    h.run();
+    let edited = &h.state().panel.edited;
+    assert_eq!(
+        edited.value(param),
+        covtune_core::preset::Value::Float(found)
+    );
+    h.snapshot("panel_tune");
+}

@@ -15,6 +15,8 @@ pub mod session;
 #[cfg(feature = "viewer")]
 pub mod sweep;
 #[cfg(feature = "viewer")]
+pub mod tune;
+#[cfg(feature = "viewer")]
 mod window;
 
 #[cfg(feature = "viewer")]

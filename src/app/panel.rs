@@ -55,6 +55,8 @@ pub struct Panel {
     pub seek_s: Option<f64>,
     /// The Sweep panel.
     pub sweep: super::sweep::SweepPanel,
+    /// The Tune panel.
+    pub tune: super::tune::TunePanel,
 }
 
 impl Panel {
@@ -73,6 +75,7 @@ impl Panel {
             map_text,
             seek_s: None,
             sweep: super::sweep::SweepPanel::default(),
+            tune: super::tune::TunePanel::default(),
         }
     }
 
@@ -91,6 +94,11 @@ impl Panel {
                 if let Some(point) = self.sweep.ui(ui, &self.edited) {
                     // A clicked point of the sweep: its values on the edited settings.
                     self.edited = point;
+                    actions.push(Action::Settings(Box::new(self.edited.clone())));
+                }
+                if let Some(tuned) = self.tune.ui(ui, &self.edited) {
+                    // Apply: the values found on the edited settings.
+                    self.edited = tuned;
                     actions.push(Action::Settings(Box::new(self.edited.clone())));
                 }
                 ui.separator();
