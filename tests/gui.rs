@@ -482,17 +482,36 @@ fn cutoff_sliders_show_their_filters_bode_plots() {
     h.snapshot("panel_bode");
 }
 
+/// Steps the harness frame by frame until `done` holds of the rig (at most five minutes),
+/// then runs it to rest. (While background work goes on the panel asks for a repaint every
+/// 100 ms, so `run` would not come to rest.)
+fn run_until(h: &mut Harness<'static, Rig>, what: &str, done: impl Fn(&Rig) -> bool) {
+    let start = std::time::Instant::now();
+    while !done(h.state()) {
+        assert!(start.elapsed().as_secs() < 300, "{what} did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.step();
+    }
+    h.run();
+}
+
+/// The panel's settings with 20 s runs (sweeps and tunes of a few points in a test).
+fn with_20_s_runs(h: &mut Harness<'static, Rig>) {
+    let max_time = find("sim", "max_time").unwrap();
+    h.state_mut()
+        .panel
+        .edited
+        .set(max_time, covtune_core::preset::Value::Float(20.0))
+        .unwrap();
+}
+
 #[test]
 fn a_sweep_runs_in_the_background_and_names_its_best_point() {
     let mut h = harness(820.0);
     h.run();
+    with_20_s_runs(&mut h);
     {
         let panel = &mut h.state_mut().panel;
-        let max_time = find("sim", "max_time").unwrap();
-        panel
-            .edited
-            .set(max_time, covtune_core::preset::Value::Float(20.0))
-            .unwrap();
         panel.sweep.two = true;
         panel.sweep.first.count = 2;
         panel.sweep.second.count = 2;
@@ -501,19 +520,14 @@ fn a_sweep_runs_in_the_background_and_names_its_best_point() {
     h.get_by_label("Sweep").click();
     h.run();
     h.get_by_label("▶ Run sweep").click();
-    h.run();
+    h.step();
     assert!(h.state().panel.sweep.running() || h.state().panel.sweep.finished.is_some());
-    let start = std::time::Instant::now();
-    while h.state().panel.sweep.finished.is_none() {
-        assert!(
-            h.state().panel.sweep.error.is_none(),
-            "{:?}",
-            h.state().panel.sweep.error
-        );
-        assert!(start.elapsed().as_secs() < 300, "the sweep did not finish");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run();
-    }
+    run_until(&mut h, "the sweep", |rig| !rig.panel.sweep.running());
+    assert!(
+        h.state().panel.sweep.error.is_none(),
+        "{:?}",
+        h.state().panel.sweep.error
+    );
     let finished = h.state().panel.sweep.finished.as_ref().unwrap();
     assert_eq!(finished.results.len(), 4);
     let describe: Vec<String> = (0..4).map(|k| finished.grid.describe(k)).collect();
@@ -536,14 +550,8 @@ fn a_sweep_runs_in_the_background_and_names_its_best_point() {
     h.state_mut().panel.sweep.first.count = 3;
     h.run();
     h.get_by_label("▶ Run sweep").click();
-    h.run();
-    let start = std::time::Instant::now();
-    while h.state().panel.sweep.running() {
-        assert!(start.elapsed().as_secs() < 300, "the sweep did not finish");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run();
-    }
-    h.run();
+    h.step();
+    run_until(&mut h, "the sweep", |rig| !rig.panel.sweep.running());
     let finished = h.state().panel.sweep.finished.as_ref().unwrap();
     assert_eq!(finished.results.len(), 3);
     assert_eq!(finished.grid.axes.len(), 1);
@@ -553,27 +561,17 @@ fn a_sweep_runs_in_the_background_and_names_its_best_point() {
 fn tune_searches_in_the_background_and_apply_sets_the_values_found() {
     let mut h = harness(900.0);
     h.run();
+    with_20_s_runs(&mut h);
     {
         let panel = &mut h.state_mut().panel;
-        let max_time = find("sim", "max_time").unwrap();
-        panel
-            .edited
-            .set(max_time, covtune_core::preset::Value::Float(20.0))
-            .unwrap();
         panel.tune.keys = "controller.Kp_long".to_owned();
         panel.tune.evals = 6;
     }
     h.get_by_label("Tune").click();
     h.run();
     h.get_by_label("🎯 Tune").click();
-    h.run();
-    let start = std::time::Instant::now();
-    while h.state().panel.tune.running() {
-        assert!(start.elapsed().as_secs() < 300, "the tune did not finish");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run();
-    }
-    h.run();
+    h.step();
+    run_until(&mut h, "the tune", |rig| !rig.panel.tune.running());
     let tune = &h.state().panel.tune;
     assert!(tune.error.is_none(), "{:?}", tune.error);
     let tuned = tune.tuned.as_ref().expect("a result");

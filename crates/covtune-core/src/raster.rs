@@ -52,36 +52,28 @@ pub(crate) fn squared_distance(
     // then up) with each column's nearest goal so far.
     let mut col_d2 = vec![big; cols * rows];
     let mut nearest: Vec<Option<usize>> = vec![None; cols];
-    for y in 0..rows {
-        let row = y * cols..(y + 1) * cols;
-        for ((n, &t), d2) in nearest
-            .iter_mut()
-            .zip(&target[row.clone()])
-            .zip(&mut col_d2[row])
-        {
-            if t {
-                *n = Some(y);
-            }
-            if let Some(l) = *n {
-                *d2 = ((y - l) as f64).powi(2);
-            }
-        }
-    }
-    nearest.fill(None);
-    for y in (0..rows).rev() {
-        let row = y * cols..(y + 1) * cols;
-        for ((n, &t), d2) in nearest
-            .iter_mut()
-            .zip(&target[row.clone()])
-            .zip(&mut col_d2[row])
-        {
-            if t {
-                *n = Some(y);
-            }
-            if let Some(l) = *n {
-                let up = ((l - y) as f64).powi(2);
-                if up < *d2 {
-                    *d2 = up;
+    for down in [true, false] {
+        nearest.fill(None);
+        let ys: Box<dyn Iterator<Item = usize>> = if down {
+            Box::new(0..rows)
+        } else {
+            Box::new((0..rows).rev())
+        };
+        for y in ys {
+            let row = y * cols..(y + 1) * cols;
+            for ((n, &t), d2) in nearest
+                .iter_mut()
+                .zip(&target[row.clone()])
+                .zip(&mut col_d2[row])
+            {
+                if t {
+                    *n = Some(y);
+                }
+                if let Some(l) = *n {
+                    let d = (y.abs_diff(l) as f64).powi(2);
+                    if d < *d2 {
+                        *d2 = d;
+                    }
                 }
             }
         }

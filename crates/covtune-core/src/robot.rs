@@ -1136,14 +1136,7 @@ mod tests {
         // Batches of 50 steps (one per command) and of 7 (out of step with both the commands
         // and the 10 ms samples): each sample is the state after the step ending at its time,
         // the same velocity and limit bits as read one step at a time, the pose to rounding.
-        let params = RealisticParams {
-            cmd_latency: 0.012,
-            cmd_timeout: 0.03,
-            max_ang_vel: 1.0,
-            tau_v: 0.2,
-            tau_w: 0.05,
-            ..RealisticParams::default()
-        };
+        let params = acting_limits();
         for lateral in [false, true] {
             let one = driven(params, 1, lateral);
             for batch in [50, 7] {
@@ -1160,19 +1153,25 @@ mod tests {
         }
     }
 
-    #[test]
-    fn steps_in_one_call_are_the_steps_one_by_one() {
-        // Latency, lag, limits that act (2 rad/s commands against a 1 rad/s limit), a timeout
-        // between commands: the velocities and limit flags are the same bits whether the steps
-        // come one by one or ten per call, the poses agree to rounding.
-        let params = RealisticParams {
+    /// Latency, lag, limits that act (2 rad/s commands against a 1 rad/s limit), a timeout
+    /// between commands.
+    fn acting_limits() -> RealisticParams {
+        RealisticParams {
             cmd_latency: 0.012,
             cmd_timeout: 0.03,
             max_ang_vel: 1.0,
             tau_v: 0.2,
             tau_w: 0.05,
             ..RealisticParams::default()
-        };
+        }
+    }
+
+    #[test]
+    fn steps_in_one_call_are_the_steps_one_by_one() {
+        // Latency, lag, limits that act (2 rad/s commands against a 1 rad/s limit), a timeout
+        // between commands: the velocities and limit flags are the same bits whether the steps
+        // come one by one or ten per call, the poses agree to rounding.
+        let params = acting_limits();
         for lateral in [false, true] {
             let one = driven(params, 1, lateral);
             let ten = driven(params, 10, lateral);

@@ -797,8 +797,25 @@ pub fn write_rrd(
     trace: &Trace,
     metrics: &Metrics,
 ) -> Result<(), RecordError> {
+    write_atomically(path, stream_builder(None), |stream| {
+        let recorder = Recorder::new(stream.clone());
+        recorder.log_scene(scene)?;
+        recorder.log_ticks(&trace.ticks, &trace.plant)?;
+        recorder.log_sections(&trace.sections)?;
+        recorder.log_metrics(metrics, trace.end_s)
+    })
+}
+
+/// A recording from `builder` written by `log` into a temporary file next to `path`, flushed,
+/// closed and renamed into place; on failure the temporary file is removed and the error
+/// names `path`.
+fn write_atomically(
+    path: &Path,
+    builder: RecordingStreamBuilder,
+    log: impl FnOnce(&RecordingStream) -> Result<(), RecordError>,
+) -> Result<(), RecordError> {
     let file = AtomicFile::new(path)?;
-    let stream = stream_builder(None)
+    let stream = builder
         // An explicitly requested file is written even when RERUN=off is set.
         .enabled(true)
         .save(file.tmp_path())
@@ -806,20 +823,15 @@ pub fn write_rrd(
             path: path.to_owned(),
             source,
         })?;
-    let recorder = Recorder::new(stream);
-    recorder.log_scene(scene)?;
-    recorder.log_ticks(&trace.ticks, &trace.plant)?;
-    recorder.log_sections(&trace.sections)?;
-    recorder.log_metrics(metrics, trace.end_s)?;
-    recorder
-        .stream
+    log(&stream)?;
+    stream
         .flush_blocking()
         .map_err(|source| RecordError::Flush {
             path: path.to_owned(),
             source,
         })?;
     // Dropping the last handle closes the file sink, which writes the footer.
-    drop(recorder);
+    drop(stream);
     Ok(file.commit()?)
 }
 
@@ -932,36 +944,22 @@ pub fn write_compare_rrd(
     table: &str,
 ) -> Result<(), RecordError> {
     let names: Vec<String> = runs.iter().map(|r| r.name.clone()).collect();
-    let file = AtomicFile::new(path)?;
-    let stream = RecordingStreamBuilder::new(APPLICATION_ID)
-        .with_blueprint(compare_blueprint(&names))
-        .enabled(true)
-        .save(file.tmp_path())
-        .map_err(|source| RecordError::Create {
-            path: path.to_owned(),
-            source,
-        })?;
-    let top = Recorder::new(stream.clone());
-    top.static_(
-        "compare/table",
-        &TextDocument::from_markdown(table.to_owned()),
-    )?;
-    for (index, run) in runs.iter().enumerate() {
-        let recorder = Recorder::for_run(stream.clone(), &run.name, run_colour(index));
-        recorder.log_scene(&run.scene)?;
-        recorder.log_ticks(&run.trace.ticks, &run.trace.plant)?;
-        recorder.log_sections(&run.trace.sections)?;
-        recorder.log_metrics(run.metrics, run.trace.end_s)?;
-    }
-    drop(top);
-    stream
-        .flush_blocking()
-        .map_err(|source| RecordError::Flush {
-            path: path.to_owned(),
-            source,
-        })?;
-    drop(stream);
-    Ok(file.commit()?)
+    let builder =
+        RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(compare_blueprint(&names));
+    write_atomically(path, builder, |stream| {
+        Recorder::new(stream.clone()).static_(
+            "compare/table",
+            &TextDocument::from_markdown(table.to_owned()),
+        )?;
+        for (index, run) in runs.iter().enumerate() {
+            let recorder = Recorder::for_run(stream.clone(), &run.name, run_colour(index));
+            recorder.log_scene(&run.scene)?;
+            recorder.log_ticks(&run.trace.ticks, &run.trace.plant)?;
+            recorder.log_sections(&run.trace.sections)?;
+            recorder.log_metrics(run.metrics, run.trace.end_s)?;
+        }
+        Ok(())
+    })
 }
 
 fn log_error(path: &str, source: RecordingStreamError) -> RecordError {
