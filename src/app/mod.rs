@@ -5,6 +5,8 @@
 //!
 //! [`options`] parse in every build; the app itself needs the feature `viewer`.
 
+#[cfg(feature = "viewer")]
+mod background;
 pub mod options;
 #[cfg(feature = "viewer")]
 pub mod panel;

@@ -8,8 +8,7 @@ use covtune_core::metrics::Metrics;
 use covtune_core::preset::{Apply, Preset, SCHEMA};
 use covtune_core::setup::{Setup, SetupError};
 use covtune_core::sim::Sim;
-use covtune_core::trace::{PlantSample, TickRecord};
-use covtune_rerun::{RecordError, Recorder, SceneInfo};
+use covtune_rerun::{PinnedRun, RecordError, Recorder, SceneInfo};
 use rerun::{RecordingStream, RecordingStreamError};
 
 /// Simulation speed relative to real time.
@@ -84,9 +83,10 @@ struct Pinned {
     /// Its number (from 1), which names its entities in the recording.
     number: usize,
     info: PinInfo,
-    /// Its ticks and plant samples, re-logged into every new recording.
-    ticks: Vec<TickRecord>,
-    plant: Vec<PlantSample>,
+    /// Its colour.
+    colour: rerun::Color,
+    /// Its series and path, re-logged into every new recording.
+    run: PinnedRun,
 }
 
 /// Snapshot of the session for the panel.
@@ -383,8 +383,8 @@ impl Session {
                 ),
                 metrics,
             },
-            ticks: trace.ticks.clone(),
-            plant: trace.plant.clone(),
+            colour,
+            run: PinnedRun::of(&trace.ticks, &trace.plant),
         });
         if let (Some(recorder), Some(pin)) = (&self.recorder, self.pins.last()) {
             let result = log_pin(recorder, pin);
@@ -517,12 +517,5 @@ impl Drop for Worker {
 
 /// Logs a pinned run into `recorder`.
 fn log_pin(recorder: &Recorder, pin: &Pinned) -> Result<(), RecordError> {
-    let [r, g, b] = pin.info.colour;
-    recorder.log_pin(
-        pin.number,
-        &pin.info.name,
-        rerun::Color::from_rgb(r, g, b),
-        &pin.ticks,
-        &pin.plant,
-    )
+    recorder.log_pin(pin.number, &pin.info.name, pin.colour, &pin.run)
 }

@@ -6,6 +6,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use egui::{Color32, RichText, Ui};
+
+use super::background::Background;
 use egui_plot::{Line, Plot, PlotPoint, Points, Polygon};
 
 use covtune_core::metrics::{Better, METRICS, MetricInfo};
@@ -43,7 +45,7 @@ impl AxisEdit {
 struct Job {
     done: Arc<AtomicUsize>,
     grid: Grid,
-    handle: std::thread::JoinHandle<Result<Vec<PointResult>, String>>,
+    work: Background<Vec<PointResult>>,
 }
 
 /// A finished sweep.
@@ -134,37 +136,34 @@ impl SweepPanel {
         };
         let done = Arc::new(AtomicUsize::new(0));
         let (counter, base, run_grid) = (done.clone(), base.clone(), grid.clone());
-        let spawned = std::thread::Builder::new()
-            .name("covtune-sweep".to_owned())
-            .spawn(move || {
-                let progress = |n: usize, _total: usize| counter.store(n, Ordering::Relaxed);
-                sweep::run(&base, None, &run_grid, Shard::ALL, &progress).map_err(|e| e.to_string())
-            });
+        let spawned = Background::spawn("sweep", move || {
+            let progress = |n: usize, _total: usize| counter.store(n, Ordering::Relaxed);
+            sweep::run(&base, None, &run_grid, Shard::ALL, &progress).map_err(|e| e.to_string())
+        });
         match spawned {
-            Ok(handle) => self.job = Some(Job { done, grid, handle }),
-            Err(e) => self.error = Some(format!("cannot start the sweep thread: {e}")),
+            Ok(work) => self.job = Some(Job { done, grid, work }),
+            Err(e) => self.error = Some(e),
         }
     }
 
     /// Collects a finished sweep, if the running one has finished.
     pub fn poll(&mut self) {
-        if !self.job.as_ref().is_some_and(|j| j.handle.is_finished()) {
+        if !self.job.as_ref().is_some_and(|j| j.work.is_finished()) {
             return;
         }
         let Some(job) = self.job.take() else {
             return;
         };
         let objective = METRICS.iter().find(|m| m.key == self.objective);
-        match (job.handle.join(), objective) {
-            (Ok(Ok(results)), Some(objective)) => {
+        match (job.work.join(), objective) {
+            (Ok(results), Some(objective)) => {
                 self.finished = Some(Finished {
                     grid: job.grid,
                     results,
                     objective,
                 });
             }
-            (Ok(Err(e)), _) => self.error = Some(e),
-            (Err(_), _) => self.error = Some("the sweep thread panicked".to_owned()),
+            (Err(e), _) => self.error = Some(e),
             (_, None) => self.error = Some(format!("unknown metric {}", self.objective)),
         }
     }

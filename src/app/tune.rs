@@ -6,6 +6,8 @@ use std::sync::{Arc, Mutex};
 
 use egui::{Color32, RichText, Ui};
 
+use super::background::Background;
+
 use covtune_core::preset::Preset;
 use covtune_core::tune::{self, CostSpec, Progress, Tuned, TunedKey};
 
@@ -13,7 +15,7 @@ use covtune_core::tune::{self, CostSpec, Progress, Tuned, TunedKey};
 struct Job {
     /// The newest progress report.
     progress: Arc<Mutex<Option<Progress>>>,
-    handle: std::thread::JoinHandle<Result<Tuned, String>>,
+    work: Background<Tuned>,
 }
 
 /// The Tune panel's state.
@@ -75,43 +77,32 @@ impl TunePanel {
         };
         let progress = Arc::new(Mutex::new(None));
         let (shared, base, evals, seed) = (progress.clone(), base.clone(), self.evals, self.seed);
-        let spawned = std::thread::Builder::new()
-            .name("covtune-tune".to_owned())
-            .spawn(move || {
-                let report = |p: &Progress| {
-                    if let Ok(mut slot) = shared.lock() {
-                        *slot = Some(p.clone());
-                    }
-                };
-                tune::tune(
-                    &base,
-                    &keys,
-                    &[],
-                    &CostSpec::default(),
-                    evals,
-                    seed,
-                    &report,
-                )
-                .map_err(|e| e.to_string())
-            });
+        let spawned = Background::spawn("tune", move || {
+            let report = |p: &Progress| {
+                if let Ok(mut slot) = shared.lock() {
+                    *slot = Some(p.clone());
+                }
+            };
+            let spec = CostSpec::default();
+            tune::tune(&base, &keys, &[], &spec, evals, seed, &report).map_err(|e| e.to_string())
+        });
         match spawned {
-            Ok(handle) => self.job = Some(Job { progress, handle }),
-            Err(e) => self.error = Some(format!("cannot start the tune thread: {e}")),
+            Ok(work) => self.job = Some(Job { progress, work }),
+            Err(e) => self.error = Some(e),
         }
     }
 
     /// Collects the result once the running search has finished.
     pub fn poll(&mut self) {
-        if !self.job.as_ref().is_some_and(|j| j.handle.is_finished()) {
+        if !self.job.as_ref().is_some_and(|j| j.work.is_finished()) {
             return;
         }
         let Some(job) = self.job.take() else {
             return;
         };
-        match job.handle.join() {
-            Ok(Ok(tuned)) => self.tuned = Some(tuned),
-            Ok(Err(e)) => self.error = Some(e),
-            Err(_) => self.error = Some("the tune thread panicked".to_owned()),
+        match job.work.join() {
+            Ok(tuned) => self.tuned = Some(tuned),
+            Err(e) => self.error = Some(e),
         }
     }
 

@@ -127,7 +127,9 @@ pub trait Plant: Send {
     ) -> Option<i64> {
         let mut t = first_us;
         while t <= last_us {
-            samples.record_before(t, self.true_pose(), self.velocity(), self.at_limit());
+            if samples.next_us < t {
+                samples.record_before(t, self.true_pose(), self.velocity(), self.at_limit());
+            }
             self.advance(t);
             if escaped(&self.true_pose(), &self.velocity(), bounds) {
                 return Some(t);

@@ -24,7 +24,7 @@ use crate::geom::Pose2;
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
 use crate::robot::{Plant, PlantConfig, Samples, Twist};
 use crate::rostime::roscpp_to_sec;
-use crate::trace::{CarrotSample, Divergence, PlantSample, SectionRecord, TickRecord, Trace};
+use crate::trace::{CarrotSample, Divergence, SectionRecord, TickRecord, Trace};
 
 /// Rates, latencies and limits of the scheduler.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -141,16 +141,6 @@ struct Every {
 impl Every {
     fn new(period: i64) -> Self {
         Self { period, next: 0 }
-    }
-
-    /// Whether the event was due by `t`; moves on to the next one if so.
-    fn due_by(&mut self, t: i64) -> bool {
-        if self.next <= t {
-            self.next += self.period;
-            true
-        } else {
-            false
-        }
     }
 
     /// Whether the event is due at `t` (`t % period == 0`); moves on to the next one if so.
@@ -325,11 +315,7 @@ impl Sim {
                 t - (t - self.plant_due.next) % period
             };
             // The plant takes the trace's samples between its steps.
-            let mut samples = Samples {
-                next_us: self.trace_due.next,
-                period_us: self.trace_due.period,
-                out: std::mem::take(&mut self.trace.plant),
-            };
+            let mut samples = self.take_samples();
             let escaped = self.plant.advance_steps(
                 self.plant_due.next,
                 period,
@@ -337,8 +323,7 @@ impl Sim {
                 self.scenario.bounds.as_ref(),
                 &mut samples,
             );
-            self.trace.plant = samples.out;
-            self.trace_due.next = samples.next_us;
+            self.put_samples(samples);
             self.plant_due.next = last + period;
             let check = match escaped {
                 Some(at) => Some(at),
@@ -358,16 +343,11 @@ impl Sim {
             }
         }
         // The samples due by now that no later step has taken.
-        while self.trace_due.due_by(t) {
-            let vel = self.plant.velocity();
-            self.trace.plant.push(PlantSample {
-                t_s: (self.trace_due.next - self.trace_due.period) as f64 / 1e6,
-                world_from_robot: self.plant.true_pose(),
-                v: vel.v,
-                vy: vel.vy,
-                w: vel.w,
-                at_limit: self.plant.at_limit(),
-            });
+        if self.trace_due.next <= t {
+            let mut samples = self.take_samples();
+            let (pose, velocity) = (self.plant.true_pose(), self.plant.velocity());
+            samples.record_before(t + 1, pose, velocity, self.plant.at_limit());
+            self.put_samples(samples);
         }
         if self.feedback_due.due(t) {
             // It acts at the first instant at or after its arrival.
@@ -447,6 +427,21 @@ impl Sim {
             }
         }
         None
+    }
+
+    /// The trace's plant samples and when the next is due, for the plant to add to.
+    fn take_samples(&mut self) -> Samples {
+        Samples {
+            next_us: self.trace_due.next,
+            period_us: self.trace_due.period,
+            out: std::mem::take(&mut self.trace.plant),
+        }
+    }
+
+    /// Puts back what [`Sim::take_samples`] took, with the samples added.
+    fn put_samples(&mut self, samples: Samples) {
+        self.trace.plant = samples.out;
+        self.trace_due.next = samples.next_us;
     }
 
     /// The next instant, on the base step's grid, at which anything but the plant is due (and

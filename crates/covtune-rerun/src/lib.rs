@@ -360,6 +360,39 @@ const PINNED: &[PinnedColumn] = &[
     ("plots/errors/pin#_ang", "e_ang [rad]", |t| t.e_ang),
 ];
 
+/// What a pinned run keeps of its trace for [`Recorder::log_pin`]: the tick times, the series
+/// drawn next to the live run, and its driven path (vertices [`TRAIL_MIN_STEP_M`] apart).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PinnedRun {
+    t_s: Vec<f64>,
+    /// One per entry of `PINNED`.
+    series: Vec<Vec<f64>>,
+    trail: Vec<[f32; 2]>,
+}
+
+impl PinnedRun {
+    /// What a run with these ticks and plant samples keeps when pinned.
+    pub fn of(ticks: &[TickRecord], plant: &[PlantSample]) -> Self {
+        let mut trail: Vec<[f32; 2]> = Vec::new();
+        let mut last: Option<[f64; 2]> = None;
+        for s in plant {
+            let p = s.world_from_robot;
+            if last.is_none_or(|[x, y]| (p.x - x).hypot(p.y - y) >= TRAIL_MIN_STEP_M) {
+                trail.push(xy(p.x, p.y));
+                last = Some([p.x, p.y]);
+            }
+        }
+        Self {
+            t_s: ticks.iter().map(|t| t.t_s).collect(),
+            series: PINNED
+                .iter()
+                .map(|&(_, _, value)| ticks.iter().map(value).collect())
+                .collect(),
+            trail,
+        }
+    }
+}
+
 impl Recorder {
     /// A recorder logging into `stream`.
     pub fn new(stream: RecordingStream) -> Self {
@@ -714,10 +747,9 @@ impl Recorder {
         number: usize,
         name: &str,
         colour: Color,
-        ticks: &[TickRecord],
-        plant: &[PlantSample],
+        run: &PinnedRun,
     ) -> Result<(), RecordError> {
-        for &(template, quantity, value) in PINNED {
+        for (&(template, quantity, _), values) in PINNED.iter().zip(&run.series) {
             let path = template.replace('#', &number.to_string());
             self.static_(
                 &path,
@@ -726,27 +758,18 @@ impl Recorder {
                     .with_colors([colour])
                     .with_widths([1.0]),
             )?;
-            if ticks.is_empty() {
+            if run.t_s.is_empty() {
                 continue;
             }
             self.columns(
                 &path,
-                TimeColumn::new_duration_secs(TIMELINE, ticks.iter().map(|t| t.t_s)),
-                Scalars::new(ticks.iter().map(value)).columns_of_unit_batches(),
+                TimeColumn::new_duration_secs(TIMELINE, run.t_s.iter().copied()),
+                Scalars::new(values.iter().copied()).columns_of_unit_batches(),
             )?;
-        }
-        let mut trail: Vec<[f32; 2]> = Vec::new();
-        let mut last: Option<[f64; 2]> = None;
-        for s in plant {
-            let p = s.world_from_robot;
-            if last.is_none_or(|[x, y]| (p.x - x).hypot(p.y - y) >= TRAIL_MIN_STEP_M) {
-                trail.push(xy(p.x, p.y));
-                last = Some([p.x, p.y]);
-            }
         }
         self.static_(
             &format!("world/pins/{number}"),
-            &LineStrips2D::new([trail])
+            &LineStrips2D::new([run.trail.clone()])
                 .with_colors([colour])
                 .with_radii([-1.0]),
         )

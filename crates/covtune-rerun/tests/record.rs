@@ -11,8 +11,8 @@ use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use covtune_core::metrics::Metrics;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
 use covtune_rerun::{
-    ComparedRun, RecordError, Recorder, SceneInfo, entity_name, run_colour, tick_series_paths,
-    write_compare_rrd, write_rrd,
+    ComparedRun, PinnedRun, RecordError, Recorder, SceneInfo, entity_name, run_colour,
+    tick_series_paths, write_compare_rrd, write_rrd,
 };
 use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
@@ -531,7 +531,12 @@ fn a_pinned_run_is_overlaid_in_its_colour_and_hidden_when_unpinned() {
         .unwrap();
     let recorder = Recorder::new(stream);
     recorder
-        .log_pin(3, "pin 3", run_colour(2), &trace.ticks, &trace.plant)
+        .log_pin(
+            3,
+            "pin 3",
+            run_colour(2),
+            &PinnedRun::of(&trace.ticks, &trace.plant),
+        )
         .unwrap();
     recorder.hide_pin(3).unwrap();
     recorder.stream().flush_blocking().unwrap();

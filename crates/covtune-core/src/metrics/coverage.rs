@@ -184,13 +184,8 @@ fn track(plant: &[PlantSample]) -> Vec<Piece> {
 /// disc is convex) it reaches, if any.
 struct Swept<'a> {
     map: &'a OccupancyGrid,
-    a: (f64, f64),
-    reach: f64,
     /// The piece's shape, worked out once for all its rows.
     capsule: Capsule,
-    /// `b - a` and its squared length \[m, m^2\].
-    d: (f64, f64),
-    len2: f64,
     /// Rows and columns of the bounding box.
     rows: (i64, i64),
     cols: (i64, i64),
@@ -203,11 +198,7 @@ impl<'a> Swept<'a> {
         let cell = |v: f64, origin: f64| ((v - origin) / res).floor() as i64;
         Self {
             map,
-            a,
-            reach,
             capsule: Capsule::new(a, b, reach),
-            d: (b.0 - a.0, b.1 - a.1),
-            len2: (b.0 - a.0) * (b.0 - a.0) + (b.1 - a.1) * (b.1 - a.1),
             rows: (
                 (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0),
                 (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1),
@@ -221,18 +212,10 @@ impl<'a> Swept<'a> {
 
     /// Whether the centre of cell (`i`, `j`) is within reach of the segment, `cy` being the
     /// centre's y \[m\].
-    #[inline]
     fn reaches(&self, i: i64, cy: f64) -> bool {
         let map = self.map;
-        let cx = map.origin_x + (i as f64 + 0.5) * map.resolution;
-        let (a, (dx, dy), len2) = (self.a, self.d, self.len2);
-        let along = if len2 > 0.0 {
-            (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let (px, py) = (a.0 + along * dx, a.1 + along * dy);
-        (cx - px).powi(2) + (cy - py).powi(2) <= self.reach * self.reach
+        self.capsule
+            .contains(map.origin_x + (i as f64 + 0.5) * map.resolution, cy)
     }
 
     /// The columns reached on row `j` (first, last), from the row's extent, each end tested.
@@ -247,8 +230,8 @@ impl<'a> Swept<'a> {
         // (rounding can put an end cell on the other side of the extent's edge).
         let column = |x: f64| (x - map.origin_x) / map.resolution - 0.5;
         let (mut first, mut last) = (
-            ceil_i64(column(x_lo)).max(self.cols.0),
-            floor_i64(column(x_hi)).min(self.cols.1),
+            (column(x_lo).ceil() as i64).max(self.cols.0),
+            (column(x_hi).floor() as i64).min(self.cols.1),
         );
         while first > self.cols.0 && self.reaches(first - 1, cy) {
             first -= 1;
@@ -263,26 +246,6 @@ impl<'a> Swept<'a> {
             last -= 1;
         }
         (first <= last).then_some((first, last))
-    }
-}
-
-/// `x.ceil() as i64`, without the call to `ceil` that targets without SSE 4.1 make.
-fn ceil_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) < x {
-        t.saturating_add(1)
-    } else {
-        t
-    }
-}
-
-/// `x.floor() as i64`, likewise.
-fn floor_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) > x {
-        t.saturating_sub(1)
-    } else {
-        t
     }
 }
 
@@ -369,6 +332,9 @@ struct Capsule {
     a: (f64, f64),
     b: (f64, f64),
     r: f64,
+    /// `b - a` and its squared length \[m, m^2\].
+    d: (f64, f64),
+    len2: f64,
     /// Unit direction and length of the segment, if it has a length.
     axis: Option<((f64, f64), f64)>,
 }
@@ -378,7 +344,26 @@ impl Capsule {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let len = dx.hypot(dy);
         let axis = (len > 0.0).then(|| ((dx / len, dy / len), len));
-        Self { a, b, r, axis }
+        Self {
+            a,
+            b,
+            r,
+            d: (dx, dy),
+            len2: dx * dx + dy * dy,
+            axis,
+        }
+    }
+
+    /// Whether the point (`x`, `y`) \[m\] is within `r` of the segment.
+    fn contains(&self, x: f64, y: f64) -> bool {
+        let (a, (dx, dy), len2) = (self.a, self.d, self.len2);
+        let along = if len2 > 0.0 {
+            (((x - a.0) * dx + (y - a.1) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (px, py) = (a.0 + along * dx, a.1 + along * dy);
+        (x - px).powi(2) + (y - py).powi(2) <= self.r * self.r
     }
 
     /// The x extent \[m\] of the swept disc on the line y = `y` (`None` if the line misses it):
@@ -463,21 +448,6 @@ mod tests {
             0.0
         };
         (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
-    }
-
-    #[test]
-    fn integer_ceil_and_floor_are_the_float_ones_cast() {
-        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300];
-        values.extend([1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
-        values.extend([(1u64 << 53) as f64, -((1u64 << 53) as f64), 9.3e18, -9.3e18]);
-        for k in -2000..2000 {
-            let x = f64::from(k) * 0.037 + 1e-9 * f64::from(k % 3);
-            values.extend([x, x.next_up(), x.next_down(), f64::from(k)]);
-        }
-        for x in values {
-            assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x}");
-            assert_eq!(floor_i64(x), x.floor() as i64, "floor {x}");
-        }
     }
 
     /// Every piece of the track stamped cell by cell: the definition `passes` must equal.
