@@ -16,6 +16,7 @@ use covtune_core::setup::Setup;
 use covtune_rerun::{SceneInfo, write_rrd};
 
 mod plot;
+mod study;
 mod sweep_cmd;
 
 /// Tune the tracking PID of a coverage robot on a simulated coverage run.
@@ -171,6 +172,16 @@ enum Command {
     },
     /// List every preset key: section, type and range, default, unit, live or restart.
     Keys,
+    /// The seed study: run the seed presets over set speeds, plant lags and latencies and the
+    /// settings behind reversing; write the report and its plots.
+    Study {
+        /// The folder of seed-0.25.toml, seed-0.85.toml and their tuned versions.
+        #[arg(long, value_name = "DIR", default_value = "presets")]
+        presets: PathBuf,
+        /// The report to write; its plots go to the folder of the same name without `.md`.
+        #[arg(long, value_name = "FILE", default_value = "docs/seed-study.md")]
+        out: PathBuf,
+    },
     /// Time full runs without recording (wall-clock speed of the core) and their metrics.
     Bench {
         #[command(flatten)]
@@ -580,6 +591,10 @@ fn main() -> ExitCode {
             })
         }
         Some(Command::Keys) => keys(),
+        Some(Command::Study { presets, out }) => study::study(&study::StudyArgs {
+            presets: presets.as_path(),
+            out: out.as_path(),
+        }),
         Some(Command::Compare {
             presets,
             overrides,

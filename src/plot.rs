@@ -1,5 +1,6 @@
-//! PNG plots of a sweep (plotters, drawn into a buffer, encoded by `image`, written whole or not
-//! at all): a metric against one varied key, or a heatmap of it over two.
+//! PNG plots (plotters, drawn into a buffer, encoded by `image`, written whole or not at all):
+//! a sweep's metric against one varied key or as a heatmap over two, and panels of named
+//! curves over a shared x axis (the seed study's plots).
 
 use std::path::Path;
 use std::sync::Once;
@@ -66,9 +67,14 @@ pub fn sweep_png(path: &Path, grid: &Grid, results: &[PointResult], metric: &str
         }
         root.present()?;
     }
+    write_png(path, &buffer, SIZE)
+}
+
+/// Encodes an RGB buffer of `size` as PNG and writes it to `path` whole or not at all.
+fn write_png(path: &Path, buffer: &[u8], (w, h): (u32, u32)) -> Result<()> {
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png).write_image(
-        &buffer,
+        buffer,
         w,
         h,
         image::ExtendedColorType::Rgb8,
@@ -271,4 +277,100 @@ fn heatmap(
         Rectangle::new([(0.0, a), (1.0, b)], colour(0.5 * (a + b)).filled())
     }))?;
     Ok(())
+}
+
+/// One named curve of a [`Panel`].
+#[derive(Clone)]
+pub struct Series {
+    /// Its name in the legend.
+    pub name: String,
+    /// Its points, in order of x.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One chart of [`panels_png`]: its y axis and curves.
+pub struct Panel {
+    /// The y axis's label, with its unit.
+    pub y_label: String,
+    /// The curves.
+    pub series: Vec<Series>,
+}
+
+/// The colours of a panel's curves, in order (then again from the first).
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// Writes `panels` stacked top to bottom over one x axis (`x_label`, its range from the data)
+/// to `path`, each with its own y range from its data and a legend, under `caption`.
+pub fn panels_png(path: &Path, caption: &str, x_label: &str, panels: &[Panel]) -> Result<()> {
+    if panels.is_empty() {
+        bail!("{}: no panel to draw", path.display());
+    }
+    register_font();
+    let size = (1250, 80 + 300 * panels.len() as u32);
+    let mut buffer = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let root = root.titled(caption, ("sans-serif", 26))?;
+        let all = panels
+            .iter()
+            .flat_map(|p| &p.series)
+            .flat_map(|s| &s.points);
+        let (x0, x1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(x, _)| {
+            (lo.min(x), hi.max(x))
+        });
+        let (x0, x1) = if x0 < x1 { (x0, x1) } else { padded(x0, x1) };
+        for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+            // The chart on the left, its legend in a strip on the right (never over a curve).
+            let (chart_area, legend_area) = area.split_horizontally(size.0 - 290);
+            let ys = panel.series.iter().flat_map(|s| &s.points).map(|p| p.1);
+            let (y0, y1) = ys
+                .filter(|y| y.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+                    (lo.min(y), hi.max(y))
+                });
+            let (y0, y1) = if y0.is_finite() {
+                padded(y0, y1)
+            } else {
+                (0.0, 1.0)
+            };
+            let mut chart = ChartBuilder::on(&chart_area)
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(90)
+                .build_cartesian_2d(x0..x1, y0..y1)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(&panel.y_label)
+                .axis_desc_style(("sans-serif", 18))
+                .label_style(("sans-serif", 15))
+                .draw()?;
+            for (i, series) in panel.series.iter().enumerate() {
+                let colour = PALETTE[i % PALETTE.len()];
+                let style = ShapeStyle::from(&colour).stroke_width(2);
+                chart.draw_series(LineSeries::new(series.points.iter().copied(), style))?;
+                let y = 25 + 24 * i as i32;
+                legend_area.draw(&PathElement::new(vec![(5, y), (35, y)], style))?;
+                legend_area.draw(&Text::new(
+                    series.name.clone(),
+                    (42, y - 9),
+                    ("sans-serif", 16).into_font(),
+                ))?;
+            }
+        }
+        root.present()?;
+    }
+    write_png(path, &buffer, size)
 }

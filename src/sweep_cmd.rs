@@ -109,7 +109,7 @@ pub struct SweepArgs<'a> {
 }
 
 /// A progress bar on stderr with the count, the elapsed time and the time left.
-fn progress(total: u64, what: &str) -> indicatif::ProgressBar {
+pub(crate) fn progress(total: u64, what: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(total),
         indicatif::ProgressDrawTarget::stderr(),
