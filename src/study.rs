@@ -187,6 +187,12 @@ pub fn shows_seed_overshoot(pct_at_025: f64, pct_at_085: f64) -> bool {
     pct_at_085 > 1.0 && pct_at_025 < pct_at_085
 }
 
+/// Writes a Markdown table's header row and its separator.
+fn table_header(w: &mut String, columns: &[&str]) -> std::fmt::Result {
+    writeln!(w, "| {} |", columns.join(" | "))?;
+    writeln!(w, "|{}", "---|".repeat(columns.len()))
+}
+
 /// A row of the turns' table: the metric's key and its value written with its unit.
 type MetricRow = (&'static str, fn(&Metrics) -> String);
 
@@ -675,20 +681,34 @@ pub fn study(args: &StudyArgs) -> Result<()> {
         })
         .collect::<Result<_>>()?;
     bar.finish_and_clear();
-    writeln!(
+    table_header(
         w,
-        "| key | from | reversing distance | reversals | values without reversing |"
+        &[
+            "key",
+            "from",
+            "reversing distance",
+            "reversals",
+            "values without reversing",
+        ],
     )?;
-    writeln!(w, "|---|---|---|---|---|")?;
     for line in &summary {
         writeln!(w, "{line}")?;
     }
     writeln!(w)?;
-    writeln!(
+    table_header(
         w,
-        "| setting | preset | reversals | in turns | reversing distance [m] | reversing time [s] | floor coverage [%] | lane deviation rms [m] | the run |"
+        &[
+            "setting",
+            "preset",
+            "reversals",
+            "in turns",
+            "reversing distance [m]",
+            "reversing time [s]",
+            "floor coverage [%]",
+            "lane deviation rms [m]",
+            "the run",
+        ],
     )?;
-    writeln!(w, "|---|---|---|---|---|---|---|---|---|")?;
     for (b, (name, _)) in bases.iter().enumerate() {
         for (s, (what, _)) in switches.iter().enumerate() {
             let (trace, m) = &switched[b * switches.len() + s];
@@ -779,11 +799,16 @@ pub fn study(args: &StudyArgs) -> Result<()> {
     )?;
     writeln!(w, "![the yaw rate in a turn at both speeds]({link})")?;
     writeln!(w)?;
-    writeln!(
+    table_header(
         w,
-        "| metric | seed-0.25 | seed-0.85 | seed-0.25-tuned | seed-0.85-tuned |"
+        &[
+            "metric",
+            "seed-0.25",
+            "seed-0.85",
+            "seed-0.25-tuned",
+            "seed-0.85-tuned",
+        ],
     )?;
-    writeln!(w, "|---|---|---|---|---|")?;
     let rows: [MetricRow; 7] = [
         ("turn_overshoot_max_rad", |m| {
             format!("{:.4} rad", m.turn_overshoot_max_rad)
