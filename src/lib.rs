@@ -3,3 +3,4 @@
 //! Rerun viewer fed by the recorder of crate `covtune-rerun`.
 
 pub mod app;
+pub mod replay;

@@ -172,6 +172,49 @@ enum Command {
     },
     /// List every preset key: section, type and range, default, unit, live or restart.
     Keys,
+    /// Write the settings a recording ran with as a preset file (at its end, or at a time).
+    Preset {
+        /// The recording (.rrd) written by covtune (`run --rrd`, `gui --rrd`, `compare --rrd`).
+        #[arg(long, value_name = "FILE.rrd")]
+        from: PathBuf,
+        /// The simulated time [s] whose settings to take (live changes up to it included)
+        /// [default: the end of the run].
+        #[arg(long, value_name = "SECONDS")]
+        at: Option<f64>,
+        /// The run to take, in a recording of several (`compare --rrd`).
+        #[arg(long, value_name = "NAME")]
+        run: Option<String>,
+        /// The preset to write.
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
+    },
+    /// Estimate the realistic plant's lags, command latency and limits from a robot's log of
+    /// commanded and measured velocities; print the fit and write a `[robot]` section.
+    FitPlant {
+        /// The log: CSV with a header (covtune's own `--csv`, a PlotJuggler export, or
+        /// `rostopic echo -p` output).
+        #[arg(long, value_name = "FILE.csv")]
+        log: PathBuf,
+        /// The time column [s] (`%time` is read in nanoseconds) [default: t, t_s, time,
+        /// __time or %time].
+        #[arg(long, value_name = "NAME")]
+        t: Option<String>,
+        /// The commanded forward speed column [m/s] [default: v_cmd].
+        #[arg(long, value_name = "NAME")]
+        v_cmd: Option<String>,
+        /// The commanded yaw rate column [rad/s] [default: w_cmd].
+        #[arg(long, value_name = "NAME")]
+        w_cmd: Option<String>,
+        /// The measured forward speed column [m/s] [default: v].
+        #[arg(long, value_name = "NAME")]
+        v: Option<String>,
+        /// The measured yaw rate column [rad/s] [default: w].
+        #[arg(long, value_name = "NAME")]
+        w: Option<String>,
+        /// Write the `[robot]` section here (a preset fragment) instead of to standard output.
+        #[arg(long, value_name = "FILE.toml")]
+        out: Option<PathBuf>,
+    },
     /// The seed study: run the seed presets over set speeds, plant lags and latencies and the
     /// settings behind reversing; write the report and its plots.
     Study {
@@ -522,6 +565,79 @@ fn import(file: &Path, out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `covtune preset --from`: the settings of a recording (see [`covtune::replay`]) written
+/// to `out`.
+fn preset_from_recording(
+    from: &Path,
+    at: Option<f64>,
+    run: Option<&str>,
+    out: &Path,
+) -> Result<()> {
+    let recalled = covtune::replay::settings_from(from, at, run)?;
+    let header = format!(
+        "# The settings of {}, by covtune {}.\n",
+        recalled.origin,
+        covtune_rerun::VERSION
+    );
+    write_text(out, &format!("{header}{}", recalled.preset.to_toml()))?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `covtune fit-plant`: the fit's table on standard error, the `[robot]` section to `out` or
+/// standard output.
+fn fit_plant(log: &Path, columns: &covtune_core::fit::Columns, out: Option<&Path>) -> Result<()> {
+    use covtune_core::fit;
+    let data = fit::Log::load(log, columns)?;
+    let f = fit::fit(&data, log)?;
+    let limit = |x: Option<f64>, seen: f64| match x {
+        Some(x) => format!("{x:.4} (reached)"),
+        None => format!(">= {seen:.4} (not reached)"),
+    };
+    eprintln!(
+        "fitted {} samples every {:.4} s from {}",
+        f.samples,
+        f.dt,
+        log.display()
+    );
+    eprintln!("{:<14} {:>22}  unit", "parameter", "value");
+    eprintln!(
+        "{:<14} {:>22}  s",
+        "cmd_latency",
+        format!("{:.4}", f.latency)
+    );
+    for (name, c, unit) in [("v", &f.v, "m/s"), ("w", &f.w, "rad/s")] {
+        let (tau, vel, acc) = if name == "v" {
+            ("tau_v", "max_vel", "max_acc")
+        } else {
+            ("tau_w", "max_ang_vel", "max_ang_acc")
+        };
+        eprintln!("{tau:<14} {:>22}  s", format!("{:.4}", c.tau));
+        eprintln!("{vel:<14} {:>22}  {unit}", limit(c.max_vel, c.largest_vel));
+        eprintln!(
+            "{acc:<14} {:>22}  {unit}/s",
+            limit(c.max_acc, c.largest_acc)
+        );
+        eprintln!(
+            "{:<14} {:>22}  R2 {:.4}, replay RMS {:.4} {unit}, {} steps at the acceleration limit",
+            format!("fit of {name}"),
+            "",
+            c.r2,
+            c.replay_rms,
+            c.limited_steps
+        );
+    }
+    let section = f.robot_section(&log.display().to_string());
+    match out {
+        Some(path) => {
+            write_text(path, &section)?;
+            eprintln!("wrote {}", path.display());
+        }
+        None => print!("{section}"),
+    }
+    Ok(())
+}
+
 fn keys() -> Result<()> {
     let mut out = String::from(
         "| key | type / range | default | unit | applies | origin | meaning |\n|---|---|---|---|---|---|---|\n",
@@ -591,6 +707,28 @@ fn main() -> ExitCode {
             })
         }
         Some(Command::Keys) => keys(),
+        Some(Command::Preset { from, at, run, out }) => {
+            preset_from_recording(from, *at, run.as_deref(), out)
+        }
+        Some(Command::FitPlant {
+            log,
+            t,
+            v_cmd,
+            w_cmd,
+            v,
+            w,
+            out,
+        }) => fit_plant(
+            log,
+            &covtune_core::fit::Columns {
+                t: t.clone(),
+                v_cmd: v_cmd.clone(),
+                w_cmd: w_cmd.clone(),
+                v: v.clone(),
+                w: w.clone(),
+            },
+            out.as_deref(),
+        ),
         Some(Command::Study { presets, out }) => study::study(&study::StudyArgs {
             presets: presets.as_path(),
             out: out.as_path(),

@@ -518,3 +518,38 @@ fn every_shipped_preset_meets_its_expectation_file() {
         );
     }
 }
+
+#[test]
+fn a_diff_drive_base_runs_the_seed_lanes_and_its_wheel_budget_caps_the_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, wheel_speed: &str| {
+        let json = dir.path().join(name);
+        let out = covtune(&[
+            "run",
+            "--preset",
+            "presets/seed-0.25.toml",
+            "--set",
+            "robot.model=diff_drive",
+            "--set",
+            &format!("robot.max_wheel_speed={wheel_speed}"),
+            "--set",
+            "sim.max_time=300",
+            "--metrics",
+            p(&json),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        metrics(&json)
+    };
+    // Room to spare: the lanes at their set speed, no limit reached on them.
+    let free = run("free.json", "0.7");
+    assert_eq!(free["diverged"], false);
+    assert!(free["path_progress_pct"].as_f64().unwrap() > 0.0);
+    let top = free["speed_max_mps"].as_f64().unwrap();
+    assert!(top > 0.25 && top < 0.35, "{top}");
+    // A wheel budget below the set speed: the base never goes faster than it, and the plant
+    // reports its limit.
+    let capped = run("capped.json", "0.2");
+    let top = capped["speed_max_mps"].as_f64().unwrap();
+    assert!(top <= 0.2 + 1e-9, "{top}");
+    assert!(capped["plant_limit_pct"].as_f64().unwrap() > 10.0);
+}

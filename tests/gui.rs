@@ -589,3 +589,47 @@ fn tune_searches_in_the_background_and_apply_sets_the_values_found() {
     );
     h.snapshot("panel_tune");
 }
+
+#[test]
+fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("live.rrd");
+    let file = path.clone();
+    let sink = Sink::Streams(Box::new(move |_run| {
+        rerun::RecordingStreamBuilder::new("covtune-test").save(&file)
+    }));
+    let mut session = Session::new(default_preset(), sink).unwrap();
+    let mut times = Vec::new();
+    for kp in ["3", "4"] {
+        for _ in 0..40 {
+            session.apply(Action::Step);
+        }
+        let mut preset = default_preset();
+        preset
+            .set_from_str(&format!("controller.Kp_long={kp}"))
+            .unwrap();
+        times.push(session.sim().now_us() as f64 / 1e6);
+        session.apply(Action::Settings(Box::new(preset)));
+    }
+    drop(session);
+    let runs = covtune_rerun::read_settings(&path).unwrap();
+    let recorded = &runs[0];
+    let kp_of = |toml: &str| {
+        let preset = Preset::parse(toml, "recorded").unwrap();
+        preset.settings.pid.long.kp
+    };
+    assert_eq!(
+        kp_of(&recorded.initial),
+        default_preset().settings.pid.long.kp
+    );
+    let at: Vec<f64> = recorded.changes.iter().map(|c| c.0).collect();
+    assert_eq!(at, times);
+    assert!(times[0] > 0.0 && times[1] > times[0]);
+    assert_eq!(kp_of(recorded.at(Some(times[0]))), 3.0);
+    assert_eq!(kp_of(recorded.at(Some(times[1] - 1e-3))), 3.0);
+    assert_eq!(kp_of(recorded.at(None)), 4.0);
+    assert_eq!(
+        kp_of(recorded.at(Some(0.0))),
+        default_preset().settings.pid.long.kp
+    );
+}

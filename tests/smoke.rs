@@ -68,18 +68,28 @@ fn stop_xvfb(xvfb: &mut std::process::Child) {
 /// One app at a time: each takes a display of its own, picked by looking for a free one.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// The variable that lets the window tests skip where Xvfb is not installed.
+const SKIP_VAR: &str = "COVTUNE_SKIP_WINDOW_TESTS";
+
+/// Whether a missing Xvfb may skip a window test: only when the environment says so (`SKIP_VAR`
+/// set to 1), so a skip is never silent.
+fn may_skip(var: Option<std::ffi::OsString>) -> bool {
+    var.is_some_and(|v| v == "1")
+}
+
 /// Runs `covtune ARGS` in a window under Xvfb until it exits (at most 240 s); its exit status
-/// and standard error. `None` (the test skips) if Xvfb is not installed, except under CI.
+/// and standard error. Without Xvfb the test fails, unless `COVTUNE_SKIP_WINDOW_TESTS=1` says
+/// to skip (`None`).
 fn run_app(args: &[&std::ffi::OsStr]) -> Option<(std::process::ExitStatus, String)> {
     let _turn = ONE_AT_A_TIME
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     let Some((mut xvfb, display)) = start_xvfb() else {
         assert!(
-            std::env::var_os("COVTUNE_REQUIRE_XVFB").is_none(),
-            "Xvfb is required (COVTUNE_REQUIRE_XVFB is set) but not installed"
+            may_skip(std::env::var_os(SKIP_VAR)),
+            "the window tests need Xvfb (apt-get install xvfb, see the README's set-up); \
+             set {SKIP_VAR}=1 to skip them on a machine without it"
         );
-        eprintln!("SKIPPED: Xvfb is not installed (apt-get install xvfb); CI requires it");
         return None;
     };
     let mut child = Command::new(env!("CARGO_BIN_EXE_covtune"))
@@ -124,6 +134,14 @@ fn gui_args(rrd: &std::path::Path) -> Vec<&std::ffi::OsStr> {
     .map(std::ffi::OsStr::new)
     .chain([rrd.as_os_str()])
     .collect()
+}
+
+#[test]
+fn a_missing_xvfb_skips_only_when_the_environment_opts_out() {
+    assert!(!may_skip(None));
+    assert!(!may_skip(Some("0".into())));
+    assert!(!may_skip(Some("".into())));
+    assert!(may_skip(Some("1".into())));
 }
 
 #[test]
@@ -181,4 +199,55 @@ fn an_external_viewer_url_that_does_not_parse_stops_the_app_naming_it() {
     };
     assert!(!status.success(), "the app reported success: {stderr}");
     assert!(stderr.contains("not a url"), "{stderr}");
+}
+
+#[test]
+fn the_app_starts_from_the_settings_of_a_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let recorded = dir.path().join("colleague.rrd");
+    let out = Command::new(env!("CARGO_BIN_EXE_covtune"))
+        .args(["run", "--preset", "presets/seed-0.85.toml"])
+        .args([
+            "--set",
+            "sim.max_time=5",
+            "--set",
+            "controller.Kp_ang=2.5",
+            "--rrd",
+        ])
+        .arg(&recorded)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let shown = dir.path().join("shown.rrd");
+    let args: Vec<&std::ffi::OsStr> = [
+        "gui",
+        "--from",
+        recorded.to_str().unwrap(),
+        "--play",
+        "--exit-after",
+        "2",
+        "--rrd",
+        shown.to_str().unwrap(),
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .collect();
+    let Some((status, stderr)) = run_app(&args) else {
+        return;
+    };
+    assert!(status.success(), "exit {status}: {stderr}");
+    // The app ran on the recording's settings: its own recording starts with them.
+    let theirs = covtune_rerun::read_settings(&recorded).unwrap();
+    let ours = covtune_rerun::read_settings(&shown).unwrap();
+    assert_eq!(ours[0].initial, theirs[0].initial);
+    assert!(
+        ours[0].initial.contains("Kp_ang = 2.5"),
+        "{}",
+        ours[0].initial
+    );
 }

@@ -31,6 +31,16 @@ pub struct GuiOptions {
     /// Print the frame rate when the window closes.
     #[arg(long)]
     pub report_fps: bool,
+    /// Start from the settings a recording (.rrd) ran with instead of `--preset`.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub from: Option<PathBuf>,
+    /// With `--from`: the settings at this simulated time \[s\] (live changes up to it)
+    /// [default: the end of the run].
+    #[arg(long, value_name = "SECONDS", requires = "from")]
+    pub at: Option<f64>,
+    /// With `--from`: the run to take, in a recording of several.
+    #[arg(long, value_name = "NAME", requires = "from")]
+    pub run: Option<String>,
 }
 
 impl Default for GuiOptions {
@@ -44,6 +54,9 @@ impl Default for GuiOptions {
             speed: None,
             exit_after: None,
             report_fps: false,
+            from: None,
+            at: None,
+            run: None,
         }
     }
 }

@@ -248,6 +248,27 @@ impl Session {
         if new.interp != self.sim.scenario().interp {
             self.sim.set_interp(new.interp);
         }
+        // The recording shows when which setting changed.
+        let summary: Vec<String> = SCHEMA
+            .iter()
+            .filter(|p| preset.value(p) != self.preset.value(p))
+            .map(|p| {
+                format!(
+                    "{} {} -> {}",
+                    p.name(),
+                    self.preset.value(p),
+                    preset.value(p)
+                )
+            })
+            .collect();
+        if !summary.is_empty() {
+            let t_s = self.sim.now_us() as f64 / 1e6;
+            let toml = preset.to_toml();
+            let result = self.recorder.as_ref().map_or(Ok(()), |recorder| {
+                recorder.log_settings_change(t_s, &toml, &summary.join(", "))
+            });
+            self.report(result);
+        }
         self.setup.preset = preset.clone();
         self.setup.scenario = self.sim.scenario().clone();
         self.planned_s = self.setup.planned_duration_s();

@@ -205,8 +205,16 @@ impl eframe::App for CovtuneApp {
 
 /// Opens the window and runs until it is closed.
 pub fn run(opts: GuiOptions) -> Result<()> {
-    let preset_path = opts.preset_path();
-    let preset = Preset::load(&preset_path)?;
+    let (preset, shown_path) = match &opts.from {
+        Some(rrd) => {
+            let recalled = crate::replay::settings_from(rrd, opts.at, opts.run.as_deref())?;
+            (recalled.preset, recalled.origin)
+        }
+        None => {
+            let path = opts.preset_path();
+            (Preset::load(&path)?, path.display().to_string())
+        }
+    };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
@@ -246,7 +254,6 @@ pub fn run(opts: GuiOptions) -> Result<()> {
         // Rerun asks for a transparent window; under Xvfb that captures black.
         .with_transparent(false)
         .with_inner_size([1600.0, 1000.0]);
-    let shown_path = preset_path.display().to_string();
     let GuiOptions {
         connect,
         exit_after,

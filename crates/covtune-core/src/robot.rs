@@ -3,13 +3,18 @@
 //! `Ideal` integrates each command the moment it arrives, exactly as mobile_robot_simulator
 //! (the plant of every upstream test) does. `Realistic` adds what a real base does: command
 //! latency, a first-order velocity lag, acceleration and speed limits, a command timeout and
-//! optional seeded odometry noise, integrated on the simulator's fine clock.
+//! optional seeded odometry noise, integrated on the simulator's fine clock. `DiffDrive`
+//! ([`wheels`]) splits the command into its two wheels, which share one speed and acceleration
+//! budget, each behind a motor lag, with encoder odometry and optional wheel slip.
 
 use crate::geom::{Bounds, Pose2, UnitComplex, Vector2};
 use crate::rostime::roscpp_to_sec;
 use crate::trace::PlantSample;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+pub mod wheels;
+pub use wheels::{WheelParams, WheelPlant};
 
 /// A velocity command (`geometry_msgs/Twist` reduced to the plane).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -30,6 +35,8 @@ pub enum PlantModel {
     Ideal,
     /// Latency, first-order lag, limits and optional odometry noise.
     Realistic,
+    /// Two wheels with their own limits and motor lags, encoder odometry, optional slip.
+    DiffDrive,
 }
 
 /// Parameters of the realistic plant.
@@ -82,8 +89,11 @@ impl Default for RealisticParams {
 pub struct PlantConfig {
     /// Which model.
     pub model: PlantModel,
-    /// Parameters of [`PlantModel::Realistic`] (unused by the ideal plant).
+    /// Parameters of [`PlantModel::Realistic`] (unused by the ideal plant); the command
+    /// latency, timeout, odometry noise and seed also of [`PlantModel::DiffDrive`].
     pub realistic: RealisticParams,
+    /// The wheels of [`PlantModel::DiffDrive`].
+    pub wheels: WheelParams,
 }
 
 impl PlantConfig {
@@ -92,6 +102,7 @@ impl PlantConfig {
         match self.model {
             PlantModel::Ideal => Box::new(IdealPlant::new(start)),
             PlantModel::Realistic => Box::new(RealisticPlant::new(start, self.realistic)),
+            PlantModel::DiffDrive => Box::new(WheelPlant::new(start, self.wheels, self.realistic)),
         }
     }
 }

@@ -43,6 +43,12 @@ use rerun::{
     Transform3D,
 };
 
+mod settings;
+pub use settings::{
+    ReadError, RecordedSettings, SETTINGS_CHANGES, SETTINGS_LIVE, SETTINGS_PRESET,
+    SETTINGS_VERSION, VERSION, read_settings,
+};
+
 use covtune_core::atomic::{AtomicError, AtomicFile};
 use covtune_core::geom::{Pose2, quaternion_from_yaw};
 use covtune_core::map::OccupancyGrid;
@@ -70,7 +76,7 @@ pub const TRAIL_PIECE_VERTICES: usize = 100;
 const CIRCLE_SEGMENTS: usize = 48;
 
 /// What the recording needs about the run's setting, beyond the trace.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct SceneInfo<'a> {
     /// The map the run drove on.
     pub map: &'a OccupancyGrid,
@@ -82,6 +88,8 @@ pub struct SceneInfo<'a> {
     pub tool_radius: f64,
     /// Distance of the control point ahead of base_link \[m\]. Typical 0..0.5.
     pub l: f64,
+    /// The preset the run starts with, as TOML, for [`SETTINGS_PRESET`]; `None` logs none.
+    pub preset_toml: Option<String>,
 }
 
 impl<'a> SceneInfo<'a> {
@@ -94,6 +102,7 @@ impl<'a> SceneInfo<'a> {
             robot_radius: planner.robot_radius,
             tool_radius: planner.tool_radius,
             l: setup.scenario.pid.l,
+            preset_toml: Some(setup.preset.to_toml()),
         }
     }
 }
@@ -425,6 +434,9 @@ impl Recorder {
     pub fn log_scene(&self, scene: &SceneInfo) -> Result<(), RecordError> {
         // Rerun's 2-D view has y down; flip once so the map frame shows y up (module docs).
         self.static_("world", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
+        if let Some(toml) = &scene.preset_toml {
+            self.log_settings(toml)?;
+        }
         self.log_map(scene.map)?;
 
         let plan: Vec<[f32; 2]> = scene.plan.iter().map(|p| xy(p.x, p.y)).collect();

@@ -17,6 +17,9 @@ use covtune_rerun::{
 use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 
+/// The settings the synthetic recordings carry.
+const PRESET_TOML: &str = "[controller]\nKp_long = 2.0\n";
+
 /// Controller period of the synthetic run \[s\].
 const DT: f64 = 0.05;
 /// Number of controller ticks of the synthetic run.
@@ -122,6 +125,7 @@ fn scene<'a>(map: &'a OccupancyGrid, plan: &'a [Pose2]) -> SceneInfo<'a> {
         robot_radius: 0.3,
         tool_radius: 0.2,
         l: 0.1,
+        preset_toml: Some(PRESET_TOML.to_owned()),
     }
 }
 
@@ -557,4 +561,72 @@ fn a_pinned_run_is_overlaid_in_its_colour_and_hidden_when_unpinned() {
     assert!(v.iter().zip(&trace.ticks).all(|(v, t)| *v == t.v));
     // The driven path, then the emptied one.
     assert_eq!(entities["/world/pins/3"].static_rows, 2);
+}
+
+#[test]
+fn a_recording_carries_its_settings_and_live_changes_at_their_times() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("live.rrd");
+    let stream = rerun::RecordingStreamBuilder::new("covtune-test")
+        .save(&path)
+        .unwrap();
+    let recorder = Recorder::new(stream.clone());
+    let map = map();
+    let plan = plan();
+    recorder.log_scene(&scene(&map, &plan)).unwrap();
+    recorder
+        .log_settings_change(
+            9.0,
+            "[controller]\nKp_long = 4.0\n",
+            "controller.Kp_long 3 -> 4",
+        )
+        .unwrap();
+    recorder
+        .log_settings_change(
+            5.0,
+            "[controller]\nKp_long = 3.0\n",
+            "controller.Kp_long 2 -> 3",
+        )
+        .unwrap();
+    stream.flush_blocking().unwrap();
+    drop(recorder);
+    drop(stream);
+    let runs = covtune_rerun::read_settings(&path).unwrap();
+    assert_eq!(runs.len(), 1);
+    let run = &runs[0];
+    assert_eq!(run.run, "");
+    assert_eq!(run.version.as_deref(), Some(covtune_rerun::VERSION));
+    assert_eq!(run.initial, PRESET_TOML);
+    assert_eq!(run.at(Some(4.9)), PRESET_TOML);
+    assert_eq!(run.at(Some(5.0)), "[controller]\nKp_long = 3.0\n");
+    assert_eq!(run.at(None), "[controller]\nKp_long = 4.0\n");
+    let (entities, _) = decode(&path);
+    assert_eq!(entities["/settings/preset"].static_rows, 1);
+    assert_eq!(entities["/settings/changes"].temporal_rows, 2);
+}
+
+#[test]
+fn reading_settings_from_what_is_not_a_recording_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("notes.rrd");
+    std::fs::write(&path, "these are not the recordings you are looking for").unwrap();
+    let e = covtune_rerun::read_settings(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("notes.rrd") && e.contains("not a Rerun recording"),
+        "{e}"
+    );
+    let (_dir, written) = {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bare.rrd");
+        let map = map();
+        let plan = plan();
+        let mut bare = scene(&map, &plan);
+        bare.preset_toml = None;
+        write_rrd(&p, &bare, &trace(), &metrics()).unwrap();
+        (dir, p)
+    };
+    let e = covtune_rerun::read_settings(&written)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("without covtune's settings"), "{e}");
 }

@@ -438,8 +438,12 @@ impl Choice for LaneAxis {
 }
 
 impl Choice for PlantModel {
-    const ALL: &'static [Self] = &[PlantModel::Ideal, PlantModel::Realistic];
-    const NAMES: &'static [&'static str] = &["ideal", "realistic"];
+    const ALL: &'static [Self] = &[
+        PlantModel::Ideal,
+        PlantModel::Realistic,
+        PlantModel::DiffDrive,
+    ];
+    const NAMES: &'static [&'static str] = &["ideal", "realistic", "diff_drive"];
 }
 
 use Apply::{Live, Restart};
@@ -972,7 +976,7 @@ pub static SCHEMA: &[Param] = &[
         apply: Restart,
         group: Group::RobotPlant,
         origin: Origin::Simulation,
-        doc: "plant: ideal integrates each command on arrival (mobile_robot_simulator); realistic adds lag, limits, latency and noise",
+        doc: "plant: ideal integrates each command on arrival (mobile_robot_simulator); realistic adds lag, limits, latency and noise; diff_drive is two wheels sharing one speed budget, motor lags, encoders, slip",
         field: choice_field!(plant.model),
     },
     Param {
@@ -1080,7 +1084,7 @@ pub static SCHEMA: &[Param] = &[
         apply: Restart,
         group: Group::RobotPlant,
         origin: Origin::Simulation,
-        doc: "realistic plant: delay before a command acts",
+        doc: "realistic and diff_drive plants: delay before a command acts",
         field: field!(Float: plant.realistic.cmd_latency),
     },
     Param {
@@ -1092,7 +1096,7 @@ pub static SCHEMA: &[Param] = &[
         apply: Restart,
         group: Group::RobotPlant,
         origin: Origin::Simulation,
-        doc: "realistic plant: the base stops when no command came for this long",
+        doc: "realistic and diff_drive plants: the base stops when no command came for this long",
         field: field!(Float: plant.realistic.cmd_timeout),
     },
     Param {
@@ -1104,7 +1108,7 @@ pub static SCHEMA: &[Param] = &[
         apply: Restart,
         group: Group::RobotPlant,
         origin: Origin::Simulation,
-        doc: "realistic plant: std of white noise on odometry speed",
+        doc: "realistic and diff_drive plants: std of white noise on odometry speed",
         field: field!(Float: plant.realistic.odom_noise_lin),
     },
     Param {
@@ -1116,8 +1120,92 @@ pub static SCHEMA: &[Param] = &[
         apply: Restart,
         group: Group::RobotPlant,
         origin: Origin::Simulation,
-        doc: "realistic plant: std of white noise on odometry yaw rate",
+        doc: "realistic and diff_drive plants: std of white noise on odometry yaw rate",
         field: field!(Float: plant.realistic.odom_noise_ang),
+    },
+    Param {
+        section: Section::Robot,
+        key: "wheel_separation",
+        kind: Kind::float(0.05, 2.0),
+        default: Literal::Float(0.23),
+        unit: "m",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: distance between the wheels (home cleaners 0.23-0.24, scrubbers 0.45-0.6)",
+        field: field!(Float: plant.wheels.wheel_separation),
+    },
+    Param {
+        section: Section::Robot,
+        key: "wheel_radius",
+        kind: Kind::float(0.005, 0.5),
+        default: Literal::Float(0.035),
+        unit: "m",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: wheel radius (home cleaners 0.035, scrubbers 0.08-0.125)",
+        field: field!(Float: plant.wheels.wheel_radius),
+    },
+    Param {
+        section: Section::Robot,
+        key: "max_wheel_speed",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(0.7),
+        unit: "m/s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: largest surface speed of a wheel; speed and yaw rate share it",
+        field: field!(Float: plant.wheels.max_wheel_speed),
+    },
+    Param {
+        section: Section::Robot,
+        key: "max_wheel_acc",
+        kind: Kind::float(0.01, 100.0),
+        default: Literal::Float(1.0),
+        unit: "m/s^2",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: largest acceleration of a wheel",
+        field: field!(Float: plant.wheels.max_wheel_acc),
+    },
+    Param {
+        section: Section::Robot,
+        key: "tau_wheel",
+        kind: Kind::float(0.0, 5.0),
+        default: Literal::Float(0.05),
+        unit: "s",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: time constant of each wheel's motor lag",
+        field: field!(Float: plant.wheels.tau_wheel),
+    },
+    Param {
+        section: Section::Robot,
+        key: "encoder_ticks",
+        kind: Kind::float(0.0, 1e6),
+        default: Literal::Float(2578.0),
+        unit: "ticks/rev",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: encoder ticks per wheel revolution (Kobuki 2578); 0 = exact odometry",
+        field: field!(Float: plant.wheels.encoder_ticks),
+    },
+    Param {
+        section: Section::Robot,
+        key: "wheel_slip",
+        kind: Kind::float(0.0, 0.5),
+        default: Literal::Float(0.0),
+        unit: "",
+        apply: Restart,
+        group: Group::RobotPlant,
+        origin: Origin::Simulation,
+        doc: "diff_drive plant: fraction of each wheel's speed lost to the floor (odometry counts the wheel)",
+        field: field!(Float: plant.wheels.wheel_slip),
     },
     Param {
         section: Section::Robot,
