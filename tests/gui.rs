@@ -633,3 +633,78 @@ fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
         default_preset().settings.pid.long.kp
     );
 }
+
+#[test]
+fn fine_mode_moves_a_tenth_of_the_range_per_slider_width_in_the_logarithm_or_linearly() {
+    use covtune::app::panel::{FINE_SHARE, SLIDER_WIDTH, fine_drag};
+    let w = SLIDER_WIDTH;
+    // Kp_ang's range [0, 10], logarithmic from 1e-3: four decades. A drag of a tenth of the
+    // width moves FINE_SHARE / 10 of them: 0.04 decades, a factor 10^0.04.
+    let ratio = fine_drag(1.0, w / 10.0, (0.0, 10.0), true) / 1.0;
+    assert!(
+        (ratio - 10f64.powf(4.0 * FINE_SHARE / 10.0)).abs() < 1e-9,
+        "{ratio}"
+    );
+    // The same drag back returns to the start; linear ranges move by a share of their width.
+    let back = fine_drag(
+        fine_drag(1.0, w / 10.0, (0.0, 10.0), true),
+        -w / 10.0,
+        (0.0, 10.0),
+        true,
+    );
+    assert!((back - 1.0).abs() < 1e-12);
+    assert!((fine_drag(2.0, w / 2.0, (0.0, 5.0), false) - (2.0 + 0.05 * 5.0)).abs() < 1e-12);
+    // Clamped to the range.
+    assert_eq!(fine_drag(9.9, 10.0 * w, (0.0, 10.0), true), 10.0);
+    assert_eq!(fine_drag(0.1, -10.0 * w, (0.0, 5.0), false), 0.0);
+}
+
+#[test]
+fn a_shift_drag_on_a_slider_moves_its_value_by_the_fine_share_from_where_it_was() {
+    let drag = |shift: bool| {
+        // Pressed where the pointer is, a plain slider would jump there; in fine mode it moves
+        // from its value by the drag alone.
+        let mut h = harness(6000.0);
+        h.run();
+        let rect = h.get_by_label("Kp_ang").rect();
+        let (y, x0) = (rect.center().y, rect.center().x);
+        let modifiers = if shift {
+            egui::Modifiers::SHIFT
+        } else {
+            egui::Modifiers::NONE
+        };
+        let at = |x: f32| egui::Event::PointerMoved(egui::pos2(x, y));
+        let button = |x: f32, pressed: bool| egui::Event::PointerButton {
+            pos: egui::pos2(x, y),
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers,
+        };
+        let before = h.state().panel.edited.settings.pid.ang.kp;
+        h.input_mut()
+            .events
+            .push(egui::Event::ModifiersChanged(modifiers));
+        h.input_mut().events.push(at(x0));
+        h.input_mut().events.push(button(x0, true));
+        h.run();
+        for step in 1..=4 {
+            h.input_mut()
+                .events
+                .push(egui::Event::ModifiersChanged(modifiers));
+            h.input_mut().events.push(at(x0 + 11.0 * step as f32));
+            h.run();
+        }
+        h.input_mut().events.push(button(x0 + 44.0, false));
+        h.run();
+        (before, h.state().panel.edited.settings.pid.ang.kp)
+    };
+    let (before, fine) = drag(true);
+    // 44 points with Shift: a factor 10^(4 decades * 0.1 * 44 / width), wherever the press
+    // landed.
+    let expected =
+        before * 10f64.powf(4.0 * 0.1 * 44.0 / f64::from(covtune::app::panel::SLIDER_WIDTH));
+    assert!(
+        (fine - expected).abs() < 1e-9 * expected,
+        "{before} -> {fine}, expected {expected}"
+    );
+}

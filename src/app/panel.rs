@@ -454,13 +454,26 @@ impl Panel {
         // Every widget is labelled by the key label in the first column (one label per key).
         match (&p.kind, value) {
             (Kind::Float { min, max, log }, Value::Float(v)) => {
-                ui.add(
-                    egui::Slider::new(v, *min..=*max)
-                        .logarithmic(*log)
-                        .smallest_positive(1e-3)
-                        .suffix(format!(" {}", p.unit)),
-                )
-                .labelled_by(id);
+                let old = *v;
+                ui.spacing_mut().slider_width = SLIDER_WIDTH;
+                let r = ui
+                    .add(
+                        egui::Slider::new(v, *min..=*max)
+                            .logarithmic(*log)
+                            .smallest_positive(SMALLEST_POSITIVE)
+                            .suffix(format!(" {}", p.unit)),
+                    )
+                    .labelled_by(id);
+                // Fine mode: with Shift held a drag moves the value by a tenth of what the
+                // same drag moves it without (from where it was, not to the pointer).
+                let touched = r.is_pointer_button_down_on()
+                    || r.dragged()
+                    || r.drag_started()
+                    || r.drag_stopped()
+                    || r.clicked();
+                if ui.input(|i| i.modifiers.shift) && touched {
+                    *v = fine_drag(old, r.drag_delta().x, (*min, *max), *log);
+                }
             }
             (Kind::Cutoff { max }, Value::Float(v)) => {
                 let loop_rate = self.edited.settings.timing.loop_rate;
@@ -522,6 +535,28 @@ impl Panel {
             }
         }
     }
+}
+
+/// Width of a setting's slider \[points\] (egui's default is 100).
+pub const SLIDER_WIDTH: f32 = 180.0;
+/// The lower end of a logarithmic slider whose range starts at 0.
+const SMALLEST_POSITIVE: f64 = 1e-3;
+/// How much of the range a drag of the whole slider's width moves in fine mode.
+pub const FINE_SHARE: f64 = 0.1;
+
+/// The value after a fine-mode drag of `dx` points from `old`: `dx / SLIDER_WIDTH` of the
+/// slider's range (in the logarithm on a logarithmic slider, from `SMALLEST_POSITIVE` where
+/// the range starts at 0) times [`FINE_SHARE`], clamped to the range.
+pub fn fine_drag(old: f64, dx: f32, (min, max): (f64, f64), log: bool) -> f64 {
+    let share = FINE_SHARE * f64::from(dx) / f64::from(SLIDER_WIDTH);
+    let new = if log {
+        let lo = min.max(SMALLEST_POSITIVE);
+        let from = old.max(lo);
+        from * (max / lo).powf(share)
+    } else {
+        old + share * (max - min)
+    };
+    new.clamp(min, max)
 }
 
 /// Width and height of each of a cutoff's two Bode plots \[points\].

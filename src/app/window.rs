@@ -152,7 +152,7 @@ impl eframe::App for CovtuneApp {
         self.panel.preview = self.previewer.latest();
         let mut actions = Vec::new();
         egui::Panel::left("covtune controls")
-            .default_size(430.0)
+            .default_size(520.0)
             .resizable(true)
             .show(ui, |ui| {
                 actions = self.panel.ui(ui);
