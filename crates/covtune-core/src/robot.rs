@@ -380,12 +380,17 @@ impl RealisticPlant {
         }
     }
 
-    /// A standard normal sample (Box-Muller on the seeded stream).
+    /// A standard normal sample from the plant's seeded stream.
     fn gaussian(&mut self) -> f64 {
-        let u1: f64 = 1.0 - self.rng.random::<f64>();
-        let u2: f64 = self.rng.random::<f64>();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        standard_normal(&mut self.rng)
     }
+}
+
+/// A standard normal sample (Box-Muller) from `rng`.
+fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
 /// First-order lag towards `target`, `factor` = `1 - exp(-dt / tau)` (1 without a lag,

@@ -15,7 +15,7 @@
 //! | `encoder_ticks` | 508.8 (Roomba), 2578 (Kobuki) per revolution | 1000-4096 per revolution |
 //! | `wheel_slip` | 0-3 % on hard floors, up to 10 % on carpet | 0-5 % |
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Plant, RealisticParams, Twist};
@@ -135,20 +135,10 @@ impl WheelPlant {
         }
     }
 
-    /// A standard normal sample (Box-Muller on the seeded stream).
+    /// A standard normal sample from the base's seeded stream.
     fn gaussian(&mut self) -> f64 {
-        let u1: f64 = 1.0 - self.rng.random::<f64>();
-        let u2: f64 = self.rng.random::<f64>();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        super::standard_normal(&mut self.rng)
     }
-}
-
-/// One wheel's step towards `target`: the lag's share `factor`, then the acceleration limit
-/// `max_step`; the new speed and whether the limit acted.
-fn wheel_step(speed: f64, target: f64, factor: f64, max_step: f64) -> (f64, bool) {
-    let wanted = (target - speed) * factor;
-    let step = wanted.clamp(-max_step, max_step);
-    (speed + step, step != wanted)
 }
 
 /// Moves `pose` by a forward distance `ds` and a turn `dyaw`, along the heading at mid-step.
@@ -191,8 +181,8 @@ impl Plant for WheelPlant {
         };
         let max_step = p.max_wheel_acc * dt;
         let before = self.speed;
-        let (left, l_limited) = wheel_step(before.0, self.target.0, factor, max_step);
-        let (right, r_limited) = wheel_step(before.1, self.target.1, factor, max_step);
+        let (left, l_limited) = super::lag(before.0, self.target.0, factor, max_step);
+        let (right, r_limited) = super::lag(before.1, self.target.1, factor, max_step);
         self.speed = (left, right);
         self.limited = self.clamped || l_limited || r_limited;
         // The wheels' travel over the step (trapezoidal); the floor takes (1 - slip) of it.
