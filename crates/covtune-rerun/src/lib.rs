@@ -26,6 +26,9 @@
 //! [`TRAIL_EMIT_EVERY`] new vertices (and at the end of every batch), so scrubbing the timeline
 //! back shows the trail as it was then, while the data stays linear in the run length
 //! (`n * TRAIL_PIECE_VERTICES / (2 * TRAIL_EMIT_EVERY)` vertices rather than `n^2 / 2`).
+//! The same pieces are the swath, `world/swath/NNNN`: strips as wide as the tool (radius =
+//! `tool_radius` in metres), translucent, drawn under the plan, the trail and the robot, so
+//! overlap shows darker and a missed strip shows the map (a run of its own only).
 
 #![warn(missing_docs)]
 
@@ -169,6 +172,8 @@ struct BatchState {
     trail: Trail,
     /// Number of trail pieces whose style has been logged.
     trail_pieces_styled: usize,
+    /// The swath's half-width, the tool radius of the scene \[m\]; `None` before a scene.
+    swath_radius: Option<f32>,
     /// Start points of every section logged so far \[m\].
     section_starts: Vec<[f32; 2]>,
 }
@@ -246,6 +251,10 @@ const ROBOT: Color = rgb(40, 110, 220);
 const TOOL: Color = rgb(120, 200, 255);
 const PLAN: Color = rgb(160, 160, 160);
 const TRAIL: Color = rgb(20, 60, 160);
+/// The swath: translucent, so an overlap shows darker and a missed strip shows the map.
+const SWATH: Color = Color(rerun::Rgba32::from_unmultiplied_rgba(60, 140, 255, 70));
+/// Draw order of the swath: above the map image, below the plan, trail and robot.
+const SWATH_DRAW_ORDER: f32 = 5.0;
 const CARROT: Color = rgb(255, 140, 0);
 const CONTROL_POINT: Color = rgb(50, 170, 50);
 const GOAL_POINT: Color = rgb(220, 40, 40);
@@ -434,6 +443,11 @@ impl Recorder {
     pub fn log_scene(&self, scene: &SceneInfo) -> Result<(), RecordError> {
         // Rerun's 2-D view has y down; flip once so the map frame shows y up (module docs).
         self.static_("world", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
+        self.state
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            // A comparison's runs have their trails in their colours and no swath each.
+            .swath_radius = self.run.is_none().then_some(scene.tool_radius as f32);
         if let Some(toml) = &scene.preset_toml {
             self.log_settings(toml)?;
         }
@@ -633,6 +647,10 @@ impl Recorder {
         for piece_rows in rows.chunk_by(|a, b| a.piece == b.piece) {
             let piece = piece_rows[0].piece;
             let path = format!("world/trail/{piece:04}");
+            // The swath: the same strips, as wide as the tool, translucent, under the rest.
+            let swath = state
+                .swath_radius
+                .map(|r| (format!("world/swath/{piece:04}"), r));
             if piece >= state.trail_pieces_styled {
                 self.static_(
                     &path,
@@ -640,14 +658,27 @@ impl Recorder {
                         .with_colors([self.run.as_ref().map_or(TRAIL, |r| r.1)])
                         .with_radii([-1.5]),
                 )?;
+                if let Some((swath_path, radius)) = &swath {
+                    self.static_(
+                        swath_path,
+                        &LineStrips2D::update_fields()
+                            .with_colors([SWATH])
+                            .with_radii([*radius])
+                            .with_draw_order(SWATH_DRAW_ORDER),
+                    )?;
+                }
                 state.trail_pieces_styled = piece + 1;
             }
-            self.columns(
-                &path,
-                TimeColumn::new_duration_secs(TIMELINE, piece_rows.iter().map(|r| r.t_s)),
+            let times =
+                || TimeColumn::new_duration_secs(TIMELINE, piece_rows.iter().map(|r| r.t_s));
+            let strips = || {
                 LineStrips2D::new(piece_rows.iter().map(|r| r.strip.clone()))
-                    .columns_of_unit_batches(),
-            )?;
+                    .columns_of_unit_batches()
+            };
+            self.columns(&path, times(), strips())?;
+            if let Some((swath_path, _)) = &swath {
+                self.columns(swath_path, times(), strips())?;
+            }
         }
         Ok(())
     }

@@ -630,3 +630,38 @@ fn reading_settings_from_what_is_not_a_recording_names_the_file() {
         .to_string();
     assert!(e.contains("without covtune's settings"), "{e}");
 }
+
+#[test]
+fn the_swath_is_the_trail_as_wide_as_the_tool_translucent_and_under_the_plan() {
+    let (_dir, path) = written();
+    let (entities, _) = decode(&path);
+    let trail = &entities["/world/trail/0000"];
+    let swath = &entities["/world/swath/0000"];
+    // The same strips at the same times.
+    assert_eq!(swath.temporal_rows, trail.temporal_rows);
+    assert!(swath.temporal_rows > 0);
+    let radii = rerun::LineStrips2D::descriptor_radii().component;
+    let colors = rerun::LineStrips2D::descriptor_colors().component;
+    let order = rerun::LineStrips2D::descriptor_draw_order().component;
+    let r: Vec<f32> = swath
+        .chunks
+        .iter()
+        .flat_map(|c| c.iter_slices::<f32>(radii).flatten().copied())
+        .collect();
+    // Positive radii are scene units: metres, the tool radius of the scene (0.2 m).
+    assert_eq!(r, [0.2]);
+    let c: Vec<u32> = swath
+        .chunks
+        .iter()
+        .flat_map(|c| c.iter_slices::<u32>(colors).flatten().copied())
+        .collect();
+    assert_eq!(c.len(), 1);
+    let alpha = c[0] & 0xff;
+    assert!(alpha > 0 && alpha < 128, "translucent: alpha {alpha}");
+    let d: Vec<f32> = swath
+        .chunks
+        .iter()
+        .flat_map(|c| c.iter_slices::<f32>(order).flatten().copied())
+        .collect();
+    assert!(d[0] < 20.0, "under the plan's lines (draw order 20): {d:?}");
+}
