@@ -92,10 +92,7 @@ fn metrics_of(presets: &[Preset], what: &str) -> Result<Vec<Metrics>> {
     let out = presets
         .par_iter()
         .map(|preset| {
-            let setup = Setup::build(preset.clone(), None)
-                .map_err(|e| anyhow!("{}: {e}", preset.name()))?;
-            let trace = setup.run(&mut |_| {});
-            let metrics = setup.metrics(&trace);
+            let (_, metrics) = traced(preset)?;
             bar.inc(1);
             Ok(metrics)
         })

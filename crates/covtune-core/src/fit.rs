@@ -308,9 +308,9 @@ fn delayed(u: &[f64], k: usize, shift: f64) -> f64 {
 }
 
 /// Least squares of `dy = b (u_delayed - y)` over the steps not in `skip`: `b` and the
-/// residual sum of squares.
+/// residual sum of squares (`sum z^2 - b sum xz`, one pass).
 fn lag_fit(u: &[f64], y: &[f64], shift: f64, skip: &[bool]) -> (f64, f64) {
-    let (mut sxx, mut sxz) = (0.0, 0.0);
+    let (mut sxx, mut sxz, mut szz) = (0.0, 0.0, 0.0);
     for k in 0..y.len() - 1 {
         if skip[k] {
             continue;
@@ -319,16 +319,10 @@ fn lag_fit(u: &[f64], y: &[f64], shift: f64, skip: &[bool]) -> (f64, f64) {
         let z = y[k + 1] - y[k];
         sxx += x * x;
         sxz += x * z;
+        szz += z * z;
     }
     let b = if sxx > 0.0 { sxz / sxx } else { 0.0 };
-    let mut ss = 0.0;
-    for k in 0..y.len() - 1 {
-        if !skip[k] {
-            let e = y[k + 1] - y[k] - b * (delayed(u, k, shift) - y[k]);
-            ss += e * e;
-        }
-    }
-    (b, ss)
+    (b, (szz - b * sxz).max(0.0))
 }
 
 /// The variance of the steps `y[k+1] - y[k]` (1 where the channel never moves).

@@ -671,14 +671,16 @@ impl Recorder {
             }
             let times =
                 || TimeColumn::new_duration_secs(TIMELINE, piece_rows.iter().map(|r| r.t_s));
-            let strips = || {
+            // Serialised once, sent to the swath and the trail.
+            let strips: Vec<rerun::SerializedComponentColumn> =
                 LineStrips2D::new(piece_rows.iter().map(|r| r.strip.clone()))
                     .columns_of_unit_batches()
-            };
-            self.columns(&path, times(), strips())?;
+                    .map_err(|e| log_error(&path, e.into()))?
+                    .collect();
             if let Some((swath_path, _)) = &swath {
-                self.columns(swath_path, times(), strips())?;
+                self.columns(swath_path, times(), Ok(strips.clone()))?;
             }
+            self.columns(&path, times(), Ok(strips))?;
         }
         Ok(())
     }

@@ -103,6 +103,11 @@ pub struct WheelPlant {
     ticks: (i64, i64),
     rng: ChaCha8Rng,
     limited: bool,
+    /// `cmd_latency` and `cmd_timeout` on the microsecond clock.
+    latency_us: i64,
+    timeout_us: i64,
+    /// The motor lag's factor for the step length last used (nearly always the same).
+    lag: super::LagFactor,
 }
 
 impl WheelPlant {
@@ -123,6 +128,9 @@ impl WheelPlant {
             ticks: (0, 0),
             rng: ChaCha8Rng::seed_from_u64(base.seed),
             limited: false,
+            latency_us: (base.cmd_latency * 1e6).round() as i64,
+            timeout_us: (base.cmd_timeout * 1e6).round() as i64,
+            lag: super::LagFactor::default(),
         }
     }
 
@@ -151,8 +159,7 @@ fn drive(pose: &mut Pose2, ds: f64, dyaw: f64) {
 
 impl Plant for WheelPlant {
     fn command(&mut self, t_us: i64, cmd: Twist) {
-        let delay = (self.base.cmd_latency * 1e6).round() as i64;
-        self.pending.push_back((t_us + delay, cmd));
+        self.pending.push_back((t_us + self.latency_us, cmd));
     }
 
     fn advance(&mut self, t_us: i64) {
@@ -168,17 +175,15 @@ impl Plant for WheelPlant {
             self.last_cmd_us = Some(at);
             self.pending.pop_front();
         }
-        let timeout_us = (self.base.cmd_timeout * 1e6).round() as i64;
-        if self.last_cmd_us.is_some_and(|at| t_us - at > timeout_us) {
+        if self
+            .last_cmd_us
+            .is_some_and(|at| t_us - at > self.timeout_us)
+        {
             (self.target, self.clamped) = ((0.0, 0.0), false);
         }
         let dt = (t_us - self.now_us) as f64 * 1e-6;
         let p = self.wheels;
-        let factor = if p.tau_wheel > 0.0 {
-            1.0 - (-dt / p.tau_wheel).exp()
-        } else {
-            1.0
-        };
+        let factor = self.lag.get(dt, p.tau_wheel);
         let max_step = p.max_wheel_acc * dt;
         let before = self.speed;
         let (left, l_limited) = super::lag(before.0, self.target.0, factor, max_step);
