@@ -231,10 +231,7 @@ pub fn bench(
     overrides: &[String],
     n: usize,
 ) -> Result<()> {
-    let mut base = Preset::load(preset_path)?;
-    for text in overrides {
-        base.set_from_str(text)?;
-    }
+    let base = load_with(preset_path, overrides)?;
     let kp = base.settings.pid.long.kp;
     let grid = Grid::new(vec![Axis::parse(&format!(
         "controller.Kp_long={kp}:{kp}:{}",

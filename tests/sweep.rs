@@ -253,3 +253,37 @@ fn compare_rrd_writes_one_recording_of_every_run() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains(&dir.path().display().to_string()), "{err}");
 }
+
+#[test]
+fn bench_sweep_reports_the_throughput_of_that_many_runs() {
+    let out = covtune(&[
+        "bench",
+        "--preset",
+        "presets/default.toml",
+        "--set",
+        "sim.max_time=20",
+        "--runs",
+        "1",
+        "--sweep",
+        "6",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("sweep of "))
+        .unwrap_or_else(|| panic!("no sweep line in\n{stdout}"));
+    assert!(line.starts_with("sweep of 6 runs of default"), "{line}");
+    let rate: f64 = line
+        .split(", ")
+        .last()
+        .and_then(|r| r.strip_suffix(" runs per second"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(rate.is_finite() && rate > 0.0, "{line}");
+}
