@@ -83,6 +83,10 @@ enum Command {
         /// map.
         #[arg(long, value_name = "FILE")]
         rrd: Option<PathBuf>,
+        /// Also write a Markdown table of the runs (one row each: controller, the path, turn,
+        /// speed, reversing and coverage metrics, completion time, how the run ended).
+        #[arg(long, value_name = "FILE.md")]
+        markdown: Option<PathBuf>,
     },
     /// Run a grid of settings on every core: one CSV row per point with every metric.
     Sweep {
@@ -737,7 +741,8 @@ fn main() -> ExitCode {
             presets,
             overrides,
             rrd,
-        }) => sweep_cmd::compare(presets, overrides, rrd.as_deref()),
+            markdown,
+        }) => sweep_cmd::compare(presets, overrides, rrd.as_deref(), markdown.as_deref()),
         Some(Command::Sweep {
             input,
             vary,

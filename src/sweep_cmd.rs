@@ -13,7 +13,12 @@ use covtune_core::sweep::{self, Axis, Grid, Shard};
 use covtune_core::tune;
 
 /// `covtune compare`: every preset run (with `overrides` applied to each), the table printed.
-pub fn compare(presets: &[PathBuf], overrides: &[String], rrd: Option<&Path>) -> Result<()> {
+pub fn compare(
+    presets: &[PathBuf],
+    overrides: &[String],
+    rrd: Option<&Path>,
+    markdown: Option<&Path>,
+) -> Result<()> {
     let mut names = Vec::new();
     let mut setups = Vec::new();
     for path in presets {
@@ -53,6 +58,20 @@ pub fn compare(presets: &[PathBuf], overrides: &[String], rrd: Option<&Path>) ->
     let metrics: Vec<_> = runs.iter().map(|(_, m)| m.clone()).collect();
     let table = compare::table(&unique, &metrics);
     print!("{table}");
+    if let Some(path) = markdown {
+        let rows: Vec<_> = unique
+            .iter()
+            .zip(&setups)
+            .zip(&metrics)
+            .map(|((name, setup), m)| compare::MarkdownRow {
+                name: name.clone(),
+                controller: setup.scenario.controller.name().to_owned(),
+                metrics: m.clone(),
+            })
+            .collect();
+        write_text(path, &compare::markdown(&rows, compare::COMPARISON_KEYS))?;
+        eprintln!("wrote {}", path.display());
+    }
     if let Some(path) = rrd {
         let compared: Vec<_> = recording_names(&unique)
             .into_iter()

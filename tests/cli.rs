@@ -76,13 +76,12 @@ fn run_writes_metrics_csv_and_recording() {
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), covtune_core::trace::CSV_HEADER);
-    let first: Vec<f64> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
-    assert_eq!(first.len(), 31);
+    let cells: Vec<&str> = lines.next().unwrap().split(',').collect();
+    // 31 numbers, then the path trackers' curvature, regulated speed and mode: empty on a
+    // tracking_pid run.
+    assert_eq!(cells.len(), 34);
+    assert_eq!(cells[31..], ["", "", ""]);
+    let first: Vec<f64> = cells[..31].iter().map(|v| v.parse().unwrap()).collect();
     assert_eq!(first[0], 0.1, "first command at the third controller tick");
     assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
     // Nothing but the three outputs: temporaries are renamed into place.

@@ -7,6 +7,7 @@
 use covtune::app::panel::Panel;
 use covtune::app::session::{Action, Session, Sink, Speed};
 use covtune_core::preset::{Group, Kind, Preset, SCHEMA, find};
+use covtune_core::track::ControllerKind;
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT as _, Queryable as _};
@@ -47,9 +48,13 @@ fn harness(height: f32) -> Harness<'static, Rig> {
 
 #[test]
 fn every_preset_key_has_a_widget_found_by_its_label() {
+    // The default preset's controller, tracking_pid: its keys and the shared ones.
     let mut h = harness(6000.0);
     h.run();
-    for p in SCHEMA {
+    for p in SCHEMA
+        .iter()
+        .filter(|p| p.applies_to(ControllerKind::TrackingPid))
+    {
         let widgets: Vec<_> = h
             .query_all_by_label(p.key)
             .filter(|n| n.accesskit_node().role() != Role::Label)
@@ -137,6 +142,61 @@ fn a_restart_setting_restarts_the_run() {
     assert_eq!(s.run_id, run_before + 1);
     assert_eq!(h.state().session.sim().now_us(), 0);
     assert!(h.state().session.sim().scenario().pid.track_base_link);
+}
+
+#[test]
+fn choosing_a_path_tracker_restarts_the_run_and_shows_only_its_settings() {
+    let mut h = harness(6000.0);
+    h.run();
+    for _ in 0..10 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.run();
+    let run_before = h.state().session.status().run_id;
+    assert!(h.query_by_label("Kp_ang").is_some());
+    assert!(h.query_by_label("desired_linear_vel").is_none());
+    // Pick the kind in its combo box as a user does.
+    h.get_by_label("kind").click();
+    h.run();
+    h.get_by_label("regulated_pure_pursuit").click();
+    h.run();
+    h.run();
+    let s = h.state().session.status();
+    assert_eq!(s.run_id, run_before + 1, "the kind is a restart setting");
+    assert_eq!(
+        h.state().session.sim().scenario().controller,
+        ControllerKind::RegulatedPurePursuit
+    );
+    // Its own sliders and the goal checker's; none of tracking_pid's or the other trackers'.
+    for shown in ["desired_linear_vel", "lookahead_time", "xy_goal_tolerance"] {
+        assert!(h.query_by_label(shown).is_some(), "{shown}");
+    }
+    for hidden in ["Kp_ang", "target_x_vel", "k_phi", "linear_vel"] {
+        assert!(h.query_by_label(hidden).is_none(), "{hidden}");
+    }
+    // A live slider of the tracker reaches it without a restart.
+    for _ in 0..30 {
+        h.state_mut().session.apply(Action::Step);
+    }
+    h.get_by_label("desired_linear_vel").focus();
+    h.run();
+    h.key_press(egui::Key::ArrowRight);
+    h.run();
+    let v = h
+        .state()
+        .session
+        .sim()
+        .scenario()
+        .trackers
+        .rpp
+        .desired_linear_vel;
+    assert!(v > 0.5, "desired_linear_vel moved up: {v}");
+    assert_eq!(h.state().session.status().run_id, run_before + 1);
+    h.state_mut().session.apply(Action::Step);
+    let tick = *h.state().session.sim().trace().ticks.last().unwrap();
+    assert!(tick.mode.is_some() && tick.e_long.is_nan());
+    let carrot = *h.state().session.sim().trace().carrot.last().unwrap();
+    assert_eq!(carrot.set_speed, v, "the next tick runs at the new speed");
 }
 
 #[test]
@@ -230,11 +290,12 @@ fn reset_button_of_a_widget_restores_the_preset_value() {
     assert!(h.state().panel.edited.settings.pid.coupling_ang_long);
     let coupling = find("controller", "coupling_ang_long").unwrap();
     let resets: Vec<_> = h.query_all_by_label("⟲").collect();
-    assert_eq!(resets.len(), SCHEMA.len());
+    let pid = |p: &&covtune_core::preset::Param| p.applies_to(ControllerKind::TrackingPid);
+    assert_eq!(resets.len(), SCHEMA.iter().filter(pid).count());
     // Rows are shown group by group, each group in schema order.
     let order: Vec<String> = Group::ALL
         .iter()
-        .flat_map(|group| SCHEMA.iter().filter(move |p| p.group == *group))
+        .flat_map(|group| SCHEMA.iter().filter(pid).filter(move |p| p.group == *group))
         .map(|p| p.name())
         .collect();
     let row = order.iter().position(|n| *n == coupling.name()).unwrap();

@@ -112,7 +112,15 @@ impl Panel {
                     ui.colored_label(BAD, error);
                 }
                 let mut changed = false;
+                // Only the chosen controller's settings (and the shared ones) are shown.
+                let kind = self.edited.settings.controller;
                 for group in Group::ALL {
+                    if !SCHEMA
+                        .iter()
+                        .any(|p| p.group == group && p.applies_to(kind))
+                    {
+                        continue;
+                    }
                     egui::CollapsingHeader::new(group.title())
                         .default_open(true)
                         .show(ui, |ui| {
@@ -120,7 +128,10 @@ impl Panel {
                                 .num_columns(4)
                                 .striped(true)
                                 .show(ui, |ui| {
-                                    for param in SCHEMA.iter().filter(|p| p.group == group) {
+                                    for param in SCHEMA
+                                        .iter()
+                                        .filter(|p| p.group == group && p.applies_to(kind))
+                                    {
                                         changed |= self.param_ui(ui, param);
                                         ui.end_row();
                                     }

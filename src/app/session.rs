@@ -248,6 +248,9 @@ impl Session {
         if new.interp != self.sim.scenario().interp {
             self.sim.set_interp(new.interp);
         }
+        if new.trackers != self.sim.scenario().trackers {
+            self.sim.reconfigure_trackers(new.trackers);
+        }
         // The recording shows when which setting changed.
         let summary: Vec<String> = SCHEMA
             .iter()

@@ -81,9 +81,127 @@ pub fn table(names: &[String], runs: &[Metrics]) -> String {
     out
 }
 
+/// The metrics of the controller comparison ([`markdown`]): the path, turns, speed,
+/// reversing and coverage, and the completion time.
+pub const COMPARISON_KEYS: &[&str] = &[
+    "lane_deviation_rms_m",
+    "path_deviation_max_m",
+    "turn_overshoot_max_rad",
+    "turn_rate_reversals_mean",
+    "speed_over_set_pct",
+    "reversing_events",
+    "floor_coverage_pct",
+    "completion_time_s",
+];
+
+/// One run of a Markdown comparison: its name, its controller, how it stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkdownRow {
+    /// The run's name (its preset's).
+    pub name: String,
+    /// The controller (`controller.kind`).
+    pub controller: String,
+    /// The metrics.
+    pub metrics: Metrics,
+}
+
+/// A Markdown table, one row per run: its name, controller, the metrics named by `keys` (each
+/// column headed by its key, units in the keys' suffixes) and how the run ended (`completed`,
+/// `diverged at T s`, `aborted at T s` (a path tracker's controller failed or made no progress),
+/// or `stopped at max_time`).
+pub fn markdown(rows: &[MarkdownRow], keys: &[&str]) -> String {
+    let infos: Vec<_> = keys
+        .iter()
+        .filter_map(|k| METRICS.iter().find(|m| m.key == *k))
+        .collect();
+    let mut out = String::from("| run | controller |");
+    for info in &infos {
+        let _ = write!(out, " {} |", info.key);
+    }
+    out.push_str(" end |\n|---|---|");
+    for _ in &infos {
+        out.push_str("---:|");
+    }
+    out.push_str("---|\n");
+    for row in rows {
+        let m = &row.metrics;
+        let _ = write!(out, "| {} | {} |", row.name, row.controller);
+        for info in &infos {
+            let _ = write!(out, " {} |", info.of(m).text());
+        }
+        let end = if m.completed {
+            "completed".to_owned()
+        } else if m.diverged && m.diverged_reason.starts_with("aborted") {
+            format!("aborted at {:.1} s", m.diverged_at_s)
+        } else if m.diverged {
+            format!("diverged at {:.1} s", m.diverged_at_s)
+        } else {
+            "stopped at max_time".to_owned()
+        };
+        let _ = writeln!(out, " {end} |");
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_markdown_table_has_a_row_per_run_its_columns_and_how_each_ended() {
+        let done = Metrics {
+            lane_deviation_rms_m: 0.0125,
+            reversing_events: 3,
+            completed: true,
+            ..Metrics::default()
+        };
+        let off = Metrics {
+            diverged: true,
+            diverged_at_s: 12.34,
+            ..Metrics::default()
+        };
+        let stuck = Metrics {
+            diverged: true,
+            diverged_at_s: 20.0,
+            diverged_reason: "aborted: no progress".into(),
+            ..Metrics::default()
+        };
+        let rows = [
+            MarkdownRow {
+                name: "a".into(),
+                controller: "tracking_pid".into(),
+                metrics: done,
+            },
+            MarkdownRow {
+                name: "b".into(),
+                controller: "pure_pursuit".into(),
+                metrics: off,
+            },
+            MarkdownRow {
+                name: "c".into(),
+                controller: "graceful".into(),
+                metrics: Metrics::default(),
+            },
+            MarkdownRow {
+                name: "d".into(),
+                controller: "graceful".into(),
+                metrics: stuck,
+            },
+        ];
+        let t = markdown(
+            &rows,
+            &["lane_deviation_rms_m", "reversing_events", "no_such"],
+        );
+        assert_eq!(
+            t,
+            "| run | controller | lane_deviation_rms_m | reversing_events | end |\n\
+             |---|---|---:|---:|---|\n\
+             | a | tracking_pid | 0.0125 | 3 | completed |\n\
+             | b | pure_pursuit | 0.0000 | 0 | diverged at 12.3 s |\n\
+             | c | graceful | 0.0000 | 0 | stopped at max_time |\n\
+             | d | graceful | 0.0000 | 0 | aborted at 20.0 s |\n"
+        );
+    }
 
     #[test]
     fn differences_are_from_the_first_run_and_marked_by_the_metrics_direction() {

@@ -31,4 +31,5 @@ pub mod setup;
 pub mod sim;
 pub mod sweep;
 pub mod trace;
+pub mod track;
 pub mod tune;

@@ -86,7 +86,9 @@ impl Setup {
         let scenario = Scenario {
             path: path.clone(),
             interp: s.interp,
+            controller: s.controller,
             pid: s.pid,
+            trackers: s.trackers,
             plant: s.plant,
             timing: s.timing,
             bounds: on_map.then_some(extent),
@@ -119,8 +121,15 @@ impl Setup {
             robot_radius: planner.robot_radius,
             tool_radius: planner.tool_radius,
             unknown_is_free: planner.unknown_is_free,
-            l: self.scenario.pid.l,
-            track_base_link: self.scenario.pid.track_base_link,
+            // A path tracker steers base_link itself, to a point up to its look-ahead away:
+            // the metrics match the path within that much (see `metrics::path`).
+            l: if self.scenario.controller.is_path_tracker() {
+                self.scenario.trackers.lookahead_m(self.scenario.controller)
+            } else {
+                self.scenario.pid.l
+            },
+            track_base_link: self.scenario.pid.track_base_link
+                || self.scenario.controller.is_path_tracker(),
             preset: self.preset.name(),
         })
     }

@@ -13,6 +13,15 @@
 //! The run stops when the interpolator has finished, the controller has gone idle
 //! (`controller_timeout` after the last setpoint) and the plant is at rest, or at `max_time`.
 //!
+//! With a path tracker (`controller.kind` other than tracking_pid, see [`crate::track`]) the
+//! interpolator does not run: on every controller tick the tracker takes the newest pose
+//! feedback and the base's measured velocity and commands the plant, and the goal checker
+//! decides when the path is done (a zero command is sent then, as Nav2's controller server
+//! does); the run stops once the plant is at rest after that. The trace gets the same records:
+//! a tick per command (the look-ahead point or motion target as its goal, the PID's terms not
+//! applicable), a carrot sample per tick (the target, the regulated speed, the tracker's set
+//! speed) and the path's sections, each started when the tracker's pruned plan reaches it.
+//!
 //! The scheduler knows the stages by their types only; [`crate::setup`] builds a [`Scenario`]
 //! from a preset.
 
@@ -20,11 +29,15 @@ use std::collections::VecDeque;
 
 use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
 pub use crate::geom::Bounds;
-use crate::geom::Pose2;
+use crate::geom::{Pose2, normalize_angle};
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
 use crate::robot::{Plant, PlantConfig, Samples, Twist};
 use crate::rostime::roscpp_to_sec;
 use crate::trace::{CarrotSample, Divergence, SectionRecord, TickRecord, Trace};
+use crate::track::{
+    ControllerKind, GoalChecker, PathTracker, ProgressChecker, TrackerConfig, TrackerInput,
+    TrackerOutput,
+};
 
 /// Rates, latencies and limits of the scheduler.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,8 +79,12 @@ pub struct Scenario {
     pub path: Vec<Pose2>,
     /// Interpolator settings.
     pub interp: InterpConfig,
-    /// Controller settings.
+    /// Which controller drives the robot.
+    pub controller: ControllerKind,
+    /// tracking_pid's settings.
     pub pid: PidConfig,
+    /// The path trackers' and the goal checker's settings.
+    pub trackers: TrackerConfig,
     /// The plant.
     pub plant: PlantConfig,
     /// Scheduler settings.
@@ -175,6 +192,14 @@ pub struct Sim {
     max_on_grid_us: i64,
     interp: Interpolator,
     controller: Box<dyn Controller>,
+    /// The path tracker, when `controller.kind` is one (then `controller` is not used).
+    tracker: Option<Box<dyn PathTracker>>,
+    goal_checker: GoalChecker,
+    progress_checker: ProgressChecker,
+    /// The goal checker has passed: the tracker has stopped.
+    tracker_done: bool,
+    /// The next path section the tracker has not reached.
+    next_section: usize,
     plant: Box<dyn Plant>,
     /// Odometry on its way to the node: the instant it arrives (on the base step's grid) and
     /// the pose.
@@ -203,6 +228,11 @@ impl Sim {
         Self {
             interp: Interpolator::new(&scenario.path, scenario.interp),
             controller: Box::new(TrackingPid::new(scenario.pid)),
+            tracker: crate::track::build(scenario.controller, &scenario.path, &scenario.trackers),
+            goal_checker: GoalChecker::default(),
+            progress_checker: ProgressChecker::default(),
+            tracker_done: false,
+            next_section: 0,
             plant,
             now_us: 0,
             next_us: 0,
@@ -273,6 +303,15 @@ impl Sim {
         self.scenario.pid = pid;
         self.scenario.timing.controller_timeout = controller_timeout_s;
         self.controller.reconfigure(&pid);
+    }
+
+    /// Apply new path-tracker and goal-checker settings at the next controller tick (Nav2's
+    /// dynamic parameters: the pruned plan and the trackers' latches are kept).
+    pub fn reconfigure_trackers(&mut self, trackers: TrackerConfig) {
+        self.scenario.trackers = trackers;
+        if let Some(tracker) = self.tracker.as_mut() {
+            tracker.reconfigure(&trackers);
+        }
     }
 
     /// Apply new interpolator speeds (upstream reconfigure: the current section restarts from
@@ -362,13 +401,20 @@ impl Sim {
             self.feedback = Some(pose);
             self.feedback_queue.pop_front();
         }
-        if self.interp_due.due(t) {
+        if self.interp_due.due(t) && self.tracker.is_none() {
             self.interp_tick(t);
         }
         if self.loop_due.due(t) {
-            self.controller_tick(t);
+            if self.tracker.is_some() {
+                self.tracker_tick(t);
+                if self.done {
+                    return false;
+                }
+            } else {
+                self.controller_tick(t);
+            }
         }
-        let settled = self.interp.is_finished() && self.node.waiting && self.at_rest();
+        let settled = self.can_settle() && self.at_rest();
         if settled || t >= self.max_us {
             self.done = true;
             self.trace.end_s = t as f64 / 1e6;
@@ -463,10 +509,160 @@ impl Sim {
         if let Some(&(at, _)) = self.feedback_queue.front() {
             t = t.min(at.max(from));
         }
-        if self.interp.is_finished() && self.node.waiting {
+        if self.can_settle() {
             t = t.min(self.plant_due.next);
         }
         t
+    }
+
+    /// Whether the run stops once the plant is at rest: the path is done and nothing commands
+    /// the plant any more.
+    fn can_settle(&self) -> bool {
+        if self.tracker.is_some() {
+            self.tracker_done
+        } else {
+            self.interp.is_finished() && self.node.waiting
+        }
+    }
+
+    /// A path tracker's controller tick: command, trace records, goal check.
+    fn tracker_tick(&mut self, t: i64) {
+        if self.tracker_done {
+            return;
+        }
+        // No pose yet is a TF lookup failure: skip the cycle.
+        let Some(world_from_robot) = self.feedback else {
+            return;
+        };
+        let vel = self.plant.velocity();
+        // Nav2's controllers use the nominal period (`1 / controller_frequency`).
+        let dt = roscpp_to_sec(self.loop_us * 1000);
+        let t_s = t as f64 / 1e6;
+        let progress = self.scenario.trackers.progress;
+        if !self
+            .progress_checker
+            .check(&progress, world_from_robot, t_s)
+        {
+            self.abort(
+                t,
+                format!(
+                    "aborted: no progress (base_link moved less than {} m in {} s: Nav2's \
+                     progress checker)",
+                    progress.required_movement_radius, progress.movement_time_allowance
+                ),
+            );
+            return;
+        }
+        let Some(tracker) = self.tracker.as_mut() else {
+            return;
+        };
+        let out = match tracker.update(&TrackerInput {
+            world_from_robot,
+            v: vel.v,
+            w: vel.w,
+            dt,
+        }) {
+            Ok(out) => out,
+            Err(e) => {
+                let reason = format!("aborted: the {} controller failed: {e}", tracker.name());
+                self.abort(t, reason);
+                return;
+            }
+        };
+        self.plant.command(
+            t,
+            Twist {
+                v: out.v,
+                vy: 0.0,
+                w: out.w,
+            },
+        );
+        self.reach_sections(t, out.path_index);
+        self.record_tracker_tick(t, dt, world_from_robot, &out);
+        let goal = self.scenario.path.last().copied().unwrap_or_default();
+        if self.goal_checker.is_reached(
+            &self.scenario.trackers.goal,
+            world_from_robot,
+            goal,
+            out.remaining_m,
+        ) {
+            // Nav2's controller server publishes a zero command on success.
+            self.plant.command(t, Twist::default());
+            self.tracker_done = true;
+            self.reach_sections(t, self.scenario.path.len());
+            if let Some(last) = self.trace.sections.last_mut() {
+                last.duration_s = t as f64 / 1e6 - last.start_s;
+            }
+        }
+    }
+
+    /// Stops the run at `t` as Nav2's controller server aborts a task (recorded as the run's
+    /// divergence, with `reason`).
+    fn abort(&mut self, t: i64, reason: String) {
+        self.done = true;
+        self.trace.end_s = t as f64 / 1e6;
+        self.trace.diverged = Some(Divergence {
+            t_s: self.trace.end_s,
+            reason,
+        });
+    }
+
+    /// Starts, at `t`, the path's sections up to the one starting at pose `path_index`
+    /// (clamped to the last), and ends the one before each at its start.
+    fn reach_sections(&mut self, t: i64, path_index: usize) {
+        let path = &self.scenario.path;
+        let Some(last) = path.len().checked_sub(2) else {
+            return;
+        };
+        let t_s = t as f64 / 1e6;
+        while self.next_section <= path_index.min(last) {
+            let k = self.next_section;
+            if let Some(prev) = self.trace.sections.last_mut() {
+                prev.duration_s = t_s - prev.start_s;
+            }
+            let (a, b) = (path[k], path[k + 1]);
+            self.trace.sections.push(SectionRecord {
+                index: k,
+                start_s: t_s,
+                world_from_start: a,
+                world_from_end: b,
+                length_m: (b.x - a.x).hypot(b.y - a.y),
+                yaw_change_rad: normalize_angle(b.yaw - a.yaw),
+                duration_s: 0.0,
+            });
+            self.next_section += 1;
+        }
+    }
+
+    fn record_tracker_tick(
+        &mut self,
+        t: i64,
+        dt: f64,
+        world_from_robot: Pose2,
+        out: &TrackerOutput,
+    ) {
+        let t_s = t as f64 / 1e6;
+        let target = out.world_from_target;
+        self.trace.carrot.push(CarrotSample {
+            t_s,
+            world_from_carrot: target,
+            v: out.regulated_v,
+            w: out.w,
+            set_speed: out.set_speed,
+        });
+        let vel = self.plant.velocity();
+        self.trace.ticks.push(TickRecord {
+            v_cmd: out.v,
+            vy_cmd: 0.0,
+            w_cmd: out.w,
+            v: vel.v,
+            w: vel.w,
+            goal_v: out.regulated_v,
+            curvature: out.curvature,
+            regulated_v: out.regulated_v,
+            mode: Some(out.mode),
+            ..TickRecord::path_tracker(t_s, dt, world_from_robot, self.plant.true_pose(), target)
+        });
     }
 
     fn at_rest(&self) -> bool {
@@ -589,6 +785,9 @@ impl Sim {
             control_point_in_world: out.control_point_in_world,
             goal_point_in_world: out.goal_point_in_world,
             saturated: out.saturated,
+            curvature: f64::NAN,
+            regulated_v: f64::NAN,
+            mode: None,
         });
     }
 }
@@ -598,18 +797,72 @@ mod tests {
     use super::*;
 
     use crate::robot::PlantModel;
+    use crate::track::GoalConfig;
 
     fn straight(model: PlantModel) -> Scenario {
         Scenario {
             path: vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
             interp: InterpConfig::default(),
+            controller: ControllerKind::TrackingPid,
             pid: PidConfig::default(),
+            trackers: TrackerConfig::default(),
             plant: PlantConfig {
                 model,
                 ..PlantConfig::default()
             },
             timing: Timing::default(),
             bounds: None,
+        }
+    }
+
+    #[test]
+    fn a_path_tracker_drives_the_path_and_stops_once_the_goal_checker_passes() {
+        use std::f64::consts::FRAC_PI_2;
+        for kind in [
+            ControllerKind::RegulatedPurePursuit,
+            ControllerKind::PurePursuit,
+            ControllerKind::Graceful,
+        ] {
+            let mut scenario = straight(PlantModel::Ideal);
+            scenario.controller = kind;
+            // Five metres, then a quarter turn in place at the end.
+            scenario.path.push(Pose2::new(5.0, 0.0, FRAC_PI_2));
+            let mut sim = Sim::new(scenario);
+            sim.run(&mut |_| {});
+            let trace = sim.into_trace();
+            assert!(trace.completed && trace.diverged.is_none(), "{kind:?}");
+            let end = trace.plant.last().unwrap().world_from_robot;
+            let goal = GoalConfig::default();
+            assert!(
+                (end.x - 5.0).hypot(end.y) <= goal.xy_goal_tolerance,
+                "{kind:?} {end:?}"
+            );
+            assert!(
+                (end.yaw - FRAC_PI_2).abs() <= goal.yaw_goal_tolerance,
+                "{kind:?}"
+            );
+            // Both sections, started in order, the first at the first tick; the last ends at
+            // the tick the goal was reached.
+            let s = &trace.sections;
+            assert_eq!(
+                s.iter().map(|r| r.index).collect::<Vec<_>>(),
+                [0, 1],
+                "{kind:?}"
+            );
+            assert_eq!(s[0].start_s, trace.ticks[0].t_s);
+            assert!(s[1].start_s >= s[0].start_s + s[0].duration_s - 1e-9);
+            let last_tick = trace.ticks.last().unwrap().t_s;
+            assert!((s[1].start_s + s[1].duration_s - last_tick).abs() < 1e-9);
+            // No interpolator: one carrot sample (the tracker's target) per tick, at the
+            // tracker's own speed; the PID's terms do not apply.
+            assert_eq!(trace.carrot.len(), trace.ticks.len());
+            assert!(trace.carrot.iter().all(|c| c.set_speed == 0.5));
+            assert!(
+                trace
+                    .ticks
+                    .iter()
+                    .all(|t| t.e_long.is_nan() && t.mode.is_some())
+            );
         }
     }
 

@@ -4,9 +4,14 @@
 //! the CSV writer. Every pose and point is in the `world` (map) frame.
 
 use crate::geom::{Point2, Pose2};
+use crate::track::Mode;
 
 /// One controller tick that computed a command (the CSV row). All terms are after their gains.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// A number that does not apply to the run's controller is NaN (an empty CSV cell): the PID's
+/// errors and terms on a path tracker's tick, the tracker's curvature and regulated speed on a
+/// PID tick. Two records are equal when every field is, NaN matching NaN (a not-applicable
+/// value is the same in both).
+#[derive(Clone, Copy, Debug, Default)]
 pub struct TickRecord {
     /// Simulated time of the tick \[s\].
     pub t_s: f64,
@@ -65,6 +70,102 @@ pub struct TickRecord {
     pub goal_point_in_world: Point2<f64>,
     /// Whether a longitudinal or angular output hit its +-10 clamp on this tick.
     pub saturated: bool,
+    /// Path trackers: the curvature steered by \[1/m\] (NaN on a PID tick).
+    pub curvature: f64,
+    /// Path trackers: the speed regulated to \[m/s\] (NaN on a PID tick).
+    pub regulated_v: f64,
+    /// Path trackers: what the tracker was doing (`None` on a PID tick).
+    pub mode: Option<Mode>,
+}
+
+impl PartialEq for TickRecord {
+    fn eq(&self, o: &Self) -> bool {
+        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+        let numbers = |t: &Self| {
+            [
+                t.goal_v,
+                t.goal_w,
+                t.e_long,
+                t.e_lat,
+                t.e_ang,
+                t.p_long,
+                t.i_long,
+                t.d_long,
+                t.p_lat,
+                t.i_lat,
+                t.d_lat,
+                t.p_ang,
+                t.i_ang,
+                t.d_ang,
+                t.scale_long,
+                t.curvature,
+                t.regulated_v,
+            ]
+        };
+        self.t_s == o.t_s
+            && self.dt_s == o.dt_s
+            && self.world_from_robot_feedback == o.world_from_robot_feedback
+            && self.world_from_robot_true == o.world_from_robot_true
+            && self.world_from_goal == o.world_from_goal
+            && numbers(self)
+                .iter()
+                .zip(numbers(o))
+                .all(|(a, b)| same(*a, b))
+            && [self.v_cmd, self.vy_cmd, self.w_cmd, self.v, self.w]
+                == [o.v_cmd, o.vy_cmd, o.w_cmd, o.v, o.w]
+            && self.control_point_in_world == o.control_point_in_world
+            && self.goal_point_in_world == o.goal_point_in_world
+            && self.saturated == o.saturated
+            && self.mode == o.mode
+    }
+}
+
+impl TickRecord {
+    /// A path tracker's tick at `t_s` \[s\] before its command: the PID's errors and terms
+    /// NaN (not applicable), base_link as the steered point, the target as the goal; the
+    /// command, the plant's velocity and the tracker's own fields still 0 / `None`.
+    pub fn path_tracker(
+        t_s: f64,
+        dt_s: f64,
+        world_from_robot_feedback: Pose2,
+        world_from_robot_true: Pose2,
+        world_from_target: Pose2,
+    ) -> Self {
+        let na = f64::NAN;
+        Self {
+            t_s,
+            dt_s,
+            world_from_robot_feedback,
+            world_from_robot_true,
+            world_from_goal: world_from_target,
+            goal_v: na,
+            goal_w: na,
+            e_long: na,
+            e_lat: na,
+            e_ang: na,
+            p_long: na,
+            i_long: na,
+            d_long: na,
+            p_lat: na,
+            i_lat: na,
+            d_lat: na,
+            p_ang: na,
+            i_ang: na,
+            d_ang: na,
+            scale_long: na,
+            v_cmd: 0.0,
+            vy_cmd: 0.0,
+            w_cmd: 0.0,
+            v: 0.0,
+            w: 0.0,
+            control_point_in_world: world_from_robot_feedback.position(),
+            goal_point_in_world: world_from_target.position(),
+            saturated: false,
+            curvature: na,
+            regulated_v: na,
+            mode: None,
+        }
+    }
 }
 
 /// The plant's true state, sampled every 10 ms (100 Hz).
@@ -148,10 +249,12 @@ pub struct Divergence {
 }
 
 /// Header of the per-controller-tick CSV.
-pub const CSV_HEADER: &str = "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,e_lat,e_ang,p_long,i_long,d_long,p_lat,i_lat,d_lat,p_ang,i_ang,d_ang,scale_long,v_cmd,vy_cmd,w_cmd,v,w";
+pub const CSV_HEADER: &str = "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,e_lat,e_ang,p_long,i_long,d_long,p_lat,i_lat,d_lat,p_ang,i_ang,d_ang,scale_long,v_cmd,vy_cmd,w_cmd,v,w,curvature,regulated_v,mode";
 
 impl Trace {
-    /// Write one row per controller tick, values printed to round-trip (`{}` of f64).
+    /// Write one row per controller tick, values printed to round-trip (`{}` of f64); a value
+    /// that does not apply to the run's controller (NaN: the PID's on a path tracker's tick,
+    /// the tracker's on a PID tick) is an empty cell.
     pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
         writeln!(out, "{CSV_HEADER}")?;
         for t in &self.ticks {
@@ -188,7 +291,20 @@ impl Trace {
                 t.v,
                 t.w,
             ];
-            let row: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+            let tracker = [t.curvature, t.regulated_v];
+            // A number that does not apply to the run's controller is an empty cell.
+            let mut row: Vec<String> = values
+                .iter()
+                .chain(&tracker)
+                .map(|v| {
+                    if v.is_nan() {
+                        String::new()
+                    } else {
+                        v.to_string()
+                    }
+                })
+                .collect();
+            row.push(t.mode.map_or("", |m| m.name()).to_owned());
             writeln!(out, "{}", row.join(","))?;
         }
         Ok(())

@@ -317,6 +317,19 @@ const SERIES: &[Series] = &[
         COMMANDED,
         |t| t.scale_long,
     ),
+    // Path trackers only (NaN, so not logged, on a PID run).
+    (
+        "plots/linear_velocity/regulated",
+        "regulated_v [m/s]",
+        LAT,
+        |t| t.regulated_v,
+    ),
+    (
+        "plots/tracker/curvature",
+        "curvature [1/m]",
+        COMMANDED,
+        |t| t.curvature,
+    ),
 ];
 
 /// Entity paths of the scalar series logged once per controller tick.
@@ -333,6 +346,7 @@ pub fn default_blueprint() -> Blueprint {
         plot("Angular velocity [rad/s]", "plots/angular_velocity").into(),
         plot("Errors [m, m, rad]", "plots/errors").into(),
         plot("Coupling scale", "plots/coupling_scale").into(),
+        plot("Path tracker: curvature [1/m]", "plots/tracker").into(),
         plot("Longitudinal PID [m/s]", "plots/pid/long").into(),
         plot("Lateral PID [m/s]", "plots/pid/lat").into(),
         plot("Angular PID [rad/s]", "plots/pid/ang").into(),
@@ -613,10 +627,19 @@ impl Recorder {
             )?;
 
             for &(path, _, _, value) in SERIES {
+                // A value that does not apply to the run's controller (NaN) is not logged.
+                let (t, v): (Vec<f64>, Vec<f64>) = ticks
+                    .iter()
+                    .map(|t| (t.t_s, value(t)))
+                    .filter(|(_, v)| !v.is_nan())
+                    .unzip();
+                if v.is_empty() {
+                    continue;
+                }
                 self.columns(
                     path,
-                    times(),
-                    Scalars::new(ticks.iter().map(value)).columns_of_unit_batches(),
+                    TimeColumn::new_duration_secs(TIMELINE, t),
+                    Scalars::new(v).columns_of_unit_batches(),
                 )?;
             }
         }

@@ -75,6 +75,9 @@ fn trace() -> Trace {
                 scale_long: 1.0,
                 control_point_in_world: Point2::new(x + 0.1, 0.01),
                 goal_point_in_world: Point2::new(x + 0.12, 0.0),
+                // A tracking_pid run: the path trackers' values do not apply.
+                curvature: f64::NAN,
+                regulated_v: f64::NAN,
                 ..TickRecord::default()
             }
         })
@@ -200,6 +203,11 @@ fn scalars(entity: &Entity) -> Vec<f64> {
         .collect()
 }
 
+/// The series only a path tracker's ticks have values for.
+fn is_tracker_series(path: &str) -> bool {
+    path.ends_with("/regulated") || path.starts_with("plots/tracker/")
+}
+
 fn written() -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.rrd");
@@ -252,11 +260,62 @@ fn recording_has_the_documented_entities() {
 }
 
 #[test]
+fn a_path_trackers_curvature_and_regulated_speed_are_plotted_and_its_pid_terms_are_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tracker.rrd");
+    let map = map();
+    let plan = plan();
+    let mut trace = trace();
+    for (i, t) in trace.ticks.iter_mut().enumerate() {
+        *t = TickRecord {
+            v_cmd: SPEED,
+            v: SPEED,
+            curvature: 0.001 * i as f64,
+            regulated_v: SPEED,
+            mode: Some(covtune_core::track::Mode::Track),
+            ..TickRecord::path_tracker(
+                t.t_s,
+                DT,
+                t.world_from_robot_true,
+                t.world_from_robot_true,
+                t.world_from_goal,
+            )
+        };
+    }
+    write_rrd(&path, &scene(&map, &plan), &trace, &metrics()).unwrap();
+    let (entities, _) = decode(&path);
+    let curvature = scalars(&entities["/plots/tracker/curvature"]);
+    assert_eq!(curvature.len(), TICKS);
+    assert_eq!(curvature[10], 0.001 * 10.0);
+    assert_eq!(
+        scalars(&entities["/plots/linear_velocity/regulated"]),
+        vec![SPEED; TICKS]
+    );
+    for pid in [
+        "/plots/errors/long",
+        "/plots/pid/ang/p",
+        "/plots/coupling_scale",
+    ] {
+        assert_eq!(
+            entities[pid].temporal_rows, 0,
+            "{pid} logged on a path tracker's run"
+        );
+    }
+    // The look-ahead point is drawn where the carrot is.
+    assert_eq!(entities["/world/carrot"].temporal_rows, TICKS);
+}
+
+#[test]
 fn every_tick_series_has_one_row_per_tick_on_sim_time() {
     let (_dir, path) = written();
     let (entities, _) = decode(&path);
     let mut count = 0;
     for series in tick_series_paths() {
+        // The path trackers' series have no rows on a PID run (their values are NaN).
+        if is_tracker_series(series) {
+            assert_eq!(entities[&format!("/{series}")].temporal_rows, 0, "{series}");
+            continue;
+        }
         let entity = &entities[&format!("/{series}")];
         assert_eq!(entity.temporal_rows, TICKS, "{series}");
         assert_eq!(entity.timelines, ["sim_time"], "{series}");
@@ -438,7 +497,7 @@ fn consecutive_batches_log_the_same_rows_as_one() {
     }
     recorder.stream().flush_blocking().unwrap();
     let (entities, _) = collect(storage.take());
-    for series in tick_series_paths() {
+    for series in tick_series_paths().filter(|s| !is_tracker_series(s)) {
         assert_eq!(
             entities[&format!("/{series}")].temporal_rows,
             TICKS,
@@ -488,7 +547,7 @@ fn a_comparison_holds_every_run_under_its_name_and_one_table() {
     assert!(blueprint, "the comparison layout was not written");
     assert_eq!(entities["/compare/table"].static_rows, 1);
     for name in ["a", "b-2"] {
-        for series in tick_series_paths() {
+        for series in tick_series_paths().filter(|s| !is_tracker_series(s)) {
             let entity = &entities[&format!("/runs/{name}/{series}")];
             assert_eq!(entity.temporal_rows, TICKS, "{name}: {series}");
         }

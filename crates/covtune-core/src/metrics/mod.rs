@@ -418,7 +418,9 @@ pub struct MetricsInput<'a> {
     pub tool_radius: f64,
     /// Whether unknown map cells count as free.
     pub unknown_is_free: bool,
-    /// Distance of the control point ahead of base_link \[m\]; negative tracks backwards.
+    /// Distance of the control point ahead of base_link \[m\]; negative tracks backwards. For
+    /// a path tracker (which steers base_link, `track_base_link` true) its look-ahead
+    /// ([`crate::track::TrackerConfig::lookahead_m`]), which widens the path-matching window.
     pub l: f64,
     /// Whether the controller steers base_link (true) or the control point (false) to the target.
     pub track_base_link: bool,

@@ -21,6 +21,7 @@ use crate::interp::InterpConfig;
 use crate::plan::PlannerConfig;
 use crate::robot::PlantConfig;
 use crate::sim::Timing;
+use crate::track::{ControllerKind, TrackerConfig};
 
 /// The map of a preset that names none: covtune's hall.
 pub const DEFAULT_MAP_FILE: &str = "assets/maps/hall.yaml";
@@ -35,8 +36,12 @@ pub struct Settings {
     pub planner: PlannerConfig,
     /// `[interpolator]` but its rate: the target's speeds and accelerations.
     pub interp: InterpConfig,
-    /// `[controller]` but its rate and timeout: tracking_pid's controller.
+    /// `controller.kind`: which controller drives the robot.
+    pub controller: ControllerKind,
+    /// `[controller]` but its kind, rate and timeout: tracking_pid's controller.
     pub pid: PidConfig,
+    /// `[regulated_pure_pursuit]`, `[pure_pursuit]`, `[graceful]` and `[goal_checker]`.
+    pub trackers: TrackerConfig,
     /// `[robot]` but the pose feedback: the plant model and its parameters.
     pub plant: PlantConfig,
     /// The scheduler's rates, latencies and limits: `interpolator.rate`,
@@ -52,7 +57,9 @@ impl Default for Settings {
             map_file: DEFAULT_MAP_FILE.to_owned(),
             planner: PlannerConfig::default(),
             interp: InterpConfig::default(),
+            controller: ControllerKind::default(),
             pid: PidConfig::default(),
+            trackers: TrackerConfig::default(),
             plant: PlantConfig::default(),
             timing: Timing::default(),
         }
@@ -407,7 +414,9 @@ mod tests {
             map_file: DEFAULT_MAP_FILE.to_owned(),
             planner: PlannerConfig::default(),
             interp: InterpConfig::default(),
+            controller: ControllerKind::default(),
             pid: PidConfig::default(),
+            trackers: TrackerConfig::default(),
             plant: PlantConfig::default(),
             timing: Timing::default(),
         };

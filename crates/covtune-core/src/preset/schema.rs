@@ -12,6 +12,7 @@ use std::fmt;
 use super::{DEFAULT_MAP_FILE, Settings};
 use crate::plan::{Algorithm, LaneAxis};
 use crate::robot::PlantModel;
+use crate::track::ControllerKind;
 
 /// A TOML section (table) of a preset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,6 +25,16 @@ pub enum Section {
     Interpolator,
     /// `[controller]`: tracking_pid's controller and its node.
     Controller,
+    /// `[regulated_pure_pursuit]`: Nav2's Regulated Pure Pursuit.
+    RegulatedPurePursuit,
+    /// `[pure_pursuit]`: pure pursuit as the seed describes it.
+    PurePursuit,
+    /// `[graceful]`: Nav2's Graceful controller.
+    Graceful,
+    /// `[goal_checker]`: Nav2's SimpleGoalChecker, for the path trackers.
+    GoalChecker,
+    /// `[progress_checker]`: Nav2's SimpleProgressChecker, for the path trackers.
+    ProgressChecker,
     /// `[robot]`: the simulated base and its pose feedback.
     Robot,
     /// `[sim]`: the scheduler.
@@ -32,11 +43,16 @@ pub enum Section {
 
 impl Section {
     /// Every section, in file order.
-    pub const ALL: [Section; 6] = [
+    pub const ALL: [Section; 11] = [
         Section::Map,
         Section::Planner,
         Section::Interpolator,
         Section::Controller,
+        Section::RegulatedPurePursuit,
+        Section::PurePursuit,
+        Section::Graceful,
+        Section::GoalChecker,
+        Section::ProgressChecker,
         Section::Robot,
         Section::Sim,
     ];
@@ -48,6 +64,11 @@ impl Section {
             Section::Planner => "planner",
             Section::Interpolator => "interpolator",
             Section::Controller => "controller",
+            Section::RegulatedPurePursuit => "regulated_pure_pursuit",
+            Section::PurePursuit => "pure_pursuit",
+            Section::Graceful => "graceful",
+            Section::GoalChecker => "goal_checker",
+            Section::ProgressChecker => "progress_checker",
             Section::Robot => "robot",
             Section::Sim => "sim",
         }
@@ -78,6 +99,14 @@ pub enum Group {
     Extensions,
     /// The controller node: control point, modes, rate, timeout.
     ControllerNode,
+    /// Nav2's Regulated Pure Pursuit.
+    RegulatedPurePursuit,
+    /// Pure pursuit.
+    PurePursuit,
+    /// Nav2's Graceful controller.
+    Graceful,
+    /// The path trackers' goal and progress checkers.
+    GoalChecker,
     /// The simulated base and its pose feedback.
     RobotPlant,
     /// The map, the planner and the start pose.
@@ -88,7 +117,7 @@ pub enum Group {
 
 impl Group {
     /// Every group, in display order.
-    pub const ALL: [Group; 11] = [
+    pub const ALL: [Group; 15] = [
         Group::Interpolator,
         Group::LongitudinalLoop,
         Group::LateralLoop,
@@ -97,6 +126,10 @@ impl Group {
         Group::FilterCutoffs,
         Group::Extensions,
         Group::ControllerNode,
+        Group::RegulatedPurePursuit,
+        Group::PurePursuit,
+        Group::Graceful,
+        Group::GoalChecker,
         Group::RobotPlant,
         Group::PlannerAndMap,
         Group::Simulation,
@@ -113,6 +146,10 @@ impl Group {
             Group::FilterCutoffs => "Filter cutoffs (extension)",
             Group::Extensions => "Extensions",
             Group::ControllerNode => "Controller node",
+            Group::RegulatedPurePursuit => "Regulated Pure Pursuit (Nav2)",
+            Group::PurePursuit => "Pure pursuit",
+            Group::Graceful => "Graceful (Nav2)",
+            Group::GoalChecker => "Goal and progress checkers (Nav2)",
             Group::RobotPlant => "Robot plant",
             Group::PlannerAndMap => "Planner and map",
             Group::Simulation => "Simulation",
@@ -123,8 +160,8 @@ impl Group {
 /// Where a setting comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Origin {
-    /// A parameter of upstream's code (tracking_pid, full_coverage_path_planner), with
-    /// upstream's name and default.
+    /// A parameter of upstream's code (tracking_pid, full_coverage_path_planner; Nav2 for its
+    /// controllers and goal checker), with upstream's name and default.
     Upstream,
     /// covtune's option on upstream's behaviour; its default is upstream's behaviour.
     Extension,
@@ -375,6 +412,23 @@ impl Param {
         format!("{}.{}", self.section.name(), self.key)
     }
 
+    /// Whether the setting acts on a run driven by `kind` (the app shows only those): the
+    /// interpolator and `[controller]` but its kind and rate belong to tracking_pid, each
+    /// path tracker's section to it, the goal checker to every path tracker; the rest to all.
+    pub fn applies_to(&self, kind: ControllerKind) -> bool {
+        match self.section {
+            Section::Interpolator => kind == ControllerKind::TrackingPid,
+            Section::Controller => {
+                matches!(self.key, "kind" | "loop_rate") || kind == ControllerKind::TrackingPid
+            }
+            Section::RegulatedPurePursuit => kind == ControllerKind::RegulatedPurePursuit,
+            Section::PurePursuit => kind == ControllerKind::PurePursuit,
+            Section::Graceful => kind == ControllerKind::Graceful,
+            Section::GoalChecker | Section::ProgressChecker => kind.is_path_tracker(),
+            Section::Map | Section::Planner | Section::Robot | Section::Sim => true,
+        }
+    }
+
     /// The setting's value in `settings`.
     pub fn get(&self, settings: &Settings) -> Value {
         match self.field {
@@ -444,6 +498,11 @@ impl Choice for PlantModel {
         PlantModel::DiffDrive,
     ];
     const NAMES: &'static [&'static str] = &["ideal", "realistic", "diff_drive"];
+}
+
+impl Choice for ControllerKind {
+    const ALL: &'static [Self] = &ControllerKind::ALL;
+    const NAMES: &'static [&'static str] = &ControllerKind::NAMES;
 }
 
 use Apply::{Live, Restart};
@@ -642,6 +701,18 @@ pub static SCHEMA: &[Param] = &[
         field: field!(Float: timing.interp_rate),
     },
     // [controller]
+    Param {
+        section: Section::Controller,
+        key: "kind",
+        kind: Kind::Choice(&ControllerKind::NAMES),
+        default: Literal::Text("tracking_pid"),
+        unit: "",
+        apply: Restart,
+        group: Group::ControllerNode,
+        origin: Origin::Extension,
+        doc: "which controller drives the robot: tracking_pid on the interpolator's carrot, or a path tracker on the plan (regulated_pure_pursuit, pure_pursuit, graceful: see their sections)",
+        field: choice_field!(controller),
+    },
     Param {
         section: Section::Controller,
         key: "l",
@@ -965,6 +1036,647 @@ pub static SCHEMA: &[Param] = &[
         origin: Origin::Extension,
         doc: "extension: add the target's speed and yaw rate to the commands (upstream's feedforward never worked)",
         field: field!(Bool: pid.velocity_feedforward),
+    },
+    // [regulated_pure_pursuit]
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "desired_linear_vel",
+        kind: Kind::float(0.01, 5.0),
+        default: Literal::Float(0.5),
+        unit: "m/s",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "cruise (and largest) forward speed",
+        field: field!(Float: trackers.rpp.desired_linear_vel),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "lookahead_dist",
+        kind: Kind::float(0.05, 10.0),
+        default: Literal::Float(0.6),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "fixed look-ahead distance",
+        field: field!(Float: trackers.rpp.lookahead_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "min_lookahead_dist",
+        kind: Kind::float(0.05, 10.0),
+        default: Literal::Float(0.3),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "lower bound of the speed-scaled look-ahead",
+        field: field!(Float: trackers.rpp.min_lookahead_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "max_lookahead_dist",
+        kind: Kind::float(0.05, 10.0),
+        default: Literal::Float(0.9),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "upper bound of the speed-scaled look-ahead",
+        field: field!(Float: trackers.rpp.max_lookahead_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "lookahead_time",
+        kind: Kind::float(0.1, 10.0),
+        default: Literal::Float(1.5),
+        unit: "s",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "speed-scaled look-ahead = measured speed times this",
+        field: field!(Float: trackers.rpp.lookahead_time),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "use_velocity_scaled_lookahead_dist",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "scale the look-ahead with the measured speed",
+        field: field!(Bool: trackers.rpp.use_velocity_scaled_lookahead_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "rotate_to_heading_angular_vel",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(1.8),
+        unit: "rad/s",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "yaw rate of the in-place rotations",
+        field: field!(Float: trackers.rpp.rotate_to_heading_angular_vel),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "min_approach_linear_velocity",
+        kind: Kind::float(0.0, 5.0),
+        default: Literal::Float(0.05),
+        unit: "m/s",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "floor of the slowdown near the goal",
+        field: field!(Float: trackers.rpp.min_approach_linear_velocity),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "approach_velocity_scaling_dist",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(0.6),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "remaining plan length below which the robot slows toward the goal",
+        field: field!(Float: trackers.rpp.approach_velocity_scaling_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "use_regulated_linear_velocity_scaling",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "slow down on curvature tighter than regulated_linear_scaling_min_radius",
+        field: field!(Bool: trackers.rpp.use_regulated_linear_velocity_scaling),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "regulated_linear_scaling_min_radius",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(0.9),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "turning radius below which the speed is scaled by radius over this",
+        field: field!(Float: trackers.rpp.regulated_linear_scaling_min_radius),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "regulated_linear_scaling_min_speed",
+        kind: Kind::float(0.0, 5.0),
+        default: Literal::Float(0.25),
+        unit: "m/s",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "floor of the curvature regulation",
+        field: field!(Float: trackers.rpp.regulated_linear_scaling_min_speed),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "use_fixed_curvature_lookahead",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "take the curvature from a carrot at curvature_lookahead_dist",
+        field: field!(Bool: trackers.rpp.use_fixed_curvature_lookahead),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "curvature_lookahead_dist",
+        kind: Kind::float(0.05, 10.0),
+        default: Literal::Float(0.6),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "look-ahead of the curvature carrot",
+        field: field!(Float: trackers.rpp.curvature_lookahead_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "use_rotate_to_heading",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "rotate in place toward the path and to the goal's heading",
+        field: field!(Bool: trackers.rpp.use_rotate_to_heading),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "rotate_to_heading_min_angle",
+        kind: Kind::float(0.0, 3.1416),
+        default: Literal::Float(0.785),
+        unit: "rad",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "bearing of the carrot above which the robot rotates in place",
+        field: field!(Float: trackers.rpp.rotate_to_heading_min_angle),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "max_angular_accel",
+        kind: Kind::float(0.01, 100.0),
+        default: Literal::Float(3.2),
+        unit: "rad/s^2",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "angular acceleration limit of the in-place rotations",
+        field: field!(Float: trackers.rpp.max_angular_accel),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "allow_reversing",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "drive backwards to a carrot behind the robot; the look-ahead stops at cusps",
+        field: field!(Bool: trackers.rpp.allow_reversing),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "max_robot_pose_search_dist",
+        kind: Kind::float(0.1, 100.0),
+        default: Literal::Float(1.5),
+        unit: "m",
+        apply: Restart,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "integrated plan length searched for the closest pose (Nav2: half the local costmap; 1.5 for its default 3 m)",
+        field: field!(Float: trackers.rpp.max_robot_pose_search_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "interpolate_curvature_after_goal",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "extrapolate the curvature carrot past the plan's end (with use_fixed_curvature_lookahead only)",
+        field: field!(Bool: trackers.rpp.interpolate_curvature_after_goal),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "stateful",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        doc: "latch the goal tolerance for the rotation to the goal's heading",
+        field: field!(Bool: trackers.rpp.stateful),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "local_plan_extent",
+        kind: Kind::float(0.1, 100.0),
+        default: Literal::Float(1.5),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Extension,
+        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side)",
+        field: field!(Float: trackers.rpp.local_plan_extent),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "path_spacing",
+        kind: Kind::float(0.005, 1.0),
+        default: Literal::Float(0.05),
+        unit: "m",
+        apply: Restart,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Extension,
+        doc: "the plan is densified to a pose at most this far apart (Nav2's planners give one per 0.05 m costmap cell)",
+        field: field!(Float: trackers.rpp.path_spacing),
+    },
+    // [pure_pursuit]
+    Param {
+        section: Section::PurePursuit,
+        key: "lookahead_dist",
+        kind: Kind::float(0.05, 10.0),
+        default: Literal::Float(0.6),
+        unit: "m",
+        apply: Live,
+        group: Group::PurePursuit,
+        origin: Origin::Extension,
+        doc: "radius of the look-ahead circle",
+        field: field!(Float: trackers.pure_pursuit.lookahead_dist),
+    },
+    Param {
+        section: Section::PurePursuit,
+        key: "linear_vel",
+        kind: Kind::float(0.01, 5.0),
+        default: Literal::Float(0.5),
+        unit: "m/s",
+        apply: Live,
+        group: Group::PurePursuit,
+        origin: Origin::Extension,
+        doc: "the fixed forward speed",
+        field: field!(Float: trackers.pure_pursuit.linear_vel),
+    },
+    Param {
+        section: Section::PurePursuit,
+        key: "goal_rotation_vel",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(0.5),
+        unit: "rad/s",
+        apply: Live,
+        group: Group::PurePursuit,
+        origin: Origin::Extension,
+        doc: "yaw rate of the in-place turn to the goal's heading at the end",
+        field: field!(Float: trackers.pure_pursuit.goal_rotation_vel),
+    },
+    Param {
+        section: Section::PurePursuit,
+        key: "max_robot_pose_search_dist",
+        kind: Kind::float(0.1, 100.0),
+        default: Literal::Float(1.5),
+        unit: "m",
+        apply: Live,
+        group: Group::PurePursuit,
+        origin: Origin::Extension,
+        doc: "integrated plan length searched for the closest pose",
+        field: field!(Float: trackers.pure_pursuit.max_robot_pose_search_dist),
+    },
+    Param {
+        section: Section::PurePursuit,
+        key: "path_spacing",
+        kind: Kind::float(0.005, 1.0),
+        default: Literal::Float(0.05),
+        unit: "m",
+        apply: Restart,
+        group: Group::PurePursuit,
+        origin: Origin::Extension,
+        doc: "the plan is densified to a pose at most this far apart (the closest-pose search moves by poses)",
+        field: field!(Float: trackers.pure_pursuit.path_spacing),
+    },
+    // [graceful]
+    Param {
+        section: Section::Graceful,
+        key: "min_lookahead",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(0.25),
+        unit: "m",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "far from the goal, a motion target closer than this along the plan is refused",
+        field: field!(Float: trackers.graceful.min_lookahead),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "max_lookahead",
+        kind: Kind::float(0.05, 10.0),
+        default: Literal::Float(1.0),
+        unit: "m",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "largest distance of the motion target along the plan",
+        field: field!(Float: trackers.graceful.max_lookahead),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "max_robot_pose_search_dist",
+        kind: Kind::float(0.1, 100.0),
+        default: Literal::Float(1.5),
+        unit: "m",
+        apply: Restart,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "integrated plan length searched for the closest pose (Nav2: half the local costmap; 1.5 for its default 3 m)",
+        field: field!(Float: trackers.graceful.max_robot_pose_search_dist),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "k_phi",
+        kind: Kind::log_float(0.0, 20.0),
+        default: Literal::Float(2.0),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "control-law gain on the target's orientation against the line of sight",
+        field: field!(Float: trackers.graceful.k_phi),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "k_delta",
+        kind: Kind::log_float(0.0, 20.0),
+        default: Literal::Float(1.0),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "control-law gain on the heading against the line of sight",
+        field: field!(Float: trackers.graceful.k_delta),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "beta",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(0.4),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "how fast the speed drops with curvature",
+        field: field!(Float: trackers.graceful.beta),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "lambda",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(2.0),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "sharpness of the speed drop with curvature",
+        field: field!(Float: trackers.graceful.lambda),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "v_linear_min",
+        kind: Kind::float(0.0, 5.0),
+        default: Literal::Float(0.1),
+        unit: "m/s",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "smallest forward speed of the control law",
+        field: field!(Float: trackers.graceful.v_linear_min),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "v_linear_max",
+        kind: Kind::float(0.01, 5.0),
+        default: Literal::Float(0.5),
+        unit: "m/s",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "largest forward speed of the control law",
+        field: field!(Float: trackers.graceful.v_linear_max),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "v_angular_max",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(1.0),
+        unit: "rad/s",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "largest yaw rate of the control law",
+        field: field!(Float: trackers.graceful.v_angular_max),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "v_angular_min_in_place",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(0.25),
+        unit: "rad/s",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "smallest yaw rate of an in-place rotation",
+        field: field!(Float: trackers.graceful.v_angular_min_in_place),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "slowdown_radius",
+        kind: Kind::float(0.01, 10.0),
+        default: Literal::Float(1.5),
+        unit: "m",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "the speed is at most v_linear_max times the target's distance over this",
+        field: field!(Float: trackers.graceful.slowdown_radius),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "initial_rotation",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "rotate in place toward the first motion target when it is far off the heading",
+        field: field!(Bool: trackers.graceful.initial_rotation),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "initial_rotation_tolerance",
+        kind: Kind::float(0.0, 3.1416),
+        default: Literal::Float(0.75),
+        unit: "rad",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "bearing above which the initial rotation is made",
+        field: field!(Float: trackers.graceful.initial_rotation_tolerance),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "prefer_final_rotation",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "near the goal, aim along the line of sight and turn to the goal's heading in place at the end",
+        field: field!(Bool: trackers.graceful.prefer_final_rotation),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "rotation_scaling_factor",
+        kind: Kind::float(0.0, 10.0),
+        default: Literal::Float(0.5),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "in-place yaw rate = this times the angle times v_angular_max",
+        field: field!(Float: trackers.graceful.rotation_scaling_factor),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "allow_backward",
+        kind: Kind::Bool,
+        default: Literal::Bool(false),
+        unit: "",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Upstream,
+        doc: "drive backwards to a motion target behind the robot (not with initial_rotation)",
+        field: field!(Bool: trackers.graceful.allow_backward),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "path_spacing",
+        kind: Kind::float(0.005, 1.0),
+        default: Literal::Float(0.05),
+        unit: "m",
+        apply: Restart,
+        group: Group::Graceful,
+        origin: Origin::Extension,
+        doc: "the plan is densified to a pose at most this far apart; the motion targets are its poses",
+        field: field!(Float: trackers.graceful.path_spacing),
+    },
+    Param {
+        section: Section::Graceful,
+        key: "local_plan_extent",
+        kind: Kind::float(0.1, 100.0),
+        default: Literal::Float(1.5),
+        unit: "m",
+        apply: Live,
+        group: Group::Graceful,
+        origin: Origin::Extension,
+        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side)",
+        field: field!(Float: trackers.graceful.local_plan_extent),
+    },
+    // [goal_checker]
+    Param {
+        section: Section::GoalChecker,
+        key: "xy_goal_tolerance",
+        kind: Kind::float(0.001, 10.0),
+        default: Literal::Float(0.25),
+        unit: "m",
+        apply: Live,
+        group: Group::GoalChecker,
+        origin: Origin::Upstream,
+        doc: "distance to the last pose that counts as reached",
+        field: field!(Float: trackers.goal.xy_goal_tolerance),
+    },
+    Param {
+        section: Section::GoalChecker,
+        key: "yaw_goal_tolerance",
+        kind: Kind::float(0.001, 3.1416),
+        default: Literal::Float(0.25),
+        unit: "rad",
+        apply: Live,
+        group: Group::GoalChecker,
+        origin: Origin::Upstream,
+        doc: "heading error to the last pose that counts as reached",
+        field: field!(Float: trackers.goal.yaw_goal_tolerance),
+    },
+    Param {
+        section: Section::GoalChecker,
+        key: "path_length_tolerance",
+        kind: Kind::float(0.0, 1000.0),
+        default: Literal::Float(1.0),
+        unit: "m",
+        apply: Live,
+        group: Group::GoalChecker,
+        origin: Origin::Upstream,
+        doc: "the goal is checked only once the remaining plan is this short (Nav2 main's)",
+        field: field!(Float: trackers.goal.path_length_tolerance),
+    },
+    Param {
+        section: Section::GoalChecker,
+        key: "stateful",
+        kind: Kind::Bool,
+        default: Literal::Bool(true),
+        unit: "",
+        apply: Live,
+        group: Group::GoalChecker,
+        origin: Origin::Upstream,
+        doc: "latch the position check once it has passed",
+        field: field!(Bool: trackers.goal.stateful),
+    },
+    // [progress_checker]
+    Param {
+        section: Section::ProgressChecker,
+        key: "required_movement_radius",
+        kind: Kind::float(0.01, 100.0),
+        default: Literal::Float(0.5),
+        unit: "m",
+        apply: Live,
+        group: Group::GoalChecker,
+        origin: Origin::Upstream,
+        doc: "distance base_link must move to count as progress",
+        field: field!(Float: trackers.progress.required_movement_radius),
+    },
+    Param {
+        section: Section::ProgressChecker,
+        key: "movement_time_allowance",
+        kind: Kind::float(0.1, 10000.0),
+        default: Literal::Float(10.0),
+        unit: "s",
+        apply: Live,
+        group: Group::GoalChecker,
+        origin: Origin::Upstream,
+        doc: "the task is aborted when no progress was made for this long",
+        field: field!(Float: trackers.progress.movement_time_allowance),
     },
     // [robot]
     Param {
@@ -1292,6 +2004,44 @@ mod tests {
     }
 
     #[test]
+    fn each_controller_sees_its_own_section_and_the_shared_ones() {
+        use ControllerKind::*;
+        let shown = |kind: ControllerKind| -> Vec<String> {
+            SCHEMA
+                .iter()
+                .filter(|p| p.applies_to(kind))
+                .map(|p| p.name())
+                .collect()
+        };
+        let pid = shown(TrackingPid);
+        assert!(pid.contains(&"controller.Kp_ang".to_owned()));
+        assert!(pid.contains(&"interpolator.target_x_vel".to_owned()));
+        assert!(!pid.iter().any(|n| n.starts_with("regulated_pure_pursuit.")));
+        assert!(!pid.iter().any(|n| n.starts_with("goal_checker.")));
+        for (kind, own) in [
+            (RegulatedPurePursuit, "regulated_pure_pursuit."),
+            (PurePursuit, "pure_pursuit."),
+            (Graceful, "graceful."),
+        ] {
+            let names = shown(kind);
+            assert!(names.iter().any(|n| n.starts_with(own)), "{kind:?}");
+            assert!(names.contains(&"goal_checker.xy_goal_tolerance".to_owned()));
+            assert!(names.contains(&"controller.kind".to_owned()));
+            assert!(names.contains(&"controller.loop_rate".to_owned()));
+            assert!(names.contains(&"robot.max_vel".to_owned()));
+            assert!(!names.contains(&"controller.Kp_ang".to_owned()), "{kind:?}");
+            assert!(!names.contains(&"interpolator.target_x_vel".to_owned()));
+            let others = ["regulated_pure_pursuit.", "pure_pursuit.", "graceful."];
+            for other in others.iter().filter(|o| **o != own) {
+                assert!(
+                    !names.iter().any(|n| n.starts_with(other)),
+                    "{kind:?} {other}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn every_group_shows_at_least_one_setting() {
         for group in Group::ALL {
             assert!(SCHEMA.iter().any(|p| p.group == group), "{group:?}");
@@ -1364,6 +2114,7 @@ mod tests {
         check::<Algorithm>();
         check::<LaneAxis>();
         check::<PlantModel>();
+        check::<ControllerKind>();
     }
 
     #[test]

@@ -1,0 +1,586 @@
+//! Nav2's Regulated Pure Pursuit (`nav2_regulated_pure_pursuit_controller`, kilted), from its
+//! code: a carrot on the look-ahead circle (radius fixed, or the measured speed times
+//! `lookahead_time`), interpolated between the plan's poses; the curvature to it, `2 y / d^2`;
+//! the speed regulated down on tight curvature (`regulated_linear_scaling_min_radius`) and near
+//! the goal (`approach_velocity_scaling_dist`); an in-place rotation toward the carrot when it
+//! is far off the heading and to the goal's heading at the end, acceleration-limited; with
+//! `allow_reversing`, the look-ahead stops at a cusp and the carrot behind the robot drives it
+//! backwards.
+//!
+//! Left out, with their parameters: the collision check (`use_collision_detection`,
+//! `max_allowed_time_to_collision_up_to_carrot`, `min_distance_to_obstacle`) and the
+//! costmap-based regulation (`use_cost_regulated_linear_velocity_scaling`, `cost_scaling_*`,
+//! `inflation_cost_scaling_factor`): covtune's maps have no inflation layer, so the cost at the
+//! robot is free space, where Nav2's cost regulation does nothing. Cancel deceleration and the
+//! speed-limit topic have no counterpart in a coverage run.
+
+use super::{
+    LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
+    TrackerOutput, cpp_clamp, in_world_frame, path_length,
+};
+use crate::geom::{Point2, Pose2, normalize_angle};
+
+/// The settings of `[regulated_pure_pursuit]`, with Nav2's names and defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RppConfig {
+    /// Cruise (and largest) forward speed \[m/s\]. Default 0.5.
+    pub desired_linear_vel: f64,
+    /// Fixed look-ahead distance \[m\]. Default 0.6.
+    pub lookahead_dist: f64,
+    /// Lower bound of the speed-scaled look-ahead \[m\]. Default 0.3.
+    pub min_lookahead_dist: f64,
+    /// Upper bound of the speed-scaled look-ahead \[m\]. Default 0.9.
+    pub max_lookahead_dist: f64,
+    /// Look-ahead = measured speed times this, when speed-scaled \[s\]. Default 1.5.
+    pub lookahead_time: f64,
+    /// Yaw rate of the in-place rotations \[rad/s\]. Default 1.8.
+    pub rotate_to_heading_angular_vel: f64,
+    /// Scale the look-ahead with the measured speed. Default false.
+    pub use_velocity_scaled_lookahead_dist: bool,
+    /// Floor of the approach slowdown \[m/s\]. Default 0.05.
+    pub min_approach_linear_velocity: f64,
+    /// Remaining plan length below which the robot slows toward the goal \[m\]. Default 0.6.
+    pub approach_velocity_scaling_dist: f64,
+    /// Slow down on curvature tighter than `regulated_linear_scaling_min_radius`. Default true.
+    pub use_regulated_linear_velocity_scaling: bool,
+    /// Turning radius below which the speed is scaled by radius / this \[m\]. Default 0.9.
+    pub regulated_linear_scaling_min_radius: f64,
+    /// Floor of the curvature regulation \[m/s\]. Default 0.25.
+    pub regulated_linear_scaling_min_speed: f64,
+    /// Take the curvature (and the rotate-to-path angle) from a carrot at
+    /// `curvature_lookahead_dist` instead. Default false.
+    pub use_fixed_curvature_lookahead: bool,
+    /// Look-ahead of the curvature carrot \[m\]. Default 0.6.
+    pub curvature_lookahead_dist: f64,
+    /// Rotate in place toward the path and to the goal's heading. Default true.
+    pub use_rotate_to_heading: bool,
+    /// Bearing of the carrot above which the robot rotates in place \[rad\]. Default 0.785.
+    pub rotate_to_heading_min_angle: f64,
+    /// Angular acceleration limit of the in-place rotations \[rad/s^2\]. Default 3.2.
+    pub max_angular_accel: f64,
+    /// Drive backwards to a carrot behind the robot; the look-ahead stops at cusps. Default
+    /// false. (Nav2 rejects it live together with `use_rotate_to_heading`.)
+    pub allow_reversing: bool,
+    /// Integrated plan length searched for the closest pose \[m\]. Nav2's default is half the
+    /// local costmap's width; covtune's 1.5 is that of Nav2's default 3 m costmap.
+    pub max_robot_pose_search_dist: f64,
+    /// Extrapolate the curvature carrot past the plan's end (only with
+    /// `use_fixed_curvature_lookahead`, as Nav2 enforces). Default false.
+    pub interpolate_curvature_after_goal: bool,
+    /// Latch "within the goal tolerance" for the goal rotation. Default true.
+    pub stateful: bool,
+    /// covtune: the path is densified to a pose at most this far apart before the controller
+    /// gets it \[m\] (Nav2's planners give a pose per costmap cell, 0.05 m by default; RPP
+    /// picks its carrot and prunes by poses, so a coverage plan's 30 m lanes would leave it
+    /// with no pose in reach). Applies at restart. Default 0.05.
+    pub path_spacing: f64,
+    /// covtune: the local plan ends at the first pose farther than this from the robot \[m\]
+    /// (Nav2: half the local costmap's larger side; 1.5 for its default 3 m costmap).
+    pub local_plan_extent: f64,
+    /// The goal checker's `xy_goal_tolerance`, which Nav2's RPP reads every cycle \[m\]. Set from
+    /// `[goal_checker]`.
+    pub goal_dist_tolerance: f64,
+}
+
+impl Default for RppConfig {
+    fn default() -> Self {
+        Self {
+            desired_linear_vel: 0.5,
+            lookahead_dist: 0.6,
+            min_lookahead_dist: 0.3,
+            max_lookahead_dist: 0.9,
+            lookahead_time: 1.5,
+            rotate_to_heading_angular_vel: 1.8,
+            use_velocity_scaled_lookahead_dist: false,
+            min_approach_linear_velocity: 0.05,
+            approach_velocity_scaling_dist: 0.6,
+            use_regulated_linear_velocity_scaling: true,
+            regulated_linear_scaling_min_radius: 0.9,
+            regulated_linear_scaling_min_speed: 0.25,
+            use_fixed_curvature_lookahead: false,
+            curvature_lookahead_dist: 0.6,
+            use_rotate_to_heading: true,
+            rotate_to_heading_min_angle: 0.785,
+            max_angular_accel: 3.2,
+            allow_reversing: false,
+            max_robot_pose_search_dist: 1.5,
+            interpolate_curvature_after_goal: false,
+            stateful: true,
+            path_spacing: 0.05,
+            local_plan_extent: 1.5,
+            goal_dist_tolerance: 0.25,
+        }
+    }
+}
+
+/// The look-ahead distance at measured speed `v` \[m\] (`getLookAheadDistance`).
+pub fn lookahead_distance(cfg: &RppConfig, v: f64) -> f64 {
+    if cfg.use_velocity_scaled_lookahead_dist {
+        cpp_clamp(
+            v.abs() * cfg.lookahead_time,
+            cfg.min_lookahead_dist,
+            cfg.max_lookahead_dist,
+        )
+    } else {
+        cfg.lookahead_dist
+    }
+}
+
+/// The curvature of the arc from the robot through `carrot` (robot frame) \[1/m\]: `2 y / d^2`,
+/// 0 when the carrot is within sqrt(0.001) m.
+pub fn curvature(carrot: Point2<f64>) -> f64 {
+    let d2 = carrot.x * carrot.x + carrot.y * carrot.y;
+    if d2 > 0.001 { 2.0 * carrot.y / d2 } else { 0.0 }
+}
+
+/// Where the segment `p1 -> p2` (p1 inside, p2 outside) crosses the circle of radius `r` about
+/// the origin (`circleSegmentIntersection`).
+pub fn circle_segment_intersection(p1: Point2<f64>, p2: Point2<f64>, r: f64) -> Point2<f64> {
+    let (x1, y1, x2, y2) = (p1.x, p1.y, p2.x, p2.y);
+    let (dx, dy) = (x2 - x1, y2 - y1);
+    let dr2 = dx * dx + dy * dy;
+    let d = x1 * y2 - x2 * y1;
+    let dd = (x2 * x2 + y2 * y2) - (x1 * x1 + y1 * y1);
+    let sqrt_term = (r * r * dr2 - d * d).sqrt();
+    let s = 1.0f64.copysign(dd);
+    Point2::new(
+        (d * dy + s * dx * sqrt_term) / dr2,
+        (-d * dx + s * dy * sqrt_term) / dr2,
+    )
+}
+
+/// The carrot at look-ahead `l` on `poses` (robot frame; `getLookAheadPoint`): the first pose
+/// at least `l` from the robot, or the crossing of the circle with the segment before it; past
+/// the plan's end the last pose, or with `after_goal` the crossing with the last segment
+/// extended. A crossing's yaw is the direction of its segment (Nav2 leaves it unset; it only
+/// reads the plan's last pose's).
+pub fn lookahead_point(l: f64, poses: &[Pose2], after_goal: bool) -> Pose2 {
+    let pt = |p: &Pose2| Point2::new(p.x, p.y);
+    let along =
+        |a: &Pose2, b: &Pose2, p: Point2<f64>| Pose2::new(p.x, p.y, (b.y - a.y).atan2(b.x - a.x));
+    match poses.iter().position(|p| p.x.hypot(p.y) >= l) {
+        None => {
+            let n = poses.len();
+            if after_goal && n >= 2 {
+                let (prev, last) = (&poses[n - 2], &poses[n - 1]);
+                let yaw = (last.y - prev.y).atan2(last.x - prev.x);
+                let projected = Point2::new(last.x + l * yaw.cos(), last.y + l * yaw.sin());
+                let p = circle_segment_intersection(pt(last), projected, l);
+                Pose2::new(p.x, p.y, yaw)
+            } else {
+                poses.last().copied().unwrap_or_default()
+            }
+        }
+        Some(0) => poses[0],
+        Some(i) => {
+            let (a, b) = (&poses[i - 1], &poses[i]);
+            along(a, b, circle_segment_intersection(pt(a), pt(b), l))
+        }
+    }
+}
+
+/// Distance to the first cusp (the direction of travel reverses) or in-place rotation of
+/// `poses` (robot frame) \[m\]; infinite if there is none (`findVelocitySignChange`).
+pub fn velocity_sign_change(poses: &[Pose2]) -> f64 {
+    for i in 1..poses.len().saturating_sub(1) {
+        let (a, b, c) = (poses[i - 1], poses[i], poses[i + 1]);
+        let (oax, oay, abx, aby) = (b.x - a.x, b.y - a.y, c.x - b.x, c.y - b.y);
+        let turns = |len: f64, y0: f64, y1: f64| len == 0.0 && normalize_angle(y1 - y0) != 0.0;
+        if oax * abx + oay * aby < 0.0
+            || turns(oax.hypot(oay), a.yaw, b.yaw)
+            || turns(abx.hypot(aby), b.yaw, c.yaw)
+        {
+            return b.x.hypot(b.y);
+        }
+    }
+    f64::INFINITY
+}
+
+/// Whether to rotate in place toward `carrot` (robot frame), and the angle to it
+/// (`shouldRotateToPath`).
+pub fn should_rotate_to_path(cfg: &RppConfig, carrot: Point2<f64>, sign: f64) -> (bool, f64) {
+    let mut angle = carrot.y.atan2(carrot.x);
+    if sign < 0.0 {
+        angle = normalize_angle(angle + std::f64::consts::PI);
+    }
+    (
+        cfg.use_rotate_to_heading && angle.abs() > cfg.rotate_to_heading_min_angle,
+        angle,
+    )
+}
+
+/// The in-place rotation toward `angle` \[rad\] from measured yaw rate `w` \[rad/s\], over one
+/// controller period `dt` \[s\] (`rotateToHeading`): the set rate, limited to what
+/// `max_angular_accel` reaches from `w` in `dt`, then to what can still stop on the heading.
+pub fn rotate_to_heading(cfg: &RppConfig, angle: f64, w: f64, dt: f64) -> f64 {
+    let sign = if angle > 0.0 { 1.0 } else { -1.0 };
+    let dw = cfg.max_angular_accel * dt;
+    let mut out = cpp_clamp(sign * cfg.rotate_to_heading_angular_vel, w - dw, w + dw);
+    let stop = (2.0 * cfg.max_angular_accel * angle.abs()).sqrt();
+    if out.abs() > stop {
+        out = sign * stop;
+    }
+    out
+}
+
+/// `curvatureConstraint`: `raw` scaled by radius / `min_radius` below `min_radius` \[m/s\].
+pub fn curvature_constraint(raw: f64, curvature: f64, min_radius: f64) -> f64 {
+    let radius = (1.0 / curvature).abs();
+    if radius < min_radius {
+        raw * (1.0 - (radius - min_radius).abs() / min_radius)
+    } else {
+        raw
+    }
+}
+
+/// `approachVelocityScalingFactor`: below `approach_dist` of remaining plan, the straight
+/// distance to its last pose over `approach_dist`; else 1.
+pub fn approach_factor(poses: &[Pose2], approach_dist: f64) -> f64 {
+    if path_length(poses) < approach_dist {
+        poses.last().map_or(0.0, |p| p.x.hypot(p.y)) / approach_dist
+    } else {
+        1.0
+    }
+}
+
+/// `applyConstraints` (cost regulation left out): the speed \[m/s\] from `linear_vel` on
+/// curvature `kappa` \[1/m\] with the plan `poses` (robot frame) left, signed by `sign`.
+pub fn apply_constraints(
+    cfg: &RppConfig,
+    kappa: f64,
+    poses: &[Pose2],
+    linear_vel: f64,
+    sign: f64,
+) -> f64 {
+    let curvature_vel = if cfg.use_regulated_linear_velocity_scaling {
+        curvature_constraint(linear_vel, kappa, cfg.regulated_linear_scaling_min_radius)
+    } else {
+        linear_vel
+    };
+    let mut v = curvature_vel.max(cfg.regulated_linear_scaling_min_speed);
+    let approach = (v * approach_factor(poses, cfg.approach_velocity_scaling_dist))
+        .max(cfg.min_approach_linear_velocity);
+    v = v.min(approach);
+    sign * cpp_clamp(v.abs(), 0.0, cfg.desired_linear_vel)
+}
+
+/// Regulated Pure Pursuit on a plan.
+#[derive(Clone, Debug)]
+pub struct Rpp {
+    cfg: RppConfig,
+    handler: PathHandler,
+    has_reached_xy_tolerance: bool,
+}
+
+impl Rpp {
+    /// The controller holding `path` (map frame), as after Nav2's `setPlan`.
+    pub fn new(path: &[Pose2], cfg: RppConfig) -> Self {
+        Self {
+            cfg,
+            handler: PathHandler::densified(path, cfg.path_spacing),
+            has_reached_xy_tolerance: false,
+        }
+    }
+
+    /// `shouldRotateToGoalHeading`: whether the carrot (robot frame) is within the goal
+    /// tolerance (latched when `stateful`).
+    pub fn should_rotate_to_goal(&mut self, carrot: Point2<f64>) -> bool {
+        if !self.cfg.use_rotate_to_heading {
+            return false;
+        }
+        let near = carrot.x.hypot(carrot.y) < self.cfg.goal_dist_tolerance;
+        if self.cfg.stateful {
+            self.has_reached_xy_tolerance |= near;
+            return self.has_reached_xy_tolerance;
+        }
+        near
+    }
+
+    /// One cycle on an already transformed plan (`computeVelocityCommands` after
+    /// `transformGlobalPlan`); `path_index` is filled in by the caller.
+    fn command(&mut self, local: &LocalPlan, input: &TrackerInput) -> TrackerOutput {
+        let remaining_m = self.handler.remaining_from(local.first);
+        let cfg = self.cfg;
+        let poses = &local.poses;
+        let mut l = lookahead_distance(&cfg, input.v);
+        let mut lc = cfg.curvature_lookahead_dist;
+        if cfg.allow_reversing {
+            let cusp = velocity_sign_change(poses);
+            l = l.min(cusp);
+            lc = lc.min(cusp);
+        }
+        let carrot = lookahead_point(l, poses, false);
+        let mut rotate_carrot = carrot;
+        let mut kappa = curvature(Point2::new(carrot.x, carrot.y));
+        if cfg.use_fixed_curvature_lookahead {
+            let after_goal = cfg.interpolate_curvature_after_goal && poses.len() >= 2;
+            let c = lookahead_point(lc, poses, after_goal);
+            rotate_carrot = c;
+            kappa = curvature(Point2::new(c.x, c.y));
+        }
+        let sign = if cfg.allow_reversing && carrot.x < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let (rotate, angle_to_path) =
+            should_rotate_to_path(&cfg, Point2::new(rotate_carrot.x, rotate_carrot.y), sign);
+        let (v, w, regulated, mode) = if self.should_rotate_to_goal(Point2::new(carrot.x, carrot.y))
+        {
+            let goal = poses.last().map_or(0.0, |p| normalize_angle(p.yaw));
+            let w = rotate_to_heading(&cfg, goal, input.w, input.dt);
+            (0.0, w, 0.0, Mode::RotateToGoal)
+        } else if rotate {
+            let w = rotate_to_heading(&cfg, angle_to_path, input.w, input.dt);
+            (0.0, w, 0.0, Mode::RotateToPath)
+        } else {
+            let v = apply_constraints(&cfg, kappa, poses, cfg.desired_linear_vel, sign);
+            (v, v * kappa, v, Mode::Track)
+        };
+        TrackerOutput {
+            v,
+            w,
+            world_from_target: in_world_frame(input.world_from_robot, carrot),
+            curvature: kappa,
+            regulated_v: regulated,
+            set_speed: cfg.desired_linear_vel,
+            mode,
+            path_index: self.handler.source_index(local.first),
+            remaining_m,
+        }
+    }
+}
+
+impl PathTracker for Rpp {
+    fn update(&mut self, input: &TrackerInput) -> Result<TrackerOutput, TrackerError> {
+        let local = self.handler.transform(
+            input.world_from_robot,
+            self.cfg.max_robot_pose_search_dist,
+            self.cfg.local_plan_extent,
+            true,
+        )?;
+        Ok(self.command(&local, input))
+    }
+
+    fn reconfigure(&mut self, cfg: &TrackerConfig) {
+        self.cfg = RppConfig {
+            goal_dist_tolerance: cfg.goal.xy_goal_tolerance,
+            ..cfg.rpp
+        };
+    }
+
+    fn name(&self) -> &'static str {
+        "regulated_pure_pursuit"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The numbers of Nav2 kilted's `test_regulated_pp.cpp`, case by case.
+    use super::*;
+
+    fn p(x: f64, y: f64) -> Point2<f64> {
+        Point2::new(x, y)
+    }
+
+    fn poses(xy: &[(f64, f64)]) -> Vec<Pose2> {
+        xy.iter().map(|&(x, y)| Pose2::new(x, y, 0.0)).collect()
+    }
+
+    #[test]
+    fn the_circle_crossings_are_nav2s() {
+        let cases = [
+            ((0.0, 0.0), (2.0, 0.0), 1.0, (1.0, 0.0)),
+            ((0.0, 0.0), (-2.0, 0.0), 1.0, (-1.0, 0.0)),
+            ((0.0, 0.0), (0.0, 2.0), 1.0, (0.0, 1.0)),
+            ((0.0, 0.0), (0.0, -2.0), 1.0, (0.0, -1.0)),
+            ((4.0, 0.0), (-1.0, 0.0), 2.0, (2.0, 0.0)),
+            ((0.0, 4.0), (0.0, -0.5), 2.0, (0.0, 2.0)),
+            ((2.0, 0.0), (0.0, 0.0), 2.0, (2.0, 0.0)),
+            ((0.0, 0.0), (0.0, 2.0), 2.0, (0.0, 2.0)),
+            ((0.0, 0.0), (6.0, 8.0), 5.0, (3.0, 4.0)),
+            ((0.0, 0.0), (-6.0, -8.0), 5.0, (-3.0, -4.0)),
+            ((0.0, 0.0), (-6.0, 8.0), 5.0, (-3.0, 4.0)),
+            ((0.0, 0.0), (6.0, -8.0), 5.0, (3.0, -4.0)),
+        ];
+        for ((x1, y1), (x2, y2), r, (ex, ey)) in cases {
+            let q = circle_segment_intersection(p(x1, y1), p(x2, y2), r);
+            // EXPECT_DOUBLE_EQ: within 4 ulps.
+            let close = |a: f64, b: f64| (a - b).abs() <= 4.0 * f64::EPSILON * b.abs().max(1.0);
+            assert!(
+                close(q.x, ex) && close(q.y, ey),
+                "{x1},{y1}->{x2},{y2} r {r}: {q}"
+            );
+            assert!(close(q.x.hypot(q.y), r));
+        }
+    }
+
+    #[test]
+    fn the_carrot_projects_past_the_goal_on_the_circle() {
+        let d = 10.0 * std::f64::consts::FRAC_1_SQRT_2;
+        type Case<'a> = (&'a [(f64, f64)], (f64, f64));
+        let cases: [Case; 9] = [
+            (
+                &[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)],
+                (10.0, 0.0),
+            ),
+            (&[(2.0, 0.0), (3.0, 0.0)], (10.0, 0.0)),
+            (&[(2.0, 2.0), (3.0, 3.0)], (d, d)),
+            (&[(0.0, 2.0), (0.0, 3.0)], (0.0, 10.0)),
+            (&[(-2.0, 2.0), (-3.0, 3.0)], (-d, d)),
+            (&[(-2.0, 0.0), (-3.0, 0.0)], (-10.0, 0.0)),
+            (&[(-2.0, -2.0), (-3.0, -3.0)], (-d, -d)),
+            (&[(0.0, -2.0), (0.0, -3.0)], (0.0, -10.0)),
+            (&[(2.0, -2.0), (3.0, -3.0)], (d, -d)),
+        ];
+        for (path, (ex, ey)) in cases {
+            let c = lookahead_point(10.0, &poses(path), true);
+            let tol = f32::EPSILON as f64 * 10.0;
+            assert!(
+                (c.x - ex).abs() < tol && (c.y - ey).abs() < tol,
+                "{path:?}: {c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_lookahead_is_fixed_or_speed_scaled_and_clamped() {
+        let mut cfg = RppConfig::default();
+        assert_eq!(lookahead_distance(&cfg, 0.0), 0.6);
+        assert_eq!(lookahead_distance(&cfg, 10.0), 0.6);
+        cfg.use_velocity_scaled_lookahead_dist = true;
+        assert_eq!(lookahead_distance(&cfg, 10.0), 0.9);
+        assert!((lookahead_distance(&cfg, 0.35) - 0.525).abs() < 1e-4);
+        assert_eq!(lookahead_distance(&cfg, 0.0), 0.3);
+        let path: Vec<Pose2> = (0..10).map(|i| Pose2::new(i as f64, 0.0, 0.0)).collect();
+        assert_eq!(lookahead_point(1.0, &path, false).x, 1.0);
+        assert_eq!(lookahead_point(3.8, &path, false).x, 3.8);
+    }
+
+    #[test]
+    fn a_cusp_is_found_at_its_distance() {
+        let cusp = poses(&[(1.0, 1.0), (2.0, 2.0), (-1.0, -1.0)]);
+        assert_eq!(velocity_sign_change(&cusp), 8.0f64.sqrt());
+        let straight = poses(&[(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]);
+        assert_eq!(velocity_sign_change(&straight), f64::INFINITY);
+        // An in-place rotation counts as one.
+        let turn = vec![
+            Pose2::new(1.0, 0.0, 0.0),
+            Pose2::new(2.0, 0.0, 0.0),
+            Pose2::new(2.0, 0.0, 1.0),
+        ];
+        assert_eq!(velocity_sign_change(&turn), 2.0);
+    }
+
+    #[test]
+    fn the_rotations_start_where_nav2s_do_and_take_nav2s_rates() {
+        let cfg = RppConfig::default();
+        assert!(!should_rotate_to_path(&cfg, p(0.0, 0.0), 1.0).0);
+        assert!(!should_rotate_to_path(&cfg, p(0.5, 0.25), 1.0).0);
+        assert!(should_rotate_to_path(&cfg, p(0.5, 1.0), 1.0).0);
+        let stateless = RppConfig {
+            stateful: false,
+            ..cfg
+        };
+        let mut rpp = Rpp::new(&[], stateless);
+        assert!(rpp.should_rotate_to_goal(p(0.0, 0.0)));
+        assert!(rpp.should_rotate_to_goal(p(0.0, 0.24)));
+        assert!(!rpp.should_rotate_to_goal(p(0.0, 0.26)));
+        let dt = 0.05;
+        assert_eq!(rotate_to_heading(&cfg, 0.4, 1.75, dt), 1.6);
+        assert_eq!(rotate_to_heading(&cfg, -0.4, -1.75, dt), -1.6);
+        assert!((rotate_to_heading(&cfg, 0.4, 0.0, dt) - 0.16).abs() < 0.01);
+        assert!((rotate_to_heading(&cfg, 0.4, 1.0, dt) - 1.16).abs() < 0.01);
+        assert!((rotate_to_heading(&cfg, -0.4, 1.0, dt) - 0.84).abs() < 0.01);
+        let mut stateful = Rpp::new(&[], cfg);
+        assert!(!stateful.should_rotate_to_goal(p(0.0, 0.26)));
+        assert!(stateful.should_rotate_to_goal(p(0.0, 0.24)));
+        assert!(stateful.should_rotate_to_goal(p(0.0, 0.26)), "latched");
+    }
+
+    #[test]
+    fn the_constraints_give_nav2s_speeds() {
+        let cfg = RppConfig::default();
+        // generate_path(origin, 0.1, Straight(1.6)): 17 poses, x = 0 .. 1.6.
+        let no_approach: Vec<Pose2> = (0..17)
+            .map(|i| Pose2::new(0.1 * i as f64, 0.0, 0.0))
+            .collect();
+        assert_eq!(apply_constraints(&cfg, 0.5, &no_approach, 0.0, 1.0), 0.25);
+        assert!((apply_constraints(&cfg, 0.7407, &no_approach, 1.0, 1.0) - 0.5).abs() < 0.01);
+        assert!((apply_constraints(&cfg, 1000.0, &no_approach, 1.0, 1.0) - 0.25).abs() < 0.01);
+        let approach = [Pose2::new(0.0, 0.0, 0.0)];
+        assert!((apply_constraints(&cfg, 0.0, &approach, 1.0, 1.0) - 0.05).abs() < 0.01);
+        // By hand: radius 0.5 < 0.9 scales 0.5 m/s by 0.5 / 0.9.
+        assert!((curvature_constraint(0.5, 2.0, 0.9) - 0.5 * 0.5 / 0.9).abs() < 1e-15);
+        // Halfway into the approach distance, half the speed; reversing keeps the sign.
+        let half = [Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.3, 0.0, 0.0)];
+        assert!((apply_constraints(&cfg, 0.0, &half, 0.5, -1.0) + 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn on_a_straight_plan_it_cruises_with_the_carrot_on_the_circle() {
+        let path: Vec<Pose2> = (0..40)
+            .map(|i| Pose2::new(0.1 * i as f64, 0.0, 0.0))
+            .collect();
+        let mut rpp = Rpp::new(&path, RppConfig::default());
+        // 0.1 m left of the line, heading along it.
+        let input = TrackerInput {
+            world_from_robot: Pose2::new(1.0, 0.1, 0.0),
+            v: 0.5,
+            w: 0.0,
+            dt: 0.05,
+        };
+        let out = rpp.update(&input).unwrap();
+        let dx = (0.36f64 - 0.01).sqrt();
+        assert!((out.world_from_target.x - (1.0 + dx)).abs() < 1e-12);
+        assert!(out.world_from_target.y.abs() < 1e-12);
+        // kappa = 2 y / L^2 with y = -0.1, L = 0.6; radius 1.8 > 0.9: full speed.
+        assert!((out.curvature + 0.2 / 0.36).abs() < 1e-12);
+        assert_eq!(out.v, 0.5);
+        assert!((out.w - 0.5 * out.curvature).abs() < 1e-15);
+        assert_eq!(out.mode, Mode::Track);
+        assert_eq!(out.path_index, 10);
+    }
+
+    #[test]
+    fn a_carrot_far_off_the_heading_turns_the_robot_in_place() {
+        let path: Vec<Pose2> = (0..20)
+            .map(|i| Pose2::new(0.0, 0.1 * i as f64, 0.0))
+            .collect();
+        let mut rpp = Rpp::new(&path, RppConfig::default());
+        // Facing +x, the path runs along +y: the carrot is 90 degrees to the left.
+        let input = TrackerInput {
+            world_from_robot: Pose2::new(0.0, 0.0, 0.0),
+            v: 0.0,
+            w: 0.0,
+            dt: 0.05,
+        };
+        let out = rpp.update(&input).unwrap();
+        assert_eq!(out.mode, Mode::RotateToPath);
+        assert_eq!(out.v, 0.0);
+        // From rest: 3.2 rad/s^2 for 0.05 s.
+        assert!((out.w - 0.16).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reversing_drives_backwards_to_a_carrot_behind() {
+        let path: Vec<Pose2> = (0..20)
+            .map(|i| Pose2::new(-0.1 * i as f64, 0.0, 0.0))
+            .collect();
+        let cfg = RppConfig {
+            allow_reversing: true,
+            use_rotate_to_heading: false,
+            ..RppConfig::default()
+        };
+        let mut rpp = Rpp::new(&path, cfg);
+        let input = TrackerInput {
+            world_from_robot: Pose2::new(0.0, 0.0, 0.0),
+            v: 0.0,
+            w: 0.0,
+            dt: 0.05,
+        };
+        let out = rpp.update(&input).unwrap();
+        assert_eq!(out.v, -0.5);
+        assert_eq!(out.w, 0.0);
+    }
+}
