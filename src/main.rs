@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 
-use covtune::app::options::GuiOptions;
+use covtune::app::options::{GuiOptions, ViewOptions};
 use covtune_core::atomic::{AtomicError, write_atomic, write_text};
 use covtune_core::check::{self, Expectations};
 use covtune_core::interp::{Section, schedule};
@@ -31,6 +31,10 @@ struct Cli {
 enum Command {
     /// Open the desktop tuning app (the default without a subcommand).
     Gui(GuiOptions),
+    /// Open recordings (.rrd) in the embedded viewer, with each run's settings (read-only),
+    /// metrics and what differs between them; "tune from here" opens the app on a run's
+    /// settings.
+    View(ViewOptions),
     /// Run a coverage simulation headless: print the metrics, write recording, JSON and CSV.
     Run {
         #[command(flatten)]
@@ -677,6 +681,30 @@ fn gui(_options: GuiOptions) -> Result<()> {
     )
 }
 
+/// `covtune view`: every file checked (a recording with covtune's settings) before a window
+/// opens, notes for other versions on standard error.
+fn view(options: &ViewOptions) -> Result<()> {
+    let replays = covtune::replay::load_replays(&options.files)?;
+    for r in &replays {
+        if let Some(note) = &r.note {
+            eprintln!("note: {}: {note}", r.title());
+        }
+    }
+    open_view(options, replays)
+}
+
+#[cfg(feature = "viewer")]
+fn open_view(options: &ViewOptions, replays: Vec<covtune::replay::Replay>) -> Result<()> {
+    covtune::app::view::run(options, replays)
+}
+
+#[cfg(not(feature = "viewer"))]
+fn open_view(_options: &ViewOptions, _replays: Vec<covtune::replay::Replay>) -> Result<()> {
+    anyhow::bail!(
+        "this covtune was built without the `viewer` feature: no embedded viewer (the recordings are valid)"
+    )
+}
+
 /// Without a subcommand: the app on the default preset, or help in a headless build.
 fn default_command() -> Result<()> {
     if cfg!(feature = "viewer") {
@@ -692,6 +720,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         None => default_command(),
         Some(Command::Gui(options)) => gui(options.clone()),
+        Some(Command::View(options)) => view(options),
         Some(Command::Run {
             input,
             rrd,

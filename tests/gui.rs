@@ -42,7 +42,7 @@ impl Rig {
 
 fn harness(height: f32) -> Harness<'static, Rig> {
     Harness::builder()
-        .with_size(egui::vec2(520.0, height))
+        .with_size(egui::vec2(600.0, height))
         .build_ui_state(|ui, rig: &mut Rig| rig.ui(ui), Rig::new())
 }
 
@@ -656,7 +656,7 @@ fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("live.rrd");
     let file = path.clone();
-    let sink = Sink::Streams(Box::new(move |_run| {
+    let sink = Sink::Streams(Box::new(move |_run, _controller| {
         rerun::RecordingStreamBuilder::new("covtune-test").save(&file)
     }));
     let mut session = Session::new(default_preset(), sink).unwrap();
@@ -767,5 +767,115 @@ fn a_shift_drag_on_a_slider_moves_its_value_by_the_fine_share_from_where_it_was(
     assert!(
         (fine - expected).abs() < 1e-9 * expected,
         "{before} -> {fine}, expected {expected}"
+    );
+}
+
+#[test]
+fn the_settings_columns_line_up_across_groups() {
+    // Each group is its own grid; the name and value columns take the widest cell of any
+    // group, so every row's slider, reset button and tag start at the same x.
+    for kind in ["tracking_pid", "regulated_pure_pursuit", "graceful"] {
+        let mut preset = default_preset();
+        preset
+            .set_from_str(&format!("controller.kind={kind}"))
+            .unwrap();
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(900.0, 8000.0))
+            .build_ui_state(
+                |ui, rig: &mut Rig| rig.ui(ui),
+                Rig {
+                    panel: Panel::new(preset.clone(), "presets/default.toml"),
+                    session: Session::new(preset, Sink::None).unwrap(),
+                },
+            );
+        // The first frame measures the widest cells, the next lays every grid out with them.
+        h.run();
+        h.run();
+        let resets: Vec<f32> = h.query_all_by_label("⟲").map(|n| n.rect().min.x).collect();
+        let shown = SCHEMA
+            .iter()
+            .filter(|p| p.applies_to(h.state().panel.edited.settings.controller))
+            .count();
+        assert_eq!(resets.len(), shown, "{kind}");
+        let (lo, hi) = resets
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        assert!(hi - lo < 0.5, "{kind}: reset buttons from x {lo} to {hi}");
+        // The sliders start at one x too.
+        let sliders: Vec<f32> = SCHEMA
+            .iter()
+            .filter(|p| p.applies_to(h.state().panel.edited.settings.controller))
+            .filter(|p| matches!(p.kind, Kind::Float { .. }))
+            .map(|p| h.get_by_label(p.key).rect().min.x)
+            .collect();
+        let first = sliders[0];
+        assert!(
+            sliders.iter().all(|x| (x - first).abs() < 0.5),
+            "{kind}: {sliders:?}"
+        );
+    }
+}
+
+#[test]
+fn the_view_panel_shows_each_runs_settings_marks_differences_and_tunes_from_a_run() {
+    use covtune::app::view::ViewPanel;
+    use covtune::replay::Replay;
+    let run = |file: &str, kp: &str, note: Option<&str>| {
+        let mut preset = default_preset();
+        preset
+            .set_from_str(&format!("controller.Kp_long={kp}"))
+            .unwrap();
+        Replay {
+            file: file.into(),
+            run: String::new(),
+            note: note.map(str::to_owned),
+            preset,
+            changes: 0,
+            metrics: Some("| metric | value |\n| completion_time_s | 12.5 |".to_owned()),
+        }
+    };
+    let replays = vec![
+        run("a.rrd", "1.5", None),
+        run("b.rrd", "2.5", Some("written by covtune 0.0.9")),
+    ];
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(600.0, 2000.0))
+        .build_ui_state(
+            |ui, state: &mut (ViewPanel, Option<Vec<String>>)| {
+                if let Some(args) = state.0.ui(ui) {
+                    state.1 = Some(args);
+                }
+            },
+            (ViewPanel::new(replays), None),
+        );
+    h.run();
+    assert!(h.query_by_label("≠ controller.Kp_long").is_some());
+    assert!(h.query_by_label("1.5 1/s").is_some() && h.query_by_label("2.5 1/s").is_some());
+    assert!(h.query_by_label("note: written by covtune 0.0.9").is_some());
+    // No time cursor yet: only "from the end"; it asks for the app on b's settings.
+    let ends: Vec<_> = h.query_all_by_label("Tune from the end").collect();
+    assert_eq!(ends.len(), 2);
+    ends[1].click();
+    h.run();
+    assert_eq!(
+        h.state().1.as_deref(),
+        Some(["gui", "--from", "b.rrd"].map(str::to_owned).as_slice())
+    );
+    h.state_mut().0.cursor_s = Some(42.0);
+    h.run();
+    h.query_all_by_label("Tune from t = 42.0 s")
+        .next()
+        .unwrap()
+        .click();
+    h.run();
+    assert_eq!(
+        h.state().1.as_deref(),
+        Some(
+            ["gui", "--from", "a.rrd", "--at", "42"]
+                .map(str::to_owned)
+                .as_slice()
+        )
     );
 }

@@ -121,3 +121,71 @@ fn preset_from_bad_recordings_names_the_file_and_writes_nothing() {
     let back = Preset::load(&out).unwrap();
     assert_eq!(back.settings.interp.target_x_vel, 0.85);
 }
+
+#[test]
+fn view_refuses_what_is_not_a_covtune_recording_before_any_window_opens() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dir.path().join("notes.rrd");
+    std::fs::write(&text, "not a recording\n").unwrap();
+    let missing = dir.path().join("missing.rrd");
+    for (file, says) in [(&text, "not a Rerun recording"), (&missing, "cannot read")] {
+        // No DISPLAY: had it tried to open a window, the error would be the window's.
+        let out = common::covtune_env(&["view", p(file)], &[("DISPLAY", "")]);
+        assert!(!out.status.success(), "{}", file.display());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&file.display().to_string()) && err.contains(says),
+            "{}: {err}",
+            file.display()
+        );
+    }
+}
+
+#[test]
+fn view_loads_each_run_with_its_settings_metrics_and_what_differs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.rrd"), dir.path().join("b.rrd"));
+    for (file, kp) in [(&a, "1.5"), (&b, "2.5")] {
+        ok(&covtune(&[
+            "run",
+            "--preset",
+            "presets/default.toml",
+            "--set",
+            "sim.max_time=20",
+            "--set",
+            &format!("controller.Kp_long={kp}"),
+            "--rrd",
+            p(file),
+        ]));
+    }
+    let replays = covtune::replay::load_replays(&[a.clone(), b.clone()]).unwrap();
+    assert_eq!(replays.len(), 2);
+    assert!(replays.iter().all(|r| r.note.is_none() && r.run.is_empty()));
+    assert!(
+        replays[0]
+            .metrics
+            .as_deref()
+            .is_some_and(|m| m.contains("completion_time_s")),
+        "the metrics table comes with the recording"
+    );
+    let shown = covtune::replay::shown_settings(&replays);
+    let row = |name: &str| shown.iter().find(|(p, _, _)| p.name() == name);
+    let (_, values, differ) = row("controller.Kp_long").unwrap();
+    assert!(*differ);
+    assert_eq!(values.len(), 2);
+    assert_ne!(values[0], values[1]);
+    // Changed from its default in both, equal in both: shown, not marked.
+    let (_, _, differ) = row("sim.max_time").unwrap();
+    assert!(!differ);
+    // At its default in both: not shown.
+    assert!(row("controller.Ki_long").is_none());
+    // "Tune from here" opens the app on the run's settings, at the time cursor if given.
+    assert_eq!(
+        replays[1].tune_args(Some(12.5)),
+        ["gui", "--from", &b.display().to_string(), "--at", "12.5"]
+    );
+    assert_eq!(
+        replays[0].tune_args(None),
+        ["gui", "--from", &a.display().to_string()]
+    );
+}

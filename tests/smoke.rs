@@ -251,3 +251,36 @@ fn the_app_starts_from_the_settings_of_a_recording() {
         ours[0].initial
     );
 }
+
+#[test]
+fn covtune_view_opens_recordings_in_its_own_viewer_and_closes_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let recorded = dir.path().join("run.rrd");
+    let out = Command::new(env!("CARGO_BIN_EXE_covtune"))
+        .args(["run", "--preset", "presets/default.toml"])
+        .args(["--set", "sim.max_time=10", "--rrd"])
+        .arg(&recorded)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let args: Vec<&std::ffi::OsStr> = [
+        "view",
+        recorded.to_str().unwrap(),
+        recorded.to_str().unwrap(),
+        "--exit-after",
+        "4",
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .collect();
+    let Some((status, stderr)) = run_app(&args) else {
+        return;
+    };
+    assert!(status.success(), "covtune view failed: {stderr}");
+    assert!(!stderr.contains("note:"), "same version, no note: {stderr}");
+}

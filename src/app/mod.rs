@@ -19,6 +19,8 @@ pub mod sweep;
 #[cfg(feature = "viewer")]
 pub mod tune;
 #[cfg(feature = "viewer")]
+pub mod view;
+#[cfg(feature = "viewer")]
 mod window;
 
 #[cfg(feature = "viewer")]

@@ -41,7 +41,16 @@ pub struct GuiOptions {
     /// With `--from`: the run to take, in a recording of several.
     #[arg(long, value_name = "NAME", requires = "from")]
     pub run: Option<String>,
+    /// Memory budget of the embedded viewer: a share of the machine's memory (`25%`), a size
+    /// (`2GB`, `800MB`) or `unlimited`. Over it, the viewer drops the oldest data of the
+    /// recordings it shows (the `--rrd` file keeps everything).
+    #[arg(long, value_name = "LIMIT", default_value = DEFAULT_MEMORY_LIMIT)]
+    pub memory_limit: String,
 }
+
+/// The embedded viewer's memory budget unless told otherwise: a quarter of the machine's
+/// memory.
+pub const DEFAULT_MEMORY_LIMIT: &str = "25%";
 
 impl Default for GuiOptions {
     /// The app on the default preset, paused.
@@ -57,6 +66,7 @@ impl Default for GuiOptions {
             from: None,
             at: None,
             run: None,
+            memory_limit: DEFAULT_MEMORY_LIMIT.to_owned(),
         }
     }
 }
@@ -82,6 +92,17 @@ impl GuiOptions {
             .filter(|own| own.exists())
             .unwrap_or_else(|| path.clone())
     }
+}
+
+/// Options of `covtune view`.
+#[derive(Clone, Debug, PartialEq, clap::Args)]
+pub struct ViewOptions {
+    /// Recordings (.rrd) written by covtune.
+    #[arg(required = true, value_name = "FILE.rrd")]
+    pub files: Vec<PathBuf>,
+    /// Close the window after this many seconds of wall time (smoke tests, screenshots).
+    #[arg(long, value_name = "SECONDS")]
+    pub exit_after: Option<f64>,
 }
 
 #[cfg(test)]

@@ -57,6 +57,9 @@ pub struct Panel {
     pub sweep: super::sweep::SweepPanel,
     /// The Tune panel.
     pub tune: super::tune::TunePanel,
+    /// Width of the settings' name and value columns \[points\]: the widest cell seen in
+    /// any group, so that every group's grid puts its columns at the same x.
+    columns: [f32; 2],
 }
 
 impl Panel {
@@ -76,6 +79,7 @@ impl Panel {
             seek_s: None,
             sweep: super::sweep::SweepPanel::default(),
             tune: super::tune::TunePanel::default(),
+            columns: [0.0; 2],
         }
     }
 
@@ -421,17 +425,51 @@ impl Panel {
             ui.visuals().text_color()
         };
         let hover = format!("{}\nupstream default {}", p.doc, p.default.value());
-        if let (Kind::Bool, Value::Bool(v)) = (&p.kind, &mut value) {
+        // Each group is a grid of its own: the first two columns take the widest cell of any
+        // group (from the frames drawn so far), so the columns line up across groups.
+        let [name_w, value_w] = self.columns;
+        let cell = |ui: &mut Ui, width: f32, add: &mut dyn FnMut(&mut Ui)| {
+            ui.scope(|ui| {
+                ui.set_min_width(width);
+                add(ui);
+            })
+            .response
+            .rect
+            .width()
+        };
+        let (name, widget) = if let (Kind::Bool, Value::Bool(v)) = (&p.kind, &mut value) {
             // A checkbox carries its own label (the key) in the first column.
-            ui.checkbox(v, RichText::new(p.key).color(color))
-                .on_hover_text(hover);
-            ui.label("");
+            let name = cell(ui, name_w, &mut |ui| {
+                ui.checkbox(v, RichText::new(p.key).color(color))
+                    .on_hover_text(hover.clone());
+            });
+            (
+                name,
+                cell(ui, value_w, &mut |ui| {
+                    ui.label("");
+                }),
+            )
         } else {
-            let label = ui
-                .label(RichText::new(p.key).color(color))
-                .on_hover_text(hover);
-            self.widget_ui(ui, p, label.id, &mut value);
-        }
+            let mut id = None;
+            let name = cell(ui, name_w, &mut |ui| {
+                id = Some(
+                    ui.label(RichText::new(p.key).color(color))
+                        .on_hover_text(hover.clone())
+                        .id,
+                );
+            });
+            let id = id.unwrap_or_else(|| egui::Id::new(p.key));
+            let widget = ui
+                .scope(|ui| {
+                    ui.set_min_width(value_w);
+                    self.widget_ui(ui, p, id, &mut value);
+                })
+                .response
+                .rect
+                .width();
+            (name, widget)
+        };
+        self.columns = [name_w.max(name), value_w.max(widget)];
         if ui
             .small_button("⟲")
             .on_hover_text(format!("reset to {loaded}"))

@@ -118,9 +118,15 @@ pub struct Status {
     pub recording_error: Option<String>,
 }
 
-/// Makes the recording stream of run `n` (in-process channel, gRPC, ...).
-pub type StreamFactory =
-    Box<dyn FnMut(u64) -> Result<RecordingStream, RecordingStreamError> + Send>;
+/// Makes the recording stream of run `n` of a controller (in-process channel, gRPC, ...); the
+/// controller picks the recording's layout.
+pub type StreamFactory = Box<
+    dyn FnMut(
+            u64,
+            covtune_core::track::ControllerKind,
+        ) -> Result<RecordingStream, RecordingStreamError>
+        + Send,
+>;
 
 /// Where the viewer data goes.
 pub enum Sink {
@@ -298,7 +304,7 @@ impl Session {
         self.logged = (0, 0, 0);
         self.recorder = None;
         if let Sink::Streams(factory) = &mut self.sink {
-            match factory(self.run_id) {
+            match factory(self.run_id, self.setup.scenario.controller) {
                 Ok(stream) => self.recorder = Some(Recorder::new(stream)),
                 Err(e) => self.report(Err(e)),
             }

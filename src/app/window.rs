@@ -67,9 +67,10 @@ impl RrdFile {
 /// A recording stream whose messages go to `forward`.
 fn callback_stream(
     run_id: u64,
+    controller: covtune_core::track::ControllerKind,
     forward: impl Fn(&rerun::log::LogMsg) + Send + Sync + 'static,
 ) -> Result<RecordingStream, rerun::RecordingStreamError> {
-    let stream = stream_builder(Some(format!("covtune-run-{run_id}"))).buffered()?;
+    let stream = stream_builder(Some(run_recording_id(run_id)), controller).buffered()?;
     stream.set_sink(Box::new(rerun::sink::CallbackSink::new(move |msgs| {
         for msg in msgs {
             forward(msg);
@@ -86,10 +87,10 @@ fn stream_factory(
     file: Option<Arc<rerun::sink::FileSink>>,
 ) -> StreamFactory {
     let viewer_tx = Arc::new(Mutex::new(viewer_tx));
-    Box::new(move |run_id| match &connect {
+    Box::new(move |run_id, controller| match &connect {
         None => {
             let (tx, file) = (viewer_tx.clone(), file.clone());
-            callback_stream(run_id, move |msg| {
+            callback_stream(run_id, controller, move |msg| {
                 if let Ok(tx) = tx.lock() {
                     // The viewer drops its receiver only as the window closes; a message it
                     // no longer takes has nowhere to be shown.
@@ -100,9 +101,8 @@ fn stream_factory(
                 }
             })
         }
-        Some(url) => {
-            stream_builder(Some(format!("covtune-run-{run_id}"))).connect_grpc_opts(url.as_str())
-        }
+        Some(url) => stream_builder(Some(run_recording_id(run_id)), controller)
+            .connect_grpc_opts(url.as_str()),
     })
 }
 
@@ -126,6 +126,25 @@ fn seek(viewer: &re_viewer::App, t_s: f64) {
         });
 }
 
+/// The recording of session run `run_id` in the viewer (the stream's recording id).
+fn run_store_id(run_id: u64) -> re_viewer::external::re_log_types::StoreId {
+    re_viewer::external::re_log_types::StoreId::recording(
+        covtune_rerun::APPLICATION_ID,
+        run_recording_id(run_id),
+    )
+}
+
+/// The recording id of session run `run_id`.
+pub fn run_recording_id(run_id: u64) -> String {
+    format!("covtune-run-{run_id}")
+}
+
+/// The runs whose recordings to close once run `current` is shown: every other open one (a
+/// pinned run is drawn inside the current run's recording, so it needs none of its own).
+pub fn stale_runs(open: &[u64], current: u64) -> Vec<u64> {
+    open.iter().copied().filter(|id| *id != current).collect()
+}
+
 /// The eframe app: panel + worker + preview + viewer.
 pub struct CovtuneApp {
     panel: Panel,
@@ -137,6 +156,31 @@ pub struct CovtuneApp {
     frames: u64,
     started: std::time::Instant,
     report_fps: bool,
+    /// Session runs whose recordings the viewer holds.
+    open_runs: Vec<u64>,
+}
+
+impl CovtuneApp {
+    /// After a restart, close the earlier runs' recordings, so that a morning of restarts does
+    /// not pile recordings (and memory) up in the viewer.
+    fn close_stale_recordings(&mut self) {
+        use re_viewer::SystemCommandSender as _;
+        let current = self.panel.status.run_id;
+        if !self.open_runs.contains(&current) {
+            self.open_runs.push(current);
+        }
+        let Some(viewer) = &self.viewer else {
+            return;
+        };
+        for stale in stale_runs(&self.open_runs, current) {
+            viewer
+                .command_sender
+                .send_system(re_viewer::SystemCommand::CloseRecordingOrTable(
+                    run_store_id(stale).into(),
+                ));
+        }
+        self.open_runs.retain(|id| *id == current);
+    }
 }
 
 impl eframe::App for CovtuneApp {
@@ -150,9 +194,10 @@ impl eframe::App for CovtuneApp {
         self.frames += 1;
         self.panel.status = self.worker.status();
         self.panel.preview = self.previewer.latest();
+        self.close_stale_recordings();
         let mut actions = Vec::new();
         egui::Panel::left("covtune controls")
-            .default_size(520.0)
+            .default_size(600.0)
             .resizable(true)
             .show(ui, |ui| {
                 actions = self.panel.ui(ui);
@@ -205,6 +250,9 @@ impl eframe::App for CovtuneApp {
 
 /// Opens the window and runs until it is closed.
 pub fn run(opts: GuiOptions) -> Result<()> {
+    // A bad budget is a mistake in the command line: said before anything is written.
+    let memory_limit = re_viewer::external::re_memory::MemoryLimit::parse(&opts.memory_limit)
+        .map_err(|e| anyhow::anyhow!("--memory-limit {}: {e}", opts.memory_limit))?;
     let (preset, shown_path) = match &opts.from {
         Some(rrd) => {
             let recalled = crate::replay::settings_from(rrd, opts.at, opts.run.as_deref())?;
@@ -277,6 +325,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
                     re_viewer::AsyncRuntimeHandle::new_native(handle),
                 );
                 app.add_log_receiver(viewer_rx);
+                app.app_options_mut().memory_limit = memory_limit;
                 app
             });
             let ctx = cc.egui_ctx.clone();
@@ -298,6 +347,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
                 frames: 0,
                 started: std::time::Instant::now(),
                 report_fps,
+                open_runs: Vec::new(),
             }))
         }),
     );
@@ -306,4 +356,22 @@ pub fn run(opts: GuiOptions) -> Result<()> {
         rrd.finish()?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn after_a_restart_every_run_but_the_current_one_is_closed() {
+        // Three restarts: runs 1..=3 were open, 4 is shown now.
+        assert_eq!(stale_runs(&[1, 2, 3, 4], 4), [1, 2, 3]);
+        // Nothing to close while the run goes on.
+        assert!(stale_runs(&[4], 4).is_empty());
+        // The recording id each run's stream gets is the one closed.
+        assert_eq!(
+            run_store_id(7),
+            re_viewer::external::re_log_types::StoreId::recording("covtune", "covtune-run-7")
+        );
+    }
 }

@@ -58,6 +58,7 @@ use covtune_core::map::OccupancyGrid;
 use covtune_core::metrics::{METRICS, Metrics};
 use covtune_core::setup::Setup;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use covtune_core::track::ControllerKind;
 
 /// Name of the duration timeline everything temporal is logged on (simulated time).
 pub const TIMELINE: &str = "sim_time";
@@ -93,6 +94,8 @@ pub struct SceneInfo<'a> {
     pub l: f64,
     /// The preset the run starts with, as TOML, for [`SETTINGS_PRESET`]; `None` logs none.
     pub preset_toml: Option<String>,
+    /// The run's controller: its plots make the layout ([`default_blueprint_for`]).
+    pub controller: ControllerKind,
 }
 
 impl<'a> SceneInfo<'a> {
@@ -106,14 +109,20 @@ impl<'a> SceneInfo<'a> {
             tool_radius: planner.tool_radius,
             l: setup.scenario.pid.l,
             preset_toml: Some(setup.preset.to_toml()),
+            controller: setup.scenario.controller,
         }
     }
 }
 
-/// The builder of every covtune recording stream: covtune's application id, the
-/// [`default_blueprint`], and `recording_id` if given (the app gives each run its own).
-pub fn stream_builder(recording_id: Option<String>) -> RecordingStreamBuilder {
-    let builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint());
+/// The builder of every covtune recording stream: covtune's application id, the layout of a
+/// run of `controller` ([`default_blueprint_for`]), and `recording_id` if given (the app gives
+/// each run its own).
+pub fn stream_builder(
+    recording_id: Option<String>,
+    controller: ControllerKind,
+) -> RecordingStreamBuilder {
+    let builder = RecordingStreamBuilder::new(APPLICATION_ID)
+        .with_blueprint(default_blueprint_for(controller));
     match recording_id {
         Some(id) => builder.recording_id(id),
         None => builder,
@@ -337,22 +346,33 @@ pub fn tick_series_paths() -> impl Iterator<Item = &'static str> {
     SERIES.iter().map(|s| s.0)
 }
 
-/// The layout covtune's recordings open with: the map on the left, plots on the right.
+/// The layout a tracking_pid run's recording opens with ([`default_blueprint_for`]).
 pub fn default_blueprint() -> Blueprint {
+    default_blueprint_for(ControllerKind::TrackingPid)
+}
+
+/// The layout covtune's recordings open with: the map on the left, the plots of the run's
+/// controller on the right (tracking_pid: velocities, errors, coupling, the three PIDs; a path
+/// tracker: velocities, its regulated speed among them, and its curvature).
+pub fn default_blueprint_for(controller: ControllerKind) -> Blueprint {
     let plot = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
-    // Every plot visible at once, no clicking: a two-column grid next to the map.
-    let plots = Grid::new([
+    let mut views = vec![
         plot("Linear velocity [m/s]", "plots/linear_velocity").into(),
         plot("Angular velocity [rad/s]", "plots/angular_velocity").into(),
-        plot("Errors [m, m, rad]", "plots/errors").into(),
-        plot("Coupling scale", "plots/coupling_scale").into(),
-        plot("Path tracker: curvature [1/m]", "plots/tracker").into(),
-        plot("Longitudinal PID [m/s]", "plots/pid/long").into(),
-        plot("Lateral PID [m/s]", "plots/pid/lat").into(),
-        plot("Angular PID [rad/s]", "plots/pid/ang").into(),
-    ])
-    .with_grid_columns(2)
-    .with_name("Tracking");
+    ];
+    if controller.is_path_tracker() {
+        views.push(plot("Path tracker: curvature [1/m]", "plots/tracker").into());
+    } else {
+        views.extend([
+            plot("Errors [m, m, rad]", "plots/errors").into(),
+            plot("Coupling scale", "plots/coupling_scale").into(),
+            plot("Longitudinal PID [m/s]", "plots/pid/long").into(),
+            plot("Lateral PID [m/s]", "plots/pid/lat").into(),
+            plot("Angular PID [rad/s]", "plots/pid/ang").into(),
+        ]);
+    }
+    // Every plot visible at once, no clicking: a two-column grid next to the map.
+    let plots = Grid::new(views).with_grid_columns(2).with_name("Tracking");
     let report = Vertical::new([
         TextDocumentView::new("Metrics")
             .with_origin("metrics/table")
@@ -888,7 +908,7 @@ pub fn write_rrd(
     trace: &Trace,
     metrics: &Metrics,
 ) -> Result<(), RecordError> {
-    write_atomically(path, stream_builder(None), |stream| {
+    write_atomically(path, stream_builder(None, scene.controller), |stream| {
         let recorder = Recorder::new(stream.clone());
         recorder.log_scene(scene)?;
         recorder.log_ticks(&trace.ticks, &trace.plant)?;

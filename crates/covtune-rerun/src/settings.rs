@@ -24,6 +24,8 @@ pub const SETTINGS_VERSION: &str = "settings/version";
 pub const SETTINGS_LIVE: &str = "settings/live";
 /// The keys each live change changed, at its time.
 pub const SETTINGS_CHANGES: &str = "settings/changes";
+/// The run's metrics table (Markdown), at the time they were computed.
+pub const METRICS_TABLE: &str = "metrics/table";
 
 /// The version of covtune this crate belongs to (the workspace's).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -72,6 +74,8 @@ pub struct RecordedSettings {
     pub initial: String,
     /// The preset after each live change: (simulated time \[s\], TOML), in time order.
     pub changes: Vec<(f64, String)>,
+    /// The run's last metrics table (Markdown), if the recording has one.
+    pub metrics: Option<String>,
 }
 
 impl RecordedSettings {
@@ -116,7 +120,12 @@ pub enum ReadError {
 /// Splits an entity path into its run prefix and the settings entity it names, if it is one.
 fn settings_entity(path: &str) -> Option<(String, &'static str)> {
     let path = path.trim_start_matches('/');
-    for name in [SETTINGS_PRESET, SETTINGS_VERSION, SETTINGS_LIVE] {
+    for name in [
+        SETTINGS_PRESET,
+        SETTINGS_VERSION,
+        SETTINGS_LIVE,
+        METRICS_TABLE,
+    ] {
         if let Some(prefix) = path.strip_suffix(name) {
             let run = match prefix.strip_prefix("runs/") {
                 Some(run) => run.trim_end_matches('/').to_owned(),
@@ -180,6 +189,11 @@ pub fn read_settings(path: &Path) -> Result<Vec<RecordedSettings>, ReadError> {
                 }
             }
             SETTINGS_VERSION => settings.version = rows.into_iter().last(),
+            METRICS_TABLE => {
+                if let Some(table) = rows.into_iter().last() {
+                    settings.metrics = Some(table);
+                }
+            }
             _ => {
                 let times = chunk
                     .iter_component_indices(timeline, text)
@@ -218,7 +232,11 @@ mod tests {
             Some(("tuned".to_owned(), SETTINGS_LIVE))
         );
         assert_eq!(settings_entity("/world/settings/preset"), None);
-        assert_eq!(settings_entity("/metrics/table"), None);
+        assert_eq!(
+            settings_entity("/metrics/table"),
+            Some((String::new(), METRICS_TABLE))
+        );
+        assert_eq!(settings_entity("/world/metrics/table"), None);
     }
 
     #[test]

@@ -129,6 +129,7 @@ fn scene<'a>(map: &'a OccupancyGrid, plan: &'a [Pose2]) -> SceneInfo<'a> {
         tool_radius: 0.2,
         l: 0.1,
         preset_toml: Some(PRESET_TOML.to_owned()),
+        controller: covtune_core::track::ControllerKind::TrackingPid,
     }
 }
 

@@ -1257,7 +1257,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::RegulatedPurePursuit,
         key: "max_robot_pose_search_dist",
-        kind: Kind::float(0.1, 100.0),
+        kind: Kind::float(0.1, 20.0),
         default: Literal::Float(1.5),
         unit: "m",
         apply: Restart,
@@ -1293,19 +1293,19 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::RegulatedPurePursuit,
         key: "local_plan_extent",
-        kind: Kind::float(0.1, 100.0),
+        kind: Kind::float(0.1, 10.0),
         default: Literal::Float(1.5),
         unit: "m",
         apply: Live,
         group: Group::RegulatedPurePursuit,
         origin: Origin::Extension,
-        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side)",
+        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side; its local costmaps are a few metres)",
         field: field!(Float: trackers.rpp.local_plan_extent),
     },
     Param {
         section: Section::RegulatedPurePursuit,
         key: "path_spacing",
-        kind: Kind::float(0.005, 1.0),
+        kind: Kind::float(0.01, 1.0),
         default: Literal::Float(0.05),
         unit: "m",
         apply: Restart,
@@ -1354,7 +1354,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::PurePursuit,
         key: "max_robot_pose_search_dist",
-        kind: Kind::float(0.1, 100.0),
+        kind: Kind::float(0.1, 20.0),
         default: Literal::Float(1.5),
         unit: "m",
         apply: Live,
@@ -1366,7 +1366,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::PurePursuit,
         key: "path_spacing",
-        kind: Kind::float(0.005, 1.0),
+        kind: Kind::float(0.01, 1.0),
         default: Literal::Float(0.05),
         unit: "m",
         apply: Restart,
@@ -1403,7 +1403,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Graceful,
         key: "max_robot_pose_search_dist",
-        kind: Kind::float(0.1, 100.0),
+        kind: Kind::float(0.1, 20.0),
         default: Literal::Float(1.5),
         unit: "m",
         apply: Restart,
@@ -1583,7 +1583,7 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Graceful,
         key: "path_spacing",
-        kind: Kind::float(0.005, 1.0),
+        kind: Kind::float(0.01, 1.0),
         default: Literal::Float(0.05),
         unit: "m",
         apply: Restart,
@@ -1595,13 +1595,13 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Graceful,
         key: "local_plan_extent",
-        kind: Kind::float(0.1, 100.0),
+        kind: Kind::float(0.1, 10.0),
         default: Literal::Float(1.5),
         unit: "m",
         apply: Live,
         group: Group::Graceful,
         origin: Origin::Extension,
-        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side)",
+        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side; its local costmaps are a few metres)",
         field: field!(Float: trackers.graceful.local_plan_extent),
     },
     // [goal_checker]
