@@ -120,6 +120,23 @@ fn run_app(args: &[&std::ffi::OsStr]) -> Option<(std::process::ExitStatus, Strin
     Some((status, stderr))
 }
 
+/// A headless `covtune run ARGS --rrd RRD`, which must succeed.
+fn record(rrd: &std::path::Path, args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_covtune"))
+        .arg("run")
+        .args(args)
+        .arg("--rrd")
+        .arg(rrd)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn gui_args(rrd: &std::path::Path) -> Vec<&std::ffi::OsStr> {
     [
         "gui",
@@ -205,23 +222,16 @@ fn an_external_viewer_url_that_does_not_parse_stops_the_app_naming_it() {
 fn the_app_starts_from_the_settings_of_a_recording() {
     let dir = tempfile::tempdir().unwrap();
     let recorded = dir.path().join("colleague.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_covtune"))
-        .args(["run", "--preset", "presets/seed-0.85.toml"])
-        .args([
+    record(
+        &recorded,
+        &[
+            "--preset",
+            "presets/seed-0.85.toml",
             "--set",
             "sim.max_time=5",
             "--set",
             "controller.Kp_ang=2.5",
-            "--rrd",
-        ])
-        .arg(&recorded)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
     let shown = dir.path().join("shown.rrd");
     let args: Vec<&std::ffi::OsStr> = [
@@ -256,17 +266,14 @@ fn the_app_starts_from_the_settings_of_a_recording() {
 fn covtune_view_opens_recordings_in_its_own_viewer_and_closes_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let recorded = dir.path().join("run.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_covtune"))
-        .args(["run", "--preset", "presets/default.toml"])
-        .args(["--set", "sim.max_time=10", "--rrd"])
-        .arg(&recorded)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    record(
+        &recorded,
+        &[
+            "--preset",
+            "presets/default.toml",
+            "--set",
+            "sim.max_time=10",
+        ],
     );
     let args: Vec<&std::ffi::OsStr> = [
         "view",

@@ -4,7 +4,7 @@
 //! here", which opens the tuning app on a run's settings (at the end of the run or at the
 //! viewer's time cursor, so live changes are respected).
 
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use egui::{Color32, RichText, Ui};
 
 use super::options::ViewOptions;
@@ -199,19 +199,9 @@ impl eframe::App for ViewApp {
 
 /// Opens `replays` (loaded from `opts.files`) in a window until it is closed.
 pub fn run(opts: &ViewOptions, replays: Vec<Replay>) -> Result<()> {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .context("cannot start the viewer's async runtime")?;
+    let runtime = super::window::viewer_runtime()?;
     let _guard = runtime.enter();
-    let mut native_options = re_viewer::native::eframe_options(None);
-    native_options.viewport = native_options
-        .viewport
-        .with_app_id("covtune")
-        .with_title("covtune view")
-        .with_transparent(false)
-        .with_inner_size([1600.0, 1000.0]);
+    let native_options = super::window::native_options("covtune view");
     let files: Vec<String> = opts
         .files
         .iter()

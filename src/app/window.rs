@@ -248,6 +248,29 @@ impl eframe::App for CovtuneApp {
     }
 }
 
+/// The viewer's async runtime (one worker thread).
+pub(super) fn viewer_runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .context("cannot start the viewer's async runtime")
+}
+
+/// The window of covtune's apps, titled `title`: Rerun's eframe options, 1600 x 1000 points,
+/// opaque.
+pub(super) fn native_options(title: &str) -> eframe::NativeOptions {
+    let mut native_options = re_viewer::native::eframe_options(None);
+    native_options.viewport = native_options
+        .viewport
+        .with_app_id("covtune")
+        .with_title(title)
+        // Rerun asks for a transparent window; under Xvfb that captures black.
+        .with_transparent(false)
+        .with_inner_size([1600.0, 1000.0]);
+    native_options
+}
+
 /// Opens the window and runs until it is closed.
 pub fn run(opts: GuiOptions) -> Result<()> {
     // A bad budget is a mistake in the command line: said before anything is written.
@@ -263,11 +286,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
             (Preset::load(&path)?, path.display().to_string())
         }
     };
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .context("cannot start the viewer's async runtime")?;
+    let runtime = viewer_runtime()?;
     let _guard = runtime.enter();
 
     let rrd = opts.rrd.as_deref().map(RrdFile::create).transpose()?;
@@ -294,14 +313,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
         session.apply(Action::Play);
     }
 
-    let mut native_options = re_viewer::native::eframe_options(None);
-    native_options.viewport = native_options
-        .viewport
-        .with_app_id("covtune")
-        .with_title("covtune")
-        // Rerun asks for a transparent window; under Xvfb that captures black.
-        .with_transparent(false)
-        .with_inner_size([1600.0, 1000.0]);
+    let native_options = native_options("covtune");
     let GuiOptions {
         connect,
         exit_after,
