@@ -172,6 +172,12 @@ impl CovtuneApp {
         let Some(viewer) = &self.viewer else {
             return;
         };
+        // Only once the current run's recording is the one shown: closing the others earlier
+        // could close the application's last recording (and its layout) before the new one
+        // has arrived.
+        if viewer.active_recording_id() != Some(&run_store_id(current)) {
+            return;
+        }
         for stale in stale_runs(&self.open_runs, current) {
             viewer
                 .command_sender
