@@ -260,6 +260,10 @@ const ROBOT: Color = rgb(40, 110, 220);
 const TOOL: Color = rgb(120, 200, 255);
 const PLAN: Color = rgb(160, 160, 160);
 const TRAIL: Color = rgb(20, 60, 160);
+/// Width of the centreline trail \[UI points, as a negative radius\]: a thin line over the
+/// swath, so that the swath (the floor covered) shows around it; its own entity, so it can be
+/// hidden in the viewer.
+pub const TRAIL_RADIUS_POINTS: f32 = -0.5;
 /// The swath: translucent, so an overlap shows darker and a missed strip shows the map.
 const SWATH: Color = Color(rerun::Rgba32::from_unmultiplied_rgba(60, 140, 255, 70));
 /// Draw order of the swath: above the map image, below the plan, trail and robot.
@@ -699,7 +703,7 @@ impl Recorder {
                     &path,
                     &LineStrips2D::update_fields()
                         .with_colors([self.run.as_ref().map_or(TRAIL, |r| r.1)])
-                        .with_radii([-1.5]),
+                        .with_radii([TRAIL_RADIUS_POINTS]),
                 )?;
                 if let Some((swath_path, radius)) = &swath {
                     self.static_(

@@ -724,4 +724,13 @@ fn the_swath_is_the_trail_as_wide_as_the_tool_translucent_and_under_the_plan() {
         .flat_map(|c| c.iter_slices::<f32>(order).flatten().copied())
         .collect();
     assert!(d[0] < 20.0, "under the plan's lines (draw order 20): {d:?}");
+    // The centreline over it is a thin line in UI points (a negative radius), thinner than
+    // the plan's 1-point line, so the swath shows around it.
+    let t: Vec<f32> = trail
+        .chunks
+        .iter()
+        .flat_map(|c| c.iter_slices::<f32>(radii).flatten().copied())
+        .collect();
+    assert_eq!(t, [covtune_rerun::TRAIL_RADIUS_POINTS]);
+    assert!(t[0] < 0.0 && t[0] > -1.0);
 }
