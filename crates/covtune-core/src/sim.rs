@@ -310,7 +310,7 @@ impl Sim {
     pub fn reconfigure_trackers(&mut self, trackers: TrackerConfig) {
         self.scenario.trackers = trackers;
         if let Some(tracker) = self.tracker.as_mut() {
-            tracker.reconfigure(&trackers);
+            tracker.reconfigure(&trackers.wired());
         }
     }
 

@@ -80,39 +80,11 @@ pub struct TickRecord {
 
 impl PartialEq for TickRecord {
     fn eq(&self, o: &Self) -> bool {
-        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
-        let numbers = |t: &Self| {
-            [
-                t.goal_v,
-                t.goal_w,
-                t.e_long,
-                t.e_lat,
-                t.e_ang,
-                t.p_long,
-                t.i_long,
-                t.d_long,
-                t.p_lat,
-                t.i_lat,
-                t.d_lat,
-                t.p_ang,
-                t.i_ang,
-                t.d_ang,
-                t.scale_long,
-                t.curvature,
-                t.regulated_v,
-            ]
-        };
-        self.t_s == o.t_s
-            && self.dt_s == o.dt_s
-            && self.world_from_robot_feedback == o.world_from_robot_feedback
-            && self.world_from_robot_true == o.world_from_robot_true
-            && self.world_from_goal == o.world_from_goal
-            && numbers(self)
-                .iter()
-                .zip(numbers(o))
-                .all(|(a, b)| same(*a, b))
-            && [self.v_cmd, self.vy_cmd, self.w_cmd, self.v, self.w]
-                == [o.v_cmd, o.vy_cmd, o.w_cmd, o.v, o.w]
+        let same = |a: &f64, b: &f64| a == b || (a.is_nan() && b.is_nan());
+        self.numbers()
+            .iter()
+            .zip(&o.numbers())
+            .all(|(a, b)| same(a, b))
             && self.control_point_in_world == o.control_point_in_world
             && self.goal_point_in_world == o.goal_point_in_world
             && self.saturated == o.saturated
@@ -121,6 +93,47 @@ impl PartialEq for TickRecord {
 }
 
 impl TickRecord {
+    /// The record's numbers in the CSV's column order (all but `mode`; the points and
+    /// `saturated` are not columns).
+    pub fn numbers(&self) -> [f64; 33] {
+        let t = self;
+        [
+            t.t_s,
+            t.dt_s,
+            t.world_from_robot_feedback.x,
+            t.world_from_robot_feedback.y,
+            t.world_from_robot_feedback.yaw,
+            t.world_from_robot_true.x,
+            t.world_from_robot_true.y,
+            t.world_from_robot_true.yaw,
+            t.world_from_goal.x,
+            t.world_from_goal.y,
+            t.world_from_goal.yaw,
+            t.goal_v,
+            t.goal_w,
+            t.e_long,
+            t.e_lat,
+            t.e_ang,
+            t.p_long,
+            t.i_long,
+            t.d_long,
+            t.p_lat,
+            t.i_lat,
+            t.d_lat,
+            t.p_ang,
+            t.i_ang,
+            t.d_ang,
+            t.scale_long,
+            t.v_cmd,
+            t.vy_cmd,
+            t.w_cmd,
+            t.v,
+            t.w,
+            t.curvature,
+            t.regulated_v,
+        ]
+    }
+
     /// A path tracker's tick at `t_s` \[s\] before its command: the PID's errors and terms
     /// NaN (not applicable), base_link as the steered point, the target as the goal; the
     /// command, the plant's velocity and the tracker's own fields still 0 / `None`.
@@ -258,44 +271,10 @@ impl Trace {
     pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
         writeln!(out, "{CSV_HEADER}")?;
         for t in &self.ticks {
-            let values = [
-                t.t_s,
-                t.dt_s,
-                t.world_from_robot_feedback.x,
-                t.world_from_robot_feedback.y,
-                t.world_from_robot_feedback.yaw,
-                t.world_from_robot_true.x,
-                t.world_from_robot_true.y,
-                t.world_from_robot_true.yaw,
-                t.world_from_goal.x,
-                t.world_from_goal.y,
-                t.world_from_goal.yaw,
-                t.goal_v,
-                t.goal_w,
-                t.e_long,
-                t.e_lat,
-                t.e_ang,
-                t.p_long,
-                t.i_long,
-                t.d_long,
-                t.p_lat,
-                t.i_lat,
-                t.d_lat,
-                t.p_ang,
-                t.i_ang,
-                t.d_ang,
-                t.scale_long,
-                t.v_cmd,
-                t.vy_cmd,
-                t.w_cmd,
-                t.v,
-                t.w,
-            ];
-            let tracker = [t.curvature, t.regulated_v];
             // A number that does not apply to the run's controller is an empty cell.
-            let mut row: Vec<String> = values
+            let mut row: Vec<String> = t
+                .numbers()
                 .iter()
-                .chain(&tracker)
                 .map(|v| {
                     if v.is_nan() {
                         String::new()

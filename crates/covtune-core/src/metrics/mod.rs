@@ -239,8 +239,9 @@ metrics! {
     /// The robot's final progress along the planned path, in percent of the path's length.
     path_progress_pct: f64, "%", Path, Higher;
     /// Mean, over the controller ticks, of the signed along-track distance from the steered
-    /// point (the control point in carrot mode, base_link with `track_base_link`; true pose)
-    /// to the target, along the target's heading: positive when the point lags behind.
+    /// point (the control point in carrot mode, base_link with `track_base_link` and for a path
+    /// tracker; true pose) to the target (for a path tracker its look-ahead point or motion
+    /// target), along the target's heading: positive when the point lags behind.
     tracking_lag_mean_m: f64, "m", Tracking, Lower;
     /// 95th percentile of the absolute along-track error (see `tracking_lag_mean_m`).
     tracking_lag_p95_m: f64, "m", Tracking, Lower;

@@ -25,7 +25,7 @@ use std::f64::consts::PI;
 
 use super::{
     LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
-    TrackerOutput, cpp_clamp, densify, in_world_frame,
+    TrackerOutput, cpp_clamp, in_world_frame,
 };
 use crate::geom::{Pose2, normalize_angle};
 
@@ -340,8 +340,6 @@ pub struct Graceful {
     cfg: GracefulConfig,
     /// The densified plan, pruned as the robot goes (map frame).
     handler: PathHandler,
-    /// For each densified pose, the index of the run's path pose its segment starts at.
-    source: Vec<usize>,
     /// Nav2's `goal_reached_`: once the final rotation starts, it is all the controller does.
     goal_reached: bool,
     /// Nav2's `do_initial_rotation_`: cleared for good the first time a target's bearing is
@@ -361,11 +359,9 @@ impl Graceful {
         if cfg.max_robot_pose_search_dist < 0.0 {
             cfg.max_robot_pose_search_dist = f64::MAX;
         }
-        let (poses, source) = densify(path, cfg.path_spacing);
         Self {
+            handler: PathHandler::densified(path, cfg.path_spacing),
             cfg,
-            handler: PathHandler::new(poses),
-            source,
             goal_reached: false,
             do_initial_rotation: true,
         }
@@ -398,8 +394,7 @@ impl Graceful {
             regulated_v: law.v,
             set_speed: self.cfg.v_linear_max,
             mode,
-            // `local.first` indexes the handler's plan, which `source` parallels.
-            path_index: self.source[local.first],
+            path_index: self.handler.source_index(local.first),
             remaining_m: self.handler.remaining_from(local.first),
         }
     }

@@ -173,8 +173,9 @@ pub enum TrackerError {
 pub trait PathTracker: Send {
     /// One control update.
     fn update(&mut self, input: &TrackerInput) -> Result<TrackerOutput, TrackerError>;
-    /// Apply new settings live (each tracker reads its own section; Nav2's dynamic
-    /// parameters, which take effect at the next cycle and keep the pruned plan).
+    /// Apply new settings live (each tracker reads its own section, `cfg` already
+    /// [`TrackerConfig::wired`]; Nav2's dynamic parameters, which take effect at the next
+    /// cycle and keep the pruned plan).
     fn reconfigure(&mut self, cfg: &TrackerConfig);
     /// Short name for logs and recordings.
     fn name(&self) -> &'static str;
@@ -300,6 +301,16 @@ pub struct TrackerConfig {
 }
 
 impl TrackerConfig {
+    /// The settings as the trackers read them: each tracker's `goal_dist_tolerance` set to the
+    /// goal checker's `xy_goal_tolerance` (Nav2's controllers read it every cycle).
+    pub fn wired(mut self) -> Self {
+        let tol = self.goal.xy_goal_tolerance;
+        self.rpp.goal_dist_tolerance = tol;
+        self.pure_pursuit.goal_dist_tolerance = tol;
+        self.graceful.goal_dist_tolerance = tol;
+        self
+    }
+
     /// How far ahead of base_link the tracker of `kind` steers at most \[m\] (0 for
     /// tracking_pid): RPP's look-ahead (its largest when speed-scaled, the curvature carrot's
     /// if farther), pure pursuit's, Graceful's `max_lookahead`. The metrics widen their
@@ -333,31 +344,14 @@ pub fn build(
     path: &[Pose2],
     cfg: &TrackerConfig,
 ) -> Option<Box<dyn PathTracker>> {
-    // Nav2's controllers read the goal checker's position tolerance.
-    let tol = cfg.goal.xy_goal_tolerance;
+    let cfg = cfg.wired();
     match kind {
         ControllerKind::TrackingPid => None,
-        ControllerKind::RegulatedPurePursuit => Some(Box::new(rpp::Rpp::new(
-            path,
-            rpp::RppConfig {
-                goal_dist_tolerance: tol,
-                ..cfg.rpp
-            },
-        ))),
-        ControllerKind::PurePursuit => Some(Box::new(pursuit::PurePursuit::new(
-            path,
-            pursuit::PurePursuitConfig {
-                goal_dist_tolerance: tol,
-                ..cfg.pure_pursuit
-            },
-        ))),
-        ControllerKind::Graceful => Some(Box::new(graceful::Graceful::new(
-            path,
-            graceful::GracefulConfig {
-                goal_dist_tolerance: tol,
-                ..cfg.graceful
-            },
-        ))),
+        ControllerKind::RegulatedPurePursuit => Some(Box::new(rpp::Rpp::new(path, cfg.rpp))),
+        ControllerKind::PurePursuit => {
+            Some(Box::new(pursuit::PurePursuit::new(path, cfg.pure_pursuit)))
+        }
+        ControllerKind::Graceful => Some(Box::new(graceful::Graceful::new(path, cfg.graceful))),
     }
 }
 
@@ -689,6 +683,36 @@ mod tests {
         assert_eq!(xs, [0.0, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]);
         assert_eq!(source, [0, 0, 0, 0, 1, 2, 3]);
         assert_eq!(poses[5].yaw, 1.0);
+    }
+
+    #[test]
+    fn the_lookahead_is_each_trackers_farthest_steering_point() {
+        let mut cfg = TrackerConfig::default();
+        assert_eq!(cfg.lookahead_m(ControllerKind::TrackingPid), 0.0);
+        assert_eq!(cfg.lookahead_m(ControllerKind::RegulatedPurePursuit), 0.6);
+        cfg.rpp.use_velocity_scaled_lookahead_dist = true;
+        assert_eq!(cfg.lookahead_m(ControllerKind::RegulatedPurePursuit), 0.9);
+        cfg.rpp.use_fixed_curvature_lookahead = true;
+        cfg.rpp.curvature_lookahead_dist = 1.2;
+        assert_eq!(cfg.lookahead_m(ControllerKind::RegulatedPurePursuit), 1.2);
+        cfg.pure_pursuit.lookahead_dist = 0.8;
+        assert_eq!(cfg.lookahead_m(ControllerKind::PurePursuit), 0.8);
+        assert_eq!(cfg.lookahead_m(ControllerKind::Graceful), 1.0);
+    }
+
+    #[test]
+    fn every_tracker_reads_the_goal_checkers_tolerance() {
+        let cfg = TrackerConfig {
+            goal: GoalConfig {
+                xy_goal_tolerance: 0.4,
+                ..GoalConfig::default()
+            },
+            ..TrackerConfig::default()
+        }
+        .wired();
+        assert_eq!(cfg.rpp.goal_dist_tolerance, 0.4);
+        assert_eq!(cfg.pure_pursuit.goal_dist_tolerance, 0.4);
+        assert_eq!(cfg.graceful.goal_dist_tolerance, 0.4);
     }
 
     #[test]

@@ -192,10 +192,7 @@ impl PathTracker for PurePursuit {
     }
 
     fn reconfigure(&mut self, cfg: &TrackerConfig) {
-        self.cfg = PurePursuitConfig {
-            goal_dist_tolerance: cfg.goal.xy_goal_tolerance,
-            ..cfg.pure_pursuit
-        };
+        self.cfg = cfg.pure_pursuit;
     }
 
     fn name(&self) -> &'static str {

@@ -363,10 +363,7 @@ impl PathTracker for Rpp {
     }
 
     fn reconfigure(&mut self, cfg: &TrackerConfig) {
-        self.cfg = RppConfig {
-            goal_dist_tolerance: cfg.goal.xy_goal_tolerance,
-            ..cfg.rpp
-        };
+        self.cfg = cfg.rpp;
     }
 
     fn name(&self) -> &'static str {
