@@ -42,6 +42,10 @@ enum Command {
         /// Write a Rerun recording (.rrd) of the run.
         #[arg(long, value_name = "FILE")]
         rrd: Option<PathBuf>,
+        /// How much history the recording's plots show, the time cursor at their right edge:
+        /// `30s`, `2min` or `run` (from the start).
+        #[arg(long, value_name = "WINDOW", default_value = "2min", requires = "rrd")]
+        plot_window: covtune_rerun::PlotWindow,
         /// Write the metrics as JSON.
         #[arg(long, value_name = "FILE")]
         metrics: Option<PathBuf>,
@@ -287,7 +291,7 @@ impl Input {
 
 fn run(
     input: &Input,
-    rrd: Option<&Path>,
+    rrd: Option<(&Path, covtune_rerun::PlotWindow)>,
     metrics_out: Option<&Path>,
     csv: Option<&Path>,
 ) -> Result<()> {
@@ -324,8 +328,9 @@ fn run(
             })
         })?;
     }
-    if let Some(path) = rrd {
-        write_rrd(path, &SceneInfo::of(&setup), &trace, &metrics)?;
+    if let Some((path, window)) = rrd {
+        let scene = SceneInfo::of(&setup).with_window(window);
+        write_rrd(path, &scene, &trace, &metrics)?;
     }
     Ok(())
 }
@@ -724,9 +729,15 @@ fn main() -> ExitCode {
         Some(Command::Run {
             input,
             rrd,
+            plot_window,
             metrics,
             csv,
-        }) => run(input, rrd.as_deref(), metrics.as_deref(), csv.as_deref()),
+        }) => run(
+            input,
+            rrd.as_deref().map(|p| (p, *plot_window)),
+            metrics.as_deref(),
+            csv.as_deref(),
+        ),
         Some(Command::Plan { input, format }) => plan(input, *format),
         Some(Command::Bench { input, runs, sweep }) => {
             bench(input, *runs).and_then(|()| match sweep {

@@ -656,7 +656,7 @@ fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("live.rrd");
     let file = path.clone();
-    let sink = Sink::Streams(Box::new(move |_run, _controller| {
+    let sink = Sink::Streams(Box::new(move |_run| {
         rerun::RecordingStreamBuilder::new("covtune-test").save(&file)
     }));
     let mut session = Session::new(default_preset(), sink).unwrap();
@@ -878,4 +878,24 @@ fn the_view_panel_shows_each_runs_settings_marks_differences_and_tunes_from_a_ru
                 .as_slice()
         )
     );
+}
+
+#[test]
+fn the_plot_window_buttons_set_the_sessions_window_without_a_restart() {
+    use covtune_rerun::PlotWindow;
+    let mut h = harness(800.0);
+    h.run();
+    assert_eq!(h.state().session.plot_window(), PlotWindow::Last2min);
+    let run = h.state().session.status().run_id;
+    for (label, window) in [
+        ("last 30 s", PlotWindow::Last30s),
+        ("whole run", PlotWindow::WholeRun),
+        ("last 2 min", PlotWindow::Last2min),
+    ] {
+        h.get_by_label(label).click();
+        h.run();
+        assert_eq!(h.state().session.plot_window(), window, "{label}");
+        assert_eq!(h.state().session.status().plot_window, window);
+    }
+    assert_eq!(h.state().session.status().run_id, run, "no restart");
 }

@@ -46,6 +46,10 @@ pub struct GuiOptions {
     /// recordings it shows (the `--rrd` file keeps everything).
     #[arg(long, value_name = "LIMIT", default_value = DEFAULT_MEMORY_LIMIT)]
     pub memory_limit: String,
+    /// How much history the plots show, the time cursor at their right edge: `30s`, `2min`
+    /// or `run` (from the start); also a setting in the panel.
+    #[arg(long, value_name = "WINDOW", default_value = "2min")]
+    pub plot_window: covtune_rerun::PlotWindow,
 }
 
 /// The embedded viewer's memory budget unless told otherwise: a quarter of the machine's
@@ -67,6 +71,7 @@ impl Default for GuiOptions {
             at: None,
             run: None,
             memory_limit: DEFAULT_MEMORY_LIMIT.to_owned(),
+            plot_window: covtune_rerun::PlotWindow::default(),
         }
     }
 }

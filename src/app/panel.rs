@@ -8,6 +8,7 @@ use super::session::{Action, MAX_PINS, SPEEDS, Status};
 use covtune_core::atomic::write_text;
 use covtune_core::metrics::{Better, METRICS, MetricGroup, Metrics, TurnReport};
 use covtune_core::preset::{CUTOFF_UNSET, Group, Kind, Param, Preset, SCHEMA, Value};
+use covtune_rerun::PlotWindow;
 
 /// Red of errors and worse metrics.
 const BAD: Color32 = Color32::from_rgb(220, 60, 60);
@@ -218,6 +219,25 @@ impl Panel {
                     .clicked()
                 {
                     actions.push(Action::SetSpeed(speed));
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.label("Plots show").on_hover_text(
+                "How much simulated time the plots show, the time cursor at their right edge \
+                 (choosing one resets the plots' zoom)",
+            );
+            for window in PlotWindow::ALL {
+                let label = match window.seconds() {
+                    Some(s) if s < 60.0 => format!("last {s:.0} s"),
+                    Some(s) => format!("last {:.0} min", s / 60.0),
+                    None => "whole run".to_owned(),
+                };
+                if ui
+                    .selectable_label(self.status.plot_window == window, label)
+                    .clicked()
+                {
+                    actions.push(Action::SetPlotWindow(window));
                 }
             }
         });

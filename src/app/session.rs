@@ -8,7 +8,7 @@ use covtune_core::metrics::Metrics;
 use covtune_core::preset::{Apply, Preset, SCHEMA};
 use covtune_core::setup::{Setup, SetupError};
 use covtune_core::sim::Sim;
-use covtune_rerun::{PinnedRun, RecordError, Recorder, SceneInfo};
+use covtune_rerun::{PinnedRun, PlotWindow, RecordError, Recorder, SceneInfo};
 use rerun::{RecordingStream, RecordingStreamError};
 
 /// Simulation speed relative to real time.
@@ -60,6 +60,9 @@ pub enum Action {
     Pin,
     /// Drop the pinned run with this index.
     Unpin(usize),
+    /// Show this much history in the plots: the current run's layout is sent again (and what
+    /// the user changed in it is reset).
+    SetPlotWindow(PlotWindow),
 }
 
 /// How many runs can be pinned at once.
@@ -104,6 +107,8 @@ pub struct Status {
     pub done: bool,
     /// Speed setting.
     pub speed: Option<Speed>,
+    /// How much history the plots show.
+    pub plot_window: PlotWindow,
     /// Metrics of the run so far.
     pub metrics: Option<Metrics>,
     /// Pinned runs, oldest first: the metrics table shows each one's difference from the live
@@ -118,15 +123,9 @@ pub struct Status {
     pub recording_error: Option<String>,
 }
 
-/// Makes the recording stream of run `n` of a controller (in-process channel, gRPC, ...); the
-/// controller picks the recording's layout.
-pub type StreamFactory = Box<
-    dyn FnMut(
-            u64,
-            covtune_core::track::ControllerKind,
-        ) -> Result<RecordingStream, RecordingStreamError>
-        + Send,
->;
+/// Makes the recording stream of run `n` (in-process channel, gRPC, ...).
+pub type StreamFactory =
+    Box<dyn FnMut(u64) -> Result<RecordingStream, RecordingStreamError> + Send>;
 
 /// Where the viewer data goes.
 pub enum Sink {
@@ -143,6 +142,7 @@ pub struct Session {
     sim: Sim,
     playing: bool,
     speed: Speed,
+    plot_window: PlotWindow,
     /// Simulated time owed to the run by the pacing \[us\].
     budget_us: f64,
     sink: Sink,
@@ -173,6 +173,7 @@ impl Session {
             sim,
             playing: false,
             speed: Speed::Times(10.0),
+            plot_window: PlotWindow::default(),
             budget_us: 0.0,
             sink,
             recorder: None,
@@ -229,7 +230,31 @@ impl Session {
             Action::SetSpeed(speed) => self.speed = speed,
             Action::Pin => self.pin(),
             Action::Unpin(index) => self.unpin(index),
+            Action::SetPlotWindow(window) => self.set_plot_window(window),
         }
+    }
+
+    fn set_plot_window(&mut self, window: PlotWindow) {
+        if window == self.plot_window {
+            return;
+        }
+        self.plot_window = window;
+        let layout = self.scene().layout();
+        let result = self
+            .recorder
+            .as_ref()
+            .map_or(Ok(()), |recorder| recorder.log_layout(&layout));
+        self.report(result);
+    }
+
+    /// The current run's scene, with the plot window in force.
+    fn scene(&self) -> SceneInfo<'_> {
+        SceneInfo::of(&self.setup).with_window(self.plot_window)
+    }
+
+    /// The plot window in force.
+    pub fn plot_window(&self) -> PlotWindow {
+        self.plot_window
     }
 
     fn apply_settings(&mut self, preset: Preset) {
@@ -304,13 +329,15 @@ impl Session {
         self.logged = (0, 0, 0);
         self.recorder = None;
         if let Sink::Streams(factory) = &mut self.sink {
-            match factory(self.run_id, self.setup.scenario.controller) {
+            match factory(self.run_id) {
                 Ok(stream) => self.recorder = Some(Recorder::new(stream)),
                 Err(e) => self.report(Err(e)),
             }
         }
+        let scene = self.scene();
         let result: Result<(), RecordError> = self.recorder.as_ref().map_or(Ok(()), |recorder| {
-            recorder.log_scene(&SceneInfo::of(&self.setup))?;
+            recorder.log_layout(&scene.layout())?;
+            recorder.log_scene(&scene)?;
             for pin in &self.pins {
                 log_pin(recorder, pin)?;
             }
@@ -443,6 +470,7 @@ impl Session {
             playing: self.playing,
             done: self.sim.is_done(),
             speed: Some(self.speed),
+            plot_window: self.plot_window,
             metrics: self.metrics.clone(),
             pins: self.pins.iter().map(|p| p.info.clone()).collect(),
             run_id: self.run_id,

@@ -67,10 +67,9 @@ impl RrdFile {
 /// A recording stream whose messages go to `forward`.
 fn callback_stream(
     run_id: u64,
-    controller: covtune_core::track::ControllerKind,
     forward: impl Fn(&rerun::log::LogMsg) + Send + Sync + 'static,
 ) -> Result<RecordingStream, rerun::RecordingStreamError> {
-    let stream = stream_builder(Some(run_recording_id(run_id)), controller).buffered()?;
+    let stream = stream_builder(Some(run_recording_id(run_id))).buffered()?;
     stream.set_sink(Box::new(rerun::sink::CallbackSink::new(move |msgs| {
         for msg in msgs {
             forward(msg);
@@ -87,10 +86,10 @@ fn stream_factory(
     file: Option<Arc<rerun::sink::FileSink>>,
 ) -> StreamFactory {
     let viewer_tx = Arc::new(Mutex::new(viewer_tx));
-    Box::new(move |run_id, controller| match &connect {
+    Box::new(move |run_id| match &connect {
         None => {
             let (tx, file) = (viewer_tx.clone(), file.clone());
-            callback_stream(run_id, controller, move |msg| {
+            callback_stream(run_id, move |msg| {
                 if let Ok(tx) = tx.lock() {
                     // The viewer drops its receiver only as the window closes; a message it
                     // no longer takes has nowhere to be shown.
@@ -101,8 +100,7 @@ fn stream_factory(
                 }
             })
         }
-        Some(url) => stream_builder(Some(run_recording_id(run_id)), controller)
-            .connect_grpc_opts(url.as_str()),
+        Some(url) => stream_builder(Some(run_recording_id(run_id))).connect_grpc_opts(url.as_str()),
     })
 }
 
@@ -315,6 +313,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
     if let Some(speed) = opts.speed {
         session.apply(Action::SetSpeed(Speed::Times(speed)));
     }
+    session.apply(Action::SetPlotWindow(opts.plot_window));
     if opts.play {
         session.apply(Action::Play);
     }

@@ -12,7 +12,7 @@
 //! Everything under `world/` is in the map frame, in metres, as the ROS map frame defines it
 //! (x right, y up, yaw counter-clockwise). Rerun's 2-D view draws y pointing **down**, so
 //! `world` itself carries a static transform with scale (1, -1, 1): a 2-D view rooted at `/`
-//! (as in [`default_blueprint`]) shows the map the way its image file looks, north up. A view
+//! (as in [`Layout`]) shows the map the way its image file looks, north up. A view
 //! rooted at `world` (the viewer's own heuristic layout) shows it mirrored top-to-bottom, with
 //! map, plan, robot and trail still coinciding. The map image is placed by a static transform on
 //! `world/map` (translation = map origin, scale = resolution) and its pixel row `r` is map row
@@ -35,10 +35,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, PoisonError};
 
-use rerun::blueprint::components::{LoopMode, PanelState, PlayState};
+use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
     Blueprint, BlueprintPanel, Grid, Horizontal, SelectionPanel, Spatial2DView, Tabs,
-    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    TextDocumentView, TimePanel, TimeSeriesView,
 };
 use rerun::{
     Arrows2D, Color, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder,
@@ -46,6 +46,11 @@ use rerun::{
     Transform3D,
 };
 
+mod layout;
+pub use layout::{
+    ERROR_HALF_SPAN, Layout, MAP_MARGIN, PLOT_MARGIN, Plot, PlotScales, PlotWindow, SPEED_HEADROOM,
+    Span,
+};
 mod settings;
 pub use settings::{
     ReadError, RecordedSettings, SETTINGS_CHANGES, SETTINGS_LIVE, SETTINGS_PRESET,
@@ -94,8 +99,12 @@ pub struct SceneInfo<'a> {
     pub l: f64,
     /// The preset the run starts with, as TOML, for [`SETTINGS_PRESET`]; `None` logs none.
     pub preset_toml: Option<String>,
-    /// The run's controller: its plots make the layout ([`default_blueprint_for`]).
+    /// The run's controller: its plots make the layout ([`Layout`]).
     pub controller: ControllerKind,
+    /// The scales of the run's plots, from its set speeds.
+    pub scales: PlotScales,
+    /// How much history the run's plots show.
+    pub window: PlotWindow,
 }
 
 impl<'a> SceneInfo<'a> {
@@ -110,19 +119,27 @@ impl<'a> SceneInfo<'a> {
             l: setup.scenario.pid.l,
             preset_toml: Some(setup.preset.to_toml()),
             controller: setup.scenario.controller,
+            scales: PlotScales::of(&setup.scenario, planner.robot_radius),
+            window: PlotWindow::default(),
         }
+    }
+
+    /// The scene with its plots showing `window`.
+    pub fn with_window(self, window: PlotWindow) -> Self {
+        Self { window, ..self }
+    }
+
+    /// The layout a recording of this run opens with ([`Layout::new`]).
+    pub fn layout(&self) -> Layout {
+        Layout::new(self.controller, Some(self.map), self.scales, self.window)
     }
 }
 
-/// The builder of every covtune recording stream: covtune's application id, the layout of a
-/// run of `controller` ([`default_blueprint_for`]), and `recording_id` if given (the app gives
-/// each run its own).
-pub fn stream_builder(
-    recording_id: Option<String>,
-    controller: ControllerKind,
-) -> RecordingStreamBuilder {
-    let builder = RecordingStreamBuilder::new(APPLICATION_ID)
-        .with_blueprint(default_blueprint_for(controller));
+/// The builder of every covtune recording stream: covtune's application id and `recording_id`
+/// if given (the app gives each run its own). The layout follows with the scene
+/// ([`Recorder::log_layout`]).
+pub fn stream_builder(recording_id: Option<String>) -> RecordingStreamBuilder {
+    let builder = RecordingStreamBuilder::new(APPLICATION_ID);
     match recording_id {
         Some(id) => builder.recording_id(id),
         None => builder,
@@ -350,62 +367,6 @@ pub fn tick_series_paths() -> impl Iterator<Item = &'static str> {
     SERIES.iter().map(|s| s.0)
 }
 
-/// The layout a tracking_pid run's recording opens with ([`default_blueprint_for`]).
-pub fn default_blueprint() -> Blueprint {
-    default_blueprint_for(ControllerKind::TrackingPid)
-}
-
-/// The layout covtune's recordings open with: the map on the left, the plots of the run's
-/// controller on the right (tracking_pid: velocities, errors, coupling, the three PIDs; a path
-/// tracker: velocities, its regulated speed among them, and its curvature).
-pub fn default_blueprint_for(controller: ControllerKind) -> Blueprint {
-    let plot = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
-    let mut views = vec![
-        plot("Linear velocity [m/s]", "plots/linear_velocity").into(),
-        plot("Angular velocity [rad/s]", "plots/angular_velocity").into(),
-    ];
-    if controller.is_path_tracker() {
-        views.push(plot("Path tracker: curvature [1/m]", "plots/tracker").into());
-    } else {
-        views.extend([
-            plot("Errors [m, m, rad]", "plots/errors").into(),
-            plot("Coupling scale", "plots/coupling_scale").into(),
-            plot("Longitudinal PID [m/s]", "plots/pid/long").into(),
-            plot("Lateral PID [m/s]", "plots/pid/lat").into(),
-            plot("Angular PID [rad/s]", "plots/pid/ang").into(),
-        ]);
-    }
-    // Every plot visible at once, no clicking: a two-column grid next to the map.
-    let plots = Grid::new(views).with_grid_columns(2).with_name("Tracking");
-    let report = Vertical::new([
-        TextDocumentView::new("Metrics")
-            .with_origin("metrics/table")
-            .into(),
-        TextLogView::new("Sections").with_origin("log").into(),
-    ])
-    .with_name("Metrics");
-    Blueprint::new(
-        Horizontal::new([
-            Spatial2DView::new("Map")
-                .with_origin("/")
-                .with_contents(["/world/**"])
-                .into(),
-            Tabs::new([plots.into(), report.into()]).into(),
-        ])
-        .with_column_shares([0.55, 0.45]),
-    )
-    // Room for the views; the timeline follows the newest data of a live run.
-    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
-    .with_time_panel(
-        TimePanel::new()
-            .with_timeline(TIMELINE)
-            .with_play_state(PlayState::Following)
-            // Looping would switch following off.
-            .with_loop_mode(LoopMode::Off),
-    )
-}
-
 /// A pinned run's series: entity path (`#` stands for the pin's number), quantity, value.
 type PinnedColumn = (&'static str, &'static str, fn(&TickRecord) -> f64);
 const PINNED: &[PinnedColumn] = &[
@@ -474,6 +435,14 @@ impl Recorder {
     /// The stream this recorder logs into.
     pub fn stream(&self) -> &RecordingStream {
         &self.stream
+    }
+
+    /// Sends `layout` as the recording's layout, active at once (a second call replaces the
+    /// first, and what the user changed in it).
+    pub fn log_layout(&self, layout: &Layout) -> Result<(), RecordError> {
+        layout
+            .send(&self.stream)
+            .map_err(|source| log_error("blueprint", source))
     }
 
     /// Logs what does not change during a run: the y-up flip on `world`, the map, the planned
@@ -901,7 +870,8 @@ impl Recorder {
     }
 }
 
-/// Writes a whole run to an `.rrd` file at `path`, with [`default_blueprint`].
+/// Writes a whole run to an `.rrd` file at `path`, with the scene's [`Layout`], each plot's span
+/// widened to hold the run's values ([`Layout::covering`]).
 ///
 /// The recording goes to a temporary file next to `path` that is renamed into place only once
 /// everything has been written and flushed, so `path` never holds a half-written recording; on
@@ -912,8 +882,9 @@ pub fn write_rrd(
     trace: &Trace,
     metrics: &Metrics,
 ) -> Result<(), RecordError> {
-    write_atomically(path, stream_builder(None, scene.controller), |stream| {
+    write_atomically(path, stream_builder(None), |stream| {
         let recorder = Recorder::new(stream.clone());
+        recorder.log_layout(&scene.layout().covering(&trace.ticks))?;
         recorder.log_scene(scene)?;
         recorder.log_ticks(&trace.ticks, &trace.plant)?;
         recorder.log_sections(&trace.sections)?;

@@ -11,8 +11,8 @@ use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use covtune_core::metrics::Metrics;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
 use covtune_rerun::{
-    ComparedRun, PinnedRun, RecordError, Recorder, SceneInfo, entity_name, run_colour,
-    tick_series_paths, write_compare_rrd, write_rrd,
+    ComparedRun, PinnedRun, PlotScales, PlotWindow, RecordError, Recorder, SceneInfo, entity_name,
+    run_colour, tick_series_paths, write_compare_rrd, write_rrd,
 };
 use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
@@ -130,6 +130,12 @@ fn scene<'a>(map: &'a OccupancyGrid, plan: &'a [Pose2]) -> SceneInfo<'a> {
         l: 0.1,
         preset_toml: Some(PRESET_TOML.to_owned()),
         controller: covtune_core::track::ControllerKind::TrackingPid,
+        scales: PlotScales {
+            linear_mps: SPEED,
+            angular_radps: 0.5,
+            curvature_per_m: 4.0,
+        },
+        window: PlotWindow::default(),
     }
 }
 
@@ -733,4 +739,179 @@ fn the_swath_is_the_trail_as_wide_as_the_tool_translucent_and_under_the_plan() {
         .collect();
     assert_eq!(t, [covtune_rerun::TRAIL_RADIUS_POINTS]);
     assert!(t[0] < 0.0 && t[0] > -1.0);
+}
+
+/// The blueprint stores' entries in a file: entity path -> chunks.
+fn blueprint_entries(path: &Path) -> BTreeMap<String, Vec<Chunk>> {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut entries: BTreeMap<String, Vec<Chunk>> = BTreeMap::new();
+    for msg in DecoderApp::decode_lazy(file).map(Result::unwrap) {
+        if let LogMsg::ArrowMsg(store_id, arrow_msg) = msg
+            && !store_id.is_recording()
+        {
+            let chunk = Chunk::from_arrow_msg(&arrow_msg).unwrap();
+            entries
+                .entry(chunk.entity_path().to_string())
+                .or_default()
+                .push(chunk);
+        }
+    }
+    entries
+}
+
+/// The last value of `component` in `chunks`, if any.
+fn last<C: rerun::Component>(chunks: &[Chunk], component: rerun::ComponentIdentifier) -> Option<C> {
+    chunks
+        .iter()
+        .flat_map(|c| {
+            (0..c.num_rows()).filter_map(move |row| c.component_batch::<C>(component, row))
+        })
+        .filter_map(|batch| batch.unwrap().into_iter().next())
+        .next_back()
+}
+
+/// The blueprint's views: display name -> (class, origin, entity path of the view).
+fn views(entries: &BTreeMap<String, Vec<Chunk>>) -> BTreeMap<String, (String, String, String)> {
+    use rerun::external::re_sdk_types::blueprint::archetypes::ViewBlueprint;
+    use rerun::external::re_sdk_types::blueprint::components::ViewClass;
+    entries
+        .iter()
+        .filter(|(path, _)| path.starts_with("/view/") && path.matches('/').count() == 2)
+        .map(|(path, chunks)| {
+            let name: rerun::components::Name =
+                last(chunks, ViewBlueprint::descriptor_display_name().component).unwrap();
+            let class: ViewClass = last(
+                chunks,
+                ViewBlueprint::descriptor_class_identifier().component,
+            )
+            .unwrap();
+            let origin: rerun::external::re_sdk_types::blueprint::components::ViewOrigin =
+                last(chunks, ViewBlueprint::descriptor_space_origin().component).unwrap();
+            (
+                name.to_string(),
+                (class.0.to_string(), origin.0.to_string(), path.clone()),
+            )
+        })
+        .collect()
+}
+
+/// A scalar axis' range in the blueprint, if set.
+fn y_range(entries: &BTreeMap<String, Vec<Chunk>>, view: &str) -> Option<(f64, f64)> {
+    use rerun::external::re_sdk_types::blueprint::archetypes::ScalarAxis;
+    let chunks = entries.get(&format!("{view}/ScalarAxis"))?;
+    let r: rerun::components::Range1D = last(chunks, ScalarAxis::descriptor_range().component)?;
+    Some((r.start(), r.end()))
+}
+
+fn close(a: (f64, f64), b: (f64, f64)) -> bool {
+    (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9
+}
+
+#[test]
+fn layout_frames_the_map_with_a_margin() {
+    use rerun::external::re_sdk_types::blueprint::archetypes::VisualBounds2D;
+    let (_dir, path) = written();
+    let entries = blueprint_entries(&path);
+    let views = views(&entries);
+    let (class, origin, map_view) = &views["Map"];
+    assert_eq!((class.as_str(), origin.as_str()), ("2D", "/"));
+    let bounds: rerun::external::re_sdk_types::blueprint::components::VisualBounds2D = last(
+        &entries[&format!("{map_view}/VisualBounds2D")],
+        VisualBounds2D::descriptor_range().component,
+    )
+    .unwrap();
+    // The map: 80 x 40 cells of 0.05 m from (-0.5, -1.0), so x in -0.5..3.5 and y in
+    // -1.0..1.0 (in the view, y flipped: -1.0..1.0 as well); margin 5 % of 4 m = 0.2 m.
+    let (x, y) = (bounds.0.x_range, bounds.0.y_range);
+    assert!(close((x.0[0], x.0[1]), (-0.7, 3.7)), "{x:?}");
+    assert!(close((y.0[0], y.0[1]), (-1.2, 1.2)), "{y:?}");
+}
+
+#[test]
+fn layout_plots_end_at_the_cursor_over_the_chosen_window() {
+    use rerun::datatypes::{TimeInt, TimeRangeBoundary};
+    use rerun::external::re_sdk_types::blueprint::archetypes::TimeAxis;
+    use rerun::external::re_sdk_types::blueprint::components::{LinkAxis, TimeRange};
+    for (window, start) in [
+        (
+            PlotWindow::Last30s,
+            TimeRangeBoundary::CursorRelative(TimeInt(-30_000_000_000)),
+        ),
+        (
+            PlotWindow::Last2min,
+            TimeRangeBoundary::CursorRelative(TimeInt(-120_000_000_000)),
+        ),
+        (PlotWindow::WholeRun, TimeRangeBoundary::Infinite),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.rrd");
+        let (map, plan) = (map(), plan());
+        let scene = scene(&map, &plan).with_window(window);
+        write_rrd(&path, &scene, &trace(), &metrics()).unwrap();
+        let entries = blueprint_entries(&path);
+        let plots: Vec<_> = views(&entries)
+            .into_values()
+            .filter(|(class, _, _)| class == "TimeSeries")
+            .collect();
+        assert_eq!(plots.len(), 7, "{window}: {plots:?}");
+        for (_, origin, view) in plots {
+            let axis = &entries[&format!("{view}/TimeAxis")];
+            let range: TimeRange = last(axis, TimeAxis::descriptor_view_range().component).unwrap();
+            assert_eq!(range.0.start, start, "{window} {origin}");
+            assert_eq!(
+                range.0.end,
+                TimeRangeBoundary::AT_CURSOR,
+                "{window} {origin}"
+            );
+            let link: LinkAxis = last(axis, TimeAxis::descriptor_link().component).unwrap();
+            assert_eq!(link, LinkAxis::Independent);
+        }
+    }
+}
+
+#[test]
+fn layout_y_axes_have_the_quantity_span_and_hold_the_run() {
+    let by_origin = |path: &Path| {
+        let entries = blueprint_entries(path);
+        views(&entries)
+            .into_values()
+            .filter_map(|(_, origin, view)| Some((origin, y_range(&entries, &view)?)))
+            .collect::<BTreeMap<String, (f64, f64)>>()
+    };
+    let (_dir, path) = written();
+    let ranges = by_origin(&path);
+    // Set speed 0.4 m/s, turn rate 0.5 rad/s: spans +-1.25 times those, then 5 % margins.
+    // The synthetic run (v 0.4, v_cmd 0.41, errors 0.02 and -0.01, scale 1) stays inside.
+    let expected = [
+        ("plots/linear_velocity", (-0.55, 0.55)),
+        ("plots/angular_velocity", (-0.6875, 0.6875)),
+        ("plots/errors", (-0.11, 0.11)),
+        ("plots/coupling_scale", (-0.05, 1.05)),
+        ("plots/pid/long", (-0.55, 0.55)),
+        ("plots/pid/lat", (-0.55, 0.55)),
+        ("plots/pid/ang", (-0.6875, 0.6875)),
+    ];
+    assert_eq!(ranges.len(), expected.len(), "{ranges:?}");
+    for (origin, range) in expected {
+        assert!(
+            close(ranges[origin], range),
+            "{origin}: {:?}",
+            ranges[origin]
+        );
+    }
+
+    // A run that leaves a span widens it to its values (written after the run, the file
+    // knows them): a 1.0 m/s spike and a -0.3 m cross-track error.
+    let mut spiky = trace();
+    spiky.ticks[10].v = 1.0;
+    spiky.ticks[20].e_lat = -0.3;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("spiky.rrd");
+    let (map, plan) = (map(), plan());
+    write_rrd(&path, &scene(&map, &plan), &spiky, &metrics()).unwrap();
+    let ranges = by_origin(&path);
+    // -0.5..1.0 with 0.075 margins; -0.3..0.1 with 0.02 margins.
+    assert!(close(ranges["plots/linear_velocity"], (-0.575, 1.075)));
+    assert!(close(ranges["plots/errors"], (-0.32, 0.12)));
+    assert!(close(ranges["plots/angular_velocity"], (-0.6875, 0.6875)));
 }
