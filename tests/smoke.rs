@@ -291,3 +291,141 @@ fn covtune_view_opens_recordings_in_its_own_viewer_and_closes_cleanly() {
     assert!(status.success(), "covtune view failed: {stderr}");
     assert!(!stderr.contains("note:"), "same version, no note: {stderr}");
 }
+
+/// The variable naming Rerun's own viewer binary ([`rerun_binary`]): `.ci/run` installs it with
+/// `pip install rerun-sdk==0.36.3` into a virtual environment.
+const RERUN_VAR: &str = "COVTUNE_RERUN";
+
+/// Rerun's viewer: `COVTUNE_RERUN`, else the README's virtual environment
+/// (`~/.cache/covtune-rerun`), else `rerun` on `PATH`.
+fn rerun_binary() -> std::ffi::OsString {
+    if let Some(named) = std::env::var_os(RERUN_VAR) {
+        return named;
+    }
+    std::env::var_os("HOME")
+        .map(|home| std::path::Path::new(&home).join(".cache/covtune-rerun/bin/rerun"))
+        .filter(|p| p.is_file())
+        .map_or_else(|| "rerun".into(), std::path::PathBuf::into_os_string)
+}
+
+/// A TCP port nothing listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn connect_streams_the_run_to_rerun_s_own_viewer() {
+    let rerun = rerun_binary();
+    let port = free_port();
+    // `--test-receive`: take in what arrives and exit 0 once the stream has ended, non-zero
+    // if nothing came; RERUN_PANIC_ON_WARN turns any warning of the viewer's ingestion (a
+    // malformed layout entry, say) into a failure.
+    let receiver = Command::new(&rerun)
+        .args(["--port", &port.to_string(), "--test-receive"])
+        .env("RERUN_PANIC_ON_WARN", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn();
+    let mut receiver = match receiver {
+        Ok(child) => child,
+        Err(e) => {
+            assert!(
+                may_skip(std::env::var_os(SKIP_VAR)),
+                "Rerun's viewer `{}` does not start ({e}): install it with `pip install \
+                 rerun-sdk==0.36.3` (see .ci/run) and name it in {RERUN_VAR}, or set \
+                 {SKIP_VAR}=1 to skip",
+                rerun.to_string_lossy()
+            );
+            return;
+        }
+    };
+    let start = Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "rerun did not listen on port {port} within 60 s"
+        );
+        assert!(
+            receiver.try_wait().unwrap().is_none(),
+            "rerun exited before listening"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let args: Vec<&std::ffi::OsStr> = [
+        "gui",
+        "--connect",
+        url.as_str(),
+        "--play",
+        "--speed",
+        "50",
+        "--exit-after",
+        "30",
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .collect();
+    let Some((status, stderr)) = run_app(&args) else {
+        receiver.kill().ok();
+        return;
+    };
+    assert!(status.success(), "covtune gui --connect failed: {stderr}");
+
+    // The receiver ends a dozen seconds after the last message.
+    let start = Instant::now();
+    let received = loop {
+        if let Some(status) = receiver.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed() > Duration::from_secs(90) {
+            receiver.kill().ok();
+            panic!("rerun --test-receive did not end within 90 s of the app");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let output = receiver.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&output.stderr).into_owned()
+        + &String::from_utf8_lossy(&output.stdout);
+    assert!(received.success(), "rerun --test-receive failed:\n{log}");
+    // "... after successfully receiving N messages": the scene, layout and some ticks at least.
+    let count: usize = log
+        .split("successfully receiving ")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no message count in rerun's log:\n{log}"));
+    assert!(count >= 20, "only {count} messages arrived:\n{log}");
+}
+
+#[test]
+fn connect_to_a_viewer_that_is_not_there_still_exits_and_says_so() {
+    // Rerun's gRPC sink waits forever on drop for a viewer to take its messages; the app
+    // waits a few seconds, then leaves the recording and exits.
+    let url = format!("rerun+http://127.0.0.1:{}/proxy", free_port());
+    let args: Vec<&std::ffi::OsStr> = [
+        "gui",
+        "--connect",
+        url.as_str(),
+        "--play",
+        "--speed",
+        "50",
+        "--exit-after",
+        "10",
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .collect();
+    let Some((status, stderr)) = run_app(&args) else {
+        return;
+    };
+    assert!(status.success(), "{stderr}");
+    assert!(
+        stderr.contains("did not go out within 5 s"),
+        "no word of the missing viewer: {stderr}"
+    );
+}

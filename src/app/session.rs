@@ -327,7 +327,11 @@ impl Session {
     fn open_recording(&mut self) {
         self.run_id += 1;
         self.logged = (0, 0, 0);
-        self.recorder = None;
+        if let Some(old) = self.recorder.take()
+            && let Err(e) = retire(old)
+        {
+            self.report(Err(e));
+        }
         if let Sink::Streams(factory) = &mut self.sink {
             match factory(self.run_id) {
                 Ok(stream) => self.recorder = Some(Recorder::new(stream)),
@@ -569,6 +573,39 @@ impl Drop for Worker {
             // A panic in the thread was printed by the panic hook when it happened; the app
             // is closing, so there is no one left to tell.
             let _ = handle.join();
+        }
+    }
+}
+
+/// How long a run's recording may take to go out when it is closed (a restart, the app closing)
+/// \[s\].
+const RETIRE_TIMEOUT_S: u64 = 5;
+
+/// Closes a run's recording: flushes it, waiting at most [`RETIRE_TIMEOUT_S`]. A recording that
+/// cannot go out in that time (an external viewer at `--connect` that is not there, or went
+/// away) is left open rather than dropped: Rerun's gRPC sink waits forever on drop for a viewer
+/// to take its messages, which would hang the restart or the app's exit. Its memory stays taken
+/// until the app exits.
+fn retire(recorder: Recorder) -> Result<(), String> {
+    let timeout = std::time::Duration::from_secs(RETIRE_TIMEOUT_S);
+    match recorder.stream().flush_with_timeout(timeout) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            std::mem::forget(recorder);
+            Err(format!(
+                "the run's recording did not go out within {RETIRE_TIMEOUT_S} s ({e}): is the \
+                 viewer there?"
+            ))
+        }
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        if let Some(recorder) = self.recorder.take()
+            && let Err(e) = retire(recorder)
+        {
+            eprintln!("covtune: {e}");
         }
     }
 }
