@@ -5,7 +5,7 @@
 #![cfg(feature = "viewer")]
 
 use covtune::app::panel::Panel;
-use covtune::app::session::{Action, Session, Sink, Speed};
+use covtune::app::session::{Action, RunStreams, Session, Sink, Speed};
 use covtune_core::preset::{Group, Kind, Preset, SCHEMA, find};
 use covtune_core::track::ControllerKind;
 use egui::accesskit::Role;
@@ -657,7 +657,10 @@ fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
     let path = dir.path().join("live.rrd");
     let file = path.clone();
     let sink = Sink::Streams(Box::new(move |_run| {
-        rerun::RecordingStreamBuilder::new("covtune-test").save(&file)
+        Ok(RunStreams {
+            viewer: rerun::RecordingStreamBuilder::new("covtune-test").save(&file)?,
+            file: None,
+        })
     }));
     let mut session = Session::new(default_preset(), sink).unwrap();
     let mut times = Vec::new();
@@ -898,4 +901,122 @@ fn the_plot_window_buttons_set_the_sessions_window_without_a_restart() {
         assert_eq!(h.state().session.status().plot_window, window);
     }
     assert_eq!(h.state().session.status().run_id, run, "no restart");
+}
+
+/// The measured speed's samples (time \[s\], value \[m/s\]) in recorded messages.
+fn measured_speed(msgs: Vec<rerun::log::LogMsg>) -> Vec<(f64, f64)> {
+    let component = rerun::Scalars::descriptor_scalars().component;
+    let mut samples = Vec::new();
+    for msg in msgs {
+        let rerun::log::LogMsg::ArrowMsg(store, arrow) = msg else {
+            continue;
+        };
+        if !store.is_recording() {
+            continue;
+        }
+        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).unwrap();
+        if chunk.is_static() || chunk.entity_path().to_string() != "/plots/linear_velocity/measured"
+        {
+            continue;
+        }
+        let times: Vec<i64> = chunk
+            .timelines()
+            .values()
+            .next()
+            .unwrap()
+            .times_raw()
+            .to_vec();
+        let values: Vec<f64> = chunk
+            .iter_slices::<f64>(component)
+            .flatten()
+            .copied()
+            .collect();
+        samples.extend(times.iter().map(|&ns| ns as f64 * 1e-9).zip(values));
+    }
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    samples
+}
+
+#[test]
+fn above_10x_the_viewer_gets_each_series_thinned_to_its_extremes_and_the_file_every_tick() {
+    use covtune::app::session::{BUCKETS_PER_WINDOW, THIN_ABOVE_SPEED};
+    for factor in [5.0, THIN_ABOVE_SPEED, 50.0] {
+        let (viewer, viewer_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
+            .memory()
+            .unwrap();
+        let (file, file_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
+            .memory()
+            .unwrap();
+        let streams = std::sync::Mutex::new(Some(RunStreams {
+            viewer,
+            file: Some(file),
+        }));
+        let sink = Sink::Streams(Box::new(move |_run| {
+            Ok(streams.lock().unwrap().take().expect("one run"))
+        }));
+        let mut session = Session::new(default_preset(), sink).unwrap();
+        session.apply(Action::SetSpeed(Speed::Times(factor)));
+        session.apply(Action::Play);
+        // Two seconds of wall time in steps, as the worker would.
+        for _ in 0..8 {
+            session.advance(0.25);
+            session.flush();
+        }
+        let ticks = session.sim().trace().ticks.len();
+        let bucket_s = session.thinning_s();
+        let (shown, kept) = (
+            measured_speed(viewer_msgs.take()),
+            measured_speed(file_msgs.take()),
+        );
+        assert_eq!(kept.len(), ticks, "{factor}x: the file has every tick");
+        let max = |s: &[(f64, f64)]| s.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let min = |s: &[(f64, f64)]| s.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+        if factor <= THIN_ABOVE_SPEED {
+            assert_eq!(bucket_s, 0.0);
+            assert_eq!(shown, kept, "{factor}x: not thinned");
+            continue;
+        }
+        // 2 min in BUCKETS_PER_WINDOW buckets; at most two samples in each bucket of each
+        // flushed batch (a bucket cut by a flush may have two on each side).
+        assert!((bucket_s - 120.0 / BUCKETS_PER_WINDOW).abs() < 1e-12);
+        let end_s = session.sim().now_us() as f64 / 1e6;
+        let bound = 2 * ((end_s / bucket_s).ceil() as usize + 8);
+        assert!(shown.len() <= bound, "{factor}x: {} > {bound}", shown.len());
+        assert!(
+            shown.len() < kept.len() / 2,
+            "{factor}x: {} of {}",
+            shown.len(),
+            kept.len()
+        );
+        // Every sample shown is one of the run's, and the extremes are kept.
+        assert!(shown.iter().all(|s| kept.contains(s)));
+        assert_eq!((min(&shown), max(&shown)), (min(&kept), max(&kept)));
+    }
+}
+
+#[test]
+fn the_thinning_bucket_follows_the_speed_and_the_plot_window() {
+    use covtune::app::session::BUCKETS_PER_WINDOW;
+    use covtune_rerun::PlotWindow;
+    let mut session = Session::new(default_preset(), Sink::None).unwrap();
+    for (speed, window, expected) in [
+        (Speed::Times(1.0), PlotWindow::Last30s, 0.0),
+        (Speed::Times(10.0), PlotWindow::WholeRun, 0.0),
+        (
+            Speed::Times(50.0),
+            PlotWindow::Last30s,
+            30.0 / BUCKETS_PER_WINDOW,
+        ),
+        (Speed::Max, PlotWindow::Last2min, 120.0 / BUCKETS_PER_WINDOW),
+    ] {
+        session.apply(Action::SetSpeed(speed));
+        session.apply(Action::SetPlotWindow(window));
+        assert_eq!(session.thinning_s(), expected, "{speed:?} {window}");
+    }
+    // The whole run: the planned duration (the default path is longer than 2 min).
+    session.apply(Action::SetSpeed(Speed::Times(50.0)));
+    session.apply(Action::SetPlotWindow(PlotWindow::WholeRun));
+    let planned = session.status().planned_s;
+    assert!(planned > 120.0);
+    assert_eq!(session.thinning_s(), planned / BUCKETS_PER_WINDOW);
 }

@@ -123,9 +123,31 @@ pub struct Status {
     pub recording_error: Option<String>,
 }
 
-/// Makes the recording stream of run `n` (in-process channel, gRPC, ...).
-pub type StreamFactory =
-    Box<dyn FnMut(u64) -> Result<RecordingStream, RecordingStreamError> + Send>;
+/// The recording streams of one run.
+pub struct RunStreams {
+    /// To the viewer (in-process channel, gRPC, ...): thinned at high speed
+    /// ([`Session::thinning_s`]).
+    pub viewer: RecordingStream,
+    /// To the `--rrd` file, if any: every tick.
+    pub file: Option<RecordingStream>,
+}
+
+/// Makes the recording streams of run `n`.
+pub type StreamFactory = Box<dyn FnMut(u64) -> Result<RunStreams, RecordingStreamError> + Send>;
+
+/// Above this speed \[x real time\] the viewer gets the run thinned: it cannot show more.
+pub const THIN_ABOVE_SPEED: f64 = 10.0;
+
+/// Buckets of simulated time per plot window when the viewer's feed is thinned: each series
+/// keeps two samples a bucket, more than a plot is pixels wide.
+pub const BUCKETS_PER_WINDOW: f64 = 500.0;
+
+/// One destination of a run's recording.
+struct Feed {
+    recorder: Recorder,
+    /// Whether it is the viewer's (thinned at high speed) rather than the file's.
+    viewer: bool,
+}
 
 /// Where the viewer data goes.
 pub enum Sink {
@@ -146,8 +168,8 @@ pub struct Session {
     /// Simulated time owed to the run by the pacing \[us\].
     budget_us: f64,
     sink: Sink,
-    /// The current run's recording, if the sink gives one.
-    recorder: Option<Recorder>,
+    /// The current run's recordings: the viewer's, the `--rrd` file's (none without a sink).
+    feeds: Vec<Feed>,
     /// How much of the trace went to the recorder (ticks, plant samples, sections).
     logged: (usize, usize, usize),
     run_id: u64,
@@ -176,7 +198,7 @@ impl Session {
             plot_window: PlotWindow::default(),
             budget_us: 0.0,
             sink,
-            recorder: None,
+            feeds: Vec::new(),
             logged: (0, 0, 0),
             run_id: 0,
             pins: Vec::new(),
@@ -240,10 +262,7 @@ impl Session {
         }
         self.plot_window = window;
         let layout = self.scene().layout();
-        let result = self
-            .recorder
-            .as_ref()
-            .map_or(Ok(()), |recorder| recorder.log_layout(&layout));
+        let result = self.to_each(|r| r.log_layout(&layout));
         self.report(result);
     }
 
@@ -298,9 +317,7 @@ impl Session {
         if !summary.is_empty() {
             let t_s = self.sim.now_us() as f64 / 1e6;
             let toml = preset.to_toml();
-            let result = self.recorder.as_ref().map_or(Ok(()), |recorder| {
-                recorder.log_settings_change(t_s, &toml, &summary.join(", "))
-            });
+            let result = self.to_each(|r| r.log_settings_change(t_s, &toml, &summary.join(", ")));
             self.report(result);
         }
         self.setup.preset = preset.clone();
@@ -327,19 +344,28 @@ impl Session {
     fn open_recording(&mut self) {
         self.run_id += 1;
         self.logged = (0, 0, 0);
-        if let Some(old) = self.recorder.take()
-            && let Err(e) = retire(old)
-        {
-            self.report(Err(e));
+        for old in std::mem::take(&mut self.feeds) {
+            if let Err(e) = retire(old.recorder) {
+                self.report(Err(e));
+            }
         }
         if let Sink::Streams(factory) = &mut self.sink {
             match factory(self.run_id) {
-                Ok(stream) => self.recorder = Some(Recorder::new(stream)),
+                Ok(streams) => {
+                    self.feeds.push(Feed {
+                        recorder: Recorder::new(streams.viewer),
+                        viewer: true,
+                    });
+                    self.feeds.extend(streams.file.map(|stream| Feed {
+                        recorder: Recorder::new(stream),
+                        viewer: false,
+                    }));
+                }
                 Err(e) => self.report(Err(e)),
             }
         }
         let scene = self.scene();
-        let result: Result<(), RecordError> = self.recorder.as_ref().map_or(Ok(()), |recorder| {
+        let result = self.to_each(|recorder| {
             recorder.log_layout(&scene.layout())?;
             recorder.log_scene(&scene)?;
             for pin in &self.pins {
@@ -348,6 +374,32 @@ impl Session {
             Ok(())
         });
         self.report(result);
+    }
+
+    /// `log` into each of the run's recordings; the first failure.
+    fn to_each(
+        &self,
+        log: impl Fn(&Recorder) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        self.feeds.iter().try_for_each(|feed| log(&feed.recorder))
+    }
+
+    /// The buckets the viewer's feed is thinned to \[s of simulated time\]: none (0) up to
+    /// [`THIN_ABOVE_SPEED`]; above it (and at `max`) the plot window in
+    /// [`BUCKETS_PER_WINDOW`] buckets (the whole run: the planned duration, at least 2 min).
+    pub fn thinning_s(&self) -> f64 {
+        let fast = match self.speed {
+            Speed::Times(factor) => factor > THIN_ABOVE_SPEED,
+            Speed::Max => true,
+        };
+        if !fast {
+            return 0.0;
+        }
+        let window_s = self
+            .plot_window
+            .seconds()
+            .unwrap_or_else(|| self.planned_s.max(120.0));
+        window_s / BUCKETS_PER_WINDOW
     }
 
     /// Keeps the first recording failure for the panel. The simulation goes on: a viewer
@@ -372,9 +424,11 @@ impl Session {
         if ticks.is_empty() && sections.is_empty() {
             return;
         }
-        let result: Result<(), RecordError> = self.recorder.as_ref().map_or(Ok(()), |recorder| {
-            recorder.log_ticks(ticks, plant)?;
-            recorder.log_sections(sections)
+        let thinning_s = self.thinning_s();
+        let result = self.feeds.iter().try_for_each(|feed| {
+            let bucket_s = if feed.viewer { thinning_s } else { 0.0 };
+            feed.recorder.log_ticks_thinned(ticks, plant, bucket_s)?;
+            feed.recorder.log_sections(sections)
         });
         self.logged = (trace.ticks.len(), trace.plant.len(), trace.sections.len());
         self.report(result);
@@ -404,8 +458,9 @@ impl Session {
             self.playing = false;
             self.flush();
             self.update_metrics();
-            if let (Some(m), Some(recorder)) = (&self.metrics, &self.recorder) {
-                let result = recorder.log_metrics(m, self.sim.trace().end_s);
+            if let Some(m) = &self.metrics {
+                let end_s = self.sim.trace().end_s;
+                let result = self.to_each(|r| r.log_metrics(m, end_s));
                 self.report(result);
             }
         }
@@ -447,8 +502,8 @@ impl Session {
             colour,
             run: PinnedRun::of(&trace.ticks, &trace.plant),
         });
-        if let (Some(recorder), Some(pin)) = (&self.recorder, self.pins.last()) {
-            let result = log_pin(recorder, pin);
+        if let Some(pin) = self.pins.last() {
+            let result = self.to_each(|r| log_pin(r, pin));
             self.report(result);
         }
     }
@@ -459,10 +514,8 @@ impl Session {
             return;
         }
         let pin = self.pins.remove(index);
-        if let Some(recorder) = &self.recorder {
-            let result = recorder.hide_pin(pin.number);
-            self.report(result);
-        }
+        let result = self.to_each(|r| r.hide_pin(pin.number));
+        self.report(result);
     }
 
     /// A snapshot for the panel.
@@ -602,10 +655,10 @@ fn retire(recorder: Recorder) -> Result<(), String> {
 
 impl Drop for Session {
     fn drop(&mut self) {
-        if let Some(recorder) = self.recorder.take()
-            && let Err(e) = retire(recorder)
-        {
-            eprintln!("covtune: {e}");
+        for feed in std::mem::take(&mut self.feeds) {
+            if let Err(e) = retire(feed.recorder) {
+                eprintln!("covtune: {e}");
+            }
         }
     }
 }

@@ -11,7 +11,7 @@ use rerun::RecordingStream;
 use super::options::GuiOptions;
 use super::panel::Panel;
 use super::preview::Previewer;
-use super::session::{Action, Session, Sink, Speed, StreamFactory, Worker};
+use super::session::{Action, RunStreams, Session, Sink, Speed, StreamFactory, Worker};
 use covtune_core::atomic::AtomicFile;
 use covtune_core::preset::Preset;
 use covtune_rerun::stream_builder;
@@ -78,29 +78,35 @@ fn callback_stream(
     Ok(stream)
 }
 
-/// Where each run's recording stream goes: the embedded viewer's channel (and the `--rrd` file),
-/// or an external viewer at `connect`.
+/// Where each run's recordings go: the embedded viewer's channel or an external viewer at
+/// `connect` (thinned at high speed by the session), and the `--rrd` file (every tick).
 fn stream_factory(
     connect: Option<String>,
     viewer_tx: re_log_channel::LogSender,
     file: Option<Arc<rerun::sink::FileSink>>,
 ) -> StreamFactory {
     let viewer_tx = Arc::new(Mutex::new(viewer_tx));
-    Box::new(move |run_id| match &connect {
-        None => {
-            let (tx, file) = (viewer_tx.clone(), file.clone());
-            callback_stream(run_id, move |msg| {
-                if let Ok(tx) = tx.lock() {
-                    // The viewer drops its receiver only as the window closes; a message it
-                    // no longer takes has nowhere to be shown.
-                    let _ = tx.send(re_log_channel::DataSourceMessage::LogMsg(msg.clone()));
-                }
-                if let Some(file) = &file {
-                    file.send(msg.clone());
-                }
-            })
-        }
-        Some(url) => stream_builder(Some(run_recording_id(run_id))).connect_grpc_opts(url.as_str()),
+    Box::new(move |run_id| {
+        let viewer = match &connect {
+            None => {
+                let tx = viewer_tx.clone();
+                callback_stream(run_id, move |msg| {
+                    if let Ok(tx) = tx.lock() {
+                        // The viewer drops its receiver only as the window closes; a message
+                        // it no longer takes has nowhere to be shown.
+                        let _ = tx.send(re_log_channel::DataSourceMessage::LogMsg(msg.clone()));
+                    }
+                })?
+            }
+            Some(url) => {
+                stream_builder(Some(run_recording_id(run_id))).connect_grpc_opts(url.as_str())?
+            }
+        };
+        let file = file
+            .clone()
+            .map(|file| callback_stream(run_id, move |msg| file.send(msg.clone())))
+            .transpose()?;
+        Ok(RunStreams { viewer, file })
     })
 }
 

@@ -561,6 +561,28 @@ impl Recorder {
         ticks: &[TickRecord],
         plant: &[PlantSample],
     ) -> Result<(), RecordError> {
+        self.log_ticks_thinned(ticks, plant, 0.0)
+    }
+
+    /// [`Self::log_ticks`] thinned for a viewer to buckets of `bucket_s` of simulated time
+    /// \[s\] (0: every tick): each scalar series keeps its smallest and its largest value of
+    /// each bucket ([`min_max_per_bucket`], so a peak is never lost), the robot, the target and
+    /// the control points their last tick of each bucket ([`last_per_bucket`]). The trail is
+    /// not thinned (it is already one vertex per [`TRAIL_MIN_STEP_M`]).
+    pub fn log_ticks_thinned(
+        &self,
+        ticks: &[TickRecord],
+        plant: &[PlantSample],
+        bucket_s: f64,
+    ) -> Result<(), RecordError> {
+        let all = ticks;
+        let kept: Vec<TickRecord>;
+        let ticks = if bucket_s > 0.0 {
+            kept = last_per_bucket(all, bucket_s).map(|i| all[i]).collect();
+            &kept
+        } else {
+            all
+        };
         if !ticks.is_empty() {
             let times = || TimeColumn::new_duration_secs(TIMELINE, ticks.iter().map(|t| t.t_s));
 
@@ -621,11 +643,12 @@ impl Recorder {
 
             for &(path, _, _, value) in SERIES {
                 // A value that does not apply to the run's controller (NaN) is not logged.
-                let (t, v): (Vec<f64>, Vec<f64>) = ticks
+                let (t, v): (Vec<f64>, Vec<f64>) = all
                     .iter()
                     .map(|t| (t.t_s, value(t)))
                     .filter(|(_, v)| !v.is_nan())
                     .unzip();
+                let (t, v) = min_max_per_bucket(&t, &v, bucket_s);
                 if v.is_empty() {
                     continue;
                 }
@@ -637,7 +660,7 @@ impl Recorder {
             }
         }
 
-        self.log_trail(ticks, plant)
+        self.log_trail(all, plant)
     }
 
     /// Extends the trail with the true positions of this batch: the plant samples when there
@@ -868,6 +891,56 @@ impl Recorder {
             .send_columns(path.as_str(), [time], columns)
             .map_err(|source| log_error(&path, source))
     }
+}
+
+/// The bucket of simulated time `t_s` \[s\] falls in, buckets `bucket_s` long from t = 0.
+fn bucket_of(t_s: f64, bucket_s: f64) -> i64 {
+    (t_s / bucket_s).floor() as i64
+}
+
+/// Indices of the last of `ticks` (in time order) in each bucket of `bucket_s` \[s\] of
+/// simulated time from t = 0; every index when `bucket_s` is not positive.
+pub fn last_per_bucket(ticks: &[TickRecord], bucket_s: f64) -> impl Iterator<Item = usize> + '_ {
+    (0..ticks.len()).filter(move |&i| {
+        bucket_s.is_nan()
+            || bucket_s <= 0.0
+            || ticks.get(i + 1).is_none_or(|next| {
+                bucket_of(next.t_s, bucket_s) != bucket_of(ticks[i].t_s, bucket_s)
+            })
+    })
+}
+
+/// A series (`t` in time order \[s\], `v`) thinned to buckets of `bucket_s` \[s\] from t = 0:
+/// of each bucket, the sample with the smallest value and the one with the largest, in time
+/// order (one sample where they are the same; the first of equal values). Unchanged when
+/// `bucket_s` is not positive.
+pub fn min_max_per_bucket(t: &[f64], v: &[f64], bucket_s: f64) -> (Vec<f64>, Vec<f64>) {
+    if bucket_s.is_nan() || bucket_s <= 0.0 {
+        return (t.to_vec(), v.to_vec());
+    }
+    let mut kept = Vec::new();
+    let mut start = 0;
+    while start < t.len() {
+        let bucket = bucket_of(t[start], bucket_s);
+        let end = (start..t.len())
+            .find(|&i| bucket_of(t[i], bucket_s) != bucket)
+            .unwrap_or(t.len());
+        let (mut lo, mut hi) = (start, start);
+        for i in start..end {
+            if v[i] < v[lo] {
+                lo = i;
+            }
+            if v[i] > v[hi] {
+                hi = i;
+            }
+        }
+        kept.push(lo.min(hi));
+        if lo != hi {
+            kept.push(lo.max(hi));
+        }
+        start = end;
+    }
+    kept.into_iter().map(|i| (t[i], v[i])).unzip()
 }
 
 /// Writes a whole run to an `.rrd` file at `path`, with the scene's [`Layout`], each plot's span
@@ -1137,6 +1210,60 @@ mod tests {
         assert_eq!(rows[0], "| `path_deviation_rms_m` | 0.2500 |");
         assert!(rows.contains(&"| `sections` | 12 |"));
         assert_eq!(rows[rows.len() - 2], "| `preset` | hall |");
+    }
+
+    #[test]
+    fn min_max_thinning_keeps_each_buckets_extremes_in_time_order() {
+        // Buckets of 1 s: [0, 1) holds 0.0..0.9, [1, 2) 1.0..1.4, [2, 3) 2.5 alone.
+        let t = [0.0, 0.3, 0.6, 0.9, 1.0, 1.2, 1.4, 2.5];
+        let v = [5.0, 9.0, -2.0, 1.0, 3.0, 3.0, 3.0, 7.0];
+        let (tt, vv) = min_max_per_bucket(&t, &v, 1.0);
+        // Bucket 0: max 9 at 0.3, then min -2 at 0.6; bucket 1: flat, its first sample once;
+        // bucket 2: its only sample.
+        assert_eq!(tt, [0.3, 0.6, 1.0, 2.5]);
+        assert_eq!(vv, [9.0, -2.0, 3.0, 7.0]);
+        // A minimum before the maximum stays before it.
+        let (tt, vv) = min_max_per_bucket(&[0.1, 0.2, 0.3], &[1.0, -1.0, 4.0], 1.0);
+        assert_eq!((tt, vv), (vec![0.2, 0.3], vec![-1.0, 4.0]));
+        // Not positive: unchanged.
+        assert_eq!(min_max_per_bucket(&t, &v, 0.0), (t.to_vec(), v.to_vec()));
+    }
+
+    #[test]
+    fn min_max_thinning_never_keeps_more_than_two_samples_a_bucket_and_keeps_the_range() {
+        for bucket_s in [0.05, 0.1, 0.25, 1.0, 7.0] {
+            let t: Vec<f64> = (0..2000).map(|i| i as f64 * 0.02).collect();
+            let v: Vec<f64> = t
+                .iter()
+                .map(|t| (t * 3.0).sin() + 0.1 * (t * 40.0).cos())
+                .collect();
+            let (tt, vv) = min_max_per_bucket(&t, &v, bucket_s);
+            let buckets = (t[t.len() - 1] / bucket_s).floor() as usize + 1;
+            assert!(
+                vv.len() <= 2 * buckets,
+                "{bucket_s}: {} > 2 x {buckets}",
+                vv.len()
+            );
+            assert!(tt.windows(2).all(|w| w[0] < w[1]), "{bucket_s}: time order");
+            let max = |x: &[f64]| x.iter().copied().fold(f64::MIN, f64::max);
+            let min = |x: &[f64]| x.iter().copied().fold(f64::MAX, f64::min);
+            assert_eq!((min(&vv), max(&vv)), (min(&v), max(&v)), "{bucket_s}");
+        }
+    }
+
+    #[test]
+    fn last_per_bucket_keeps_each_buckets_last_tick() {
+        let ticks: Vec<TickRecord> = [0.0, 0.4, 0.8, 1.2, 1.6, 2.0, 3.5]
+            .into_iter()
+            .map(|t_s| TickRecord {
+                t_s,
+                ..TickRecord::default()
+            })
+            .collect();
+        let kept: Vec<usize> = last_per_bucket(&ticks, 1.0).collect();
+        // [0, 1): 0.8; [1, 2): 1.6; [2, 3): 2.0; [3, 4): 3.5.
+        assert_eq!(kept, [2, 4, 5, 6]);
+        assert_eq!(last_per_bucket(&ticks, 0.0).count(), ticks.len());
     }
 
     #[test]
