@@ -160,6 +160,10 @@ pub struct CovtuneApp {
     frames: u64,
     started: std::time::Instant,
     report_fps: bool,
+    /// Wall time spent building the panel and the viewer's UI, over all frames \[s\]
+    /// (`--report-fps`).
+    panel_s: f64,
+    viewer_s: f64,
     /// Session runs whose recordings the viewer holds.
     open_runs: Vec<u64>,
 }
@@ -206,12 +210,14 @@ impl eframe::App for CovtuneApp {
         self.panel.preview = self.previewer.latest();
         self.close_stale_recordings();
         let mut actions = Vec::new();
+        let panel_start = std::time::Instant::now();
         egui::Panel::left("covtune controls")
             .default_size(600.0)
             .resizable(true)
             .show(ui, |ui| {
                 actions = self.panel.ui(ui);
             });
+        self.panel_s += panel_start.elapsed().as_secs_f64();
         if let (Some(t_s), Some(viewer)) = (self.panel.seek_s.take(), &self.viewer) {
             seek(viewer, t_s);
         }
@@ -221,6 +227,7 @@ impl eframe::App for CovtuneApp {
             }
             self.worker.send(action);
         }
+        let viewer_start = std::time::Instant::now();
         match &mut self.viewer {
             Some(viewer) => viewer.ui(ui, frame),
             None => {
@@ -232,6 +239,7 @@ impl eframe::App for CovtuneApp {
                 });
             }
         }
+        self.viewer_s += viewer_start.elapsed().as_secs_f64();
         if let Some(limit) = self.exit_after
             && self.panel.status.sim_time_s >= limit
         {
@@ -248,11 +256,15 @@ impl eframe::App for CovtuneApp {
     fn on_exit(&mut self) {
         if self.report_fps {
             let secs = self.started.elapsed().as_secs_f64();
+            let per_frame_ms = |s: f64| 1e3 * s / self.frames.max(1) as f64;
             eprintln!(
-                "covtune gui: {} frames in {secs:.1} s wall time: {:.1} frames per second; {:.1} s simulated",
+                "covtune gui: {} frames in {secs:.1} s wall time: {:.1} frames per second; {:.1} s simulated; \
+                 per frame: panel {:.2} ms, viewer {:.2} ms (building the UI, before painting)",
                 self.frames,
                 self.frames as f64 / secs,
-                self.panel.status.sim_time_s
+                self.panel.status.sim_time_s,
+                per_frame_ms(self.panel_s),
+                per_frame_ms(self.viewer_s),
             );
         }
     }
@@ -370,6 +382,8 @@ pub fn run(opts: GuiOptions) -> Result<()> {
                 frames: 0,
                 started: std::time::Instant::now(),
                 report_fps,
+                panel_s: 0.0,
+                viewer_s: 0.0,
                 open_runs: Vec::new(),
             }))
         }),
