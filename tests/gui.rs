@@ -1020,3 +1020,32 @@ fn the_thinning_bucket_follows_the_speed_and_the_plot_window() {
     assert!(planned > 120.0);
     assert_eq!(session.thinning_s(), planned / BUCKETS_PER_WINDOW);
 }
+
+#[test]
+fn bode_plots_scrolled_out_of_sight_are_not_built_and_nothing_below_them_moves() {
+    let builds = |h: &Harness<'static, Rig>| h.state().panel.bode_builds;
+    let below = |h: &Harness<'static, Rig>| h.get_by_label("velocity_feedforward").rect();
+    // Tall enough for everything: the three loops' plots are built every frame (a frame may
+    // take more than one pass of the UI).
+    let mut tall = harness(6000.0);
+    tall.run();
+    let first = below(&tall);
+    for frame in 1..=4 {
+        let before = builds(&tall);
+        tall.step();
+        assert!(builds(&tall) >= before + 3, "frame {frame}");
+    }
+    assert_eq!(below(&tall), first);
+    // 800 points tall: the cutoffs are far below the fold. The first pass builds them (to
+    // learn their size); later frames only keep their space, and the rows below stay put.
+    let mut short = harness(800.0);
+    short.run();
+    let settled = builds(&short);
+    assert!(settled >= 3);
+    let first = below(&short);
+    for _ in 0..4 {
+        short.step();
+    }
+    assert_eq!(builds(&short), settled, "built while out of sight");
+    assert_eq!(below(&short), first, "the rows below kept their place");
+}

@@ -61,6 +61,9 @@ pub struct Panel {
     /// Width of the settings' name and value columns \[points\]: the widest cell seen in
     /// any group, so that every group's grid puts its columns at the same x.
     columns: [f32; 2],
+    /// How many times a loop's Bode plots have been built (they are skipped while scrolled
+    /// out of sight: the frame-cost tests count them).
+    pub bode_builds: u64,
 }
 
 impl Panel {
@@ -81,6 +84,7 @@ impl Panel {
             sweep: super::sweep::SweepPanel::default(),
             tune: super::tune::TunePanel::default(),
             columns: [0.0; 2],
+            bode_builds: 0,
         }
     }
 
@@ -572,7 +576,9 @@ impl Panel {
                         }
                     });
                     let cutoff = (*v != CUTOFF_UNSET).then_some(*v);
-                    bode_ui(ui, p.key, cutoff, loop_rate);
+                    if bode_ui(ui, p.key, cutoff, loop_rate) {
+                        self.bode_builds += 1;
+                    }
                 });
             }
             (Kind::Int { min, max }, Value::Int(v)) => {
@@ -635,7 +641,30 @@ const BODE_SIZE: [f32; 2] = [112.0, 56.0];
 /// `cutoff` \[Hz\] gives (upstream's fixed filter, a quarter of the loop rate, when `None`),
 /// from a hundredth of the loop rate to just below half of it, on a logarithmic frequency
 /// axis, with the half-power frequency marked.
-fn bode_ui(ui: &mut Ui, key: &str, cutoff: Option<f64>, loop_rate: f64) {
+///
+/// Scrolled out of sight, the plots are not built (six egui_plot plots are the costliest part
+/// of the panel's frame): the space they took when last drawn is kept, so nothing moves.
+/// Whether they were built.
+fn bode_ui(ui: &mut Ui, key: &str, cutoff: Option<f64>, loop_rate: f64) -> bool {
+    let id = ui.id().with(("bode size", key));
+    let last: Option<egui::Vec2> = ui.data(|d| d.get_temp(id));
+    let size = last.unwrap_or(egui::vec2(2.0 * BODE_SIZE[0], BODE_SIZE[1]));
+    let ahead = egui::Rect::from_min_size(ui.cursor().min, size);
+    if last.is_some() && !ui.is_rect_visible(ahead) {
+        ui.allocate_space(size);
+        return false;
+    }
+    let drawn = ui
+        .scope(|ui| bode_plots_ui(ui, key, cutoff, loop_rate))
+        .response
+        .rect
+        .size();
+    ui.data_mut(|d| d.insert_temp(id, drawn));
+    true
+}
+
+/// The plots and the note of [`bode_ui`].
+fn bode_plots_ui(ui: &mut Ui, key: &str, cutoff: Option<f64>, loop_rate: f64) {
     use covtune_core::control::{filter_constant, filter_response};
     use egui_plot::{Line, Plot, VLine};
     let dt = 1.0 / loop_rate;

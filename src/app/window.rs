@@ -164,6 +164,10 @@ pub struct CovtuneApp {
     /// (`--report-fps`).
     panel_s: f64,
     viewer_s: f64,
+    /// The viewer's end-to-end latency (log call to its store) sampled each frame \[s\].
+    latencies: Vec<f32>,
+    /// When the last `--report-fps` progress line was printed, and the frame count then.
+    last_report: (std::time::Instant, u64),
     /// Session runs whose recordings the viewer holds.
     open_runs: Vec<u64>,
 }
@@ -194,6 +198,61 @@ impl CovtuneApp {
                 ));
         }
         self.open_runs.retain(|id| *id == current);
+    }
+}
+
+/// Interval of `--report-fps`'s progress lines \[s of wall time\].
+const REPORT_EVERY_S: f64 = 10.0;
+
+/// The process's resident memory \[MB\], from `/proc/self/statm` (Linux; `None` elsewhere).
+fn resident_mb() -> Option<f64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: f64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096.0 / 1e6)
+}
+
+/// The `q`-quantile (0..1) of `samples`, which it sorts; NaN when empty.
+fn quantile(samples: &mut [f32], q: f64) -> f64 {
+    if samples.is_empty() {
+        return f64::NAN;
+    }
+    samples.sort_by(f32::total_cmp);
+    let i = ((samples.len() - 1) as f64 * q).round() as usize;
+    f64::from(samples[i])
+}
+
+impl CovtuneApp {
+    /// `--report-fps`: samples the viewer's latency each frame and every [`REPORT_EVERY_S`]
+    /// prints simulated time, frame rate, latency, the viewer's store of the shown recording
+    /// and the process's resident memory.
+    fn sample_report(&mut self) {
+        let db = self.viewer.as_ref().and_then(|v| v.recording_db());
+        if let Some(e2e) = db.and_then(|db| db.ingestion_stats().latency_snapshot().e2e()) {
+            self.latencies.push(e2e);
+        }
+        let (since, frames) = self.last_report;
+        let wall_s = since.elapsed().as_secs_f64();
+        if wall_s < REPORT_EVERY_S {
+            return;
+        }
+        let store_mb = db.map_or(f64::NAN, |db| {
+            db.byte_size_of_physical_chunks() as f64 / 1e6
+        });
+        let recent = self
+            .latencies
+            .len()
+            .saturating_sub((self.frames - frames) as usize);
+        let latency = quantile(&mut self.latencies[recent..].to_vec(), 0.5);
+        eprintln!(
+            "covtune gui: t = {:.0} s wall, {:.1} s simulated: {:.1} frames/s, viewer latency {:.0} ms \
+             (median), store {store_mb:.0} MB, resident {:.0} MB",
+            self.started.elapsed().as_secs_f64(),
+            self.panel.status.sim_time_s,
+            (self.frames - frames) as f64 / wall_s,
+            1e3 * latency,
+            resident_mb().unwrap_or(f64::NAN),
+        );
+        self.last_report = (std::time::Instant::now(), self.frames);
     }
 }
 
@@ -240,6 +299,9 @@ impl eframe::App for CovtuneApp {
             }
         }
         self.viewer_s += viewer_start.elapsed().as_secs_f64();
+        if self.report_fps {
+            self.sample_report();
+        }
         if let Some(limit) = self.exit_after
             && self.panel.status.sim_time_s >= limit
         {
@@ -259,12 +321,15 @@ impl eframe::App for CovtuneApp {
             let per_frame_ms = |s: f64| 1e3 * s / self.frames.max(1) as f64;
             eprintln!(
                 "covtune gui: {} frames in {secs:.1} s wall time: {:.1} frames per second; {:.1} s simulated; \
-                 per frame: panel {:.2} ms, viewer {:.2} ms (building the UI, before painting)",
+                 per frame: panel {:.2} ms, viewer {:.2} ms (building the UI, before painting); \
+                 viewer latency median {:.0} ms, p95 {:.0} ms",
                 self.frames,
                 self.frames as f64 / secs,
                 self.panel.status.sim_time_s,
                 per_frame_ms(self.panel_s),
                 per_frame_ms(self.viewer_s),
+                1e3 * quantile(&mut self.latencies, 0.5),
+                1e3 * quantile(&mut self.latencies, 0.95),
             );
         }
     }
@@ -384,6 +449,8 @@ pub fn run(opts: GuiOptions) -> Result<()> {
                 report_fps,
                 panel_s: 0.0,
                 viewer_s: 0.0,
+                latencies: Vec::new(),
+                last_report: (std::time::Instant::now(), 0),
                 open_runs: Vec::new(),
             }))
         }),
