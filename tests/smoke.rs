@@ -308,6 +308,23 @@ fn rerun_binary() -> std::ffi::OsString {
         .map_or_else(|| "rerun".into(), std::path::PathBuf::into_os_string)
 }
 
+/// `gui --connect URL`, playing at 50x until `exit_after` seconds are simulated.
+fn connect_args<'a>(url: &'a str, exit_after: &'a str) -> Vec<&'a std::ffi::OsStr> {
+    [
+        "gui",
+        "--connect",
+        url,
+        "--play",
+        "--speed",
+        "50",
+        "--exit-after",
+        exit_after,
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .collect()
+}
+
 /// A TCP port nothing listens on now.
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
@@ -357,19 +374,7 @@ fn connect_streams_the_run_to_rerun_s_own_viewer() {
     }
 
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
-    let args: Vec<&std::ffi::OsStr> = [
-        "gui",
-        "--connect",
-        url.as_str(),
-        "--play",
-        "--speed",
-        "50",
-        "--exit-after",
-        "30",
-    ]
-    .into_iter()
-    .map(std::ffi::OsStr::new)
-    .collect();
+    let args = connect_args(&url, "30");
     let Some((status, stderr)) = run_app(&args) else {
         receiver.kill().ok();
         return;
@@ -407,19 +412,7 @@ fn connect_to_a_viewer_that_is_not_there_still_exits_and_says_so() {
     // Rerun's gRPC sink waits forever on drop for a viewer to take its messages; the app
     // waits a few seconds, then leaves the recording and exits.
     let url = format!("rerun+http://127.0.0.1:{}/proxy", free_port());
-    let args: Vec<&std::ffi::OsStr> = [
-        "gui",
-        "--connect",
-        url.as_str(),
-        "--play",
-        "--speed",
-        "50",
-        "--exit-after",
-        "10",
-    ]
-    .into_iter()
-    .map(std::ffi::OsStr::new)
-    .collect();
+    let args = connect_args(&url, "10");
     let Some((status, stderr)) = run_app(&args) else {
         return;
     };

@@ -328,12 +328,7 @@ impl Layout {
         bp.set_time_sequence("blueprint", 0);
         let mut ids = Ids::default();
 
-        let map = ids.next("view");
-        bp.log(
-            format!("{map}/ViewContents"),
-            &ViewContents::new([QueryExpression("/world/**".into())]),
-        )?;
-        bp.log(map.as_str(), &view("2D", "Map", "/"))?;
+        let map = log_view(&bp, &mut ids, ("2D", "Map", "/"), "/world/**")?;
         if let Some([x, y]) = self.map_bounds {
             bp.log(
                 format!("{map}/VisualBounds2D"),
@@ -346,12 +341,12 @@ impl Layout {
 
         let mut plots = Vec::new();
         for plot in &self.plots {
-            let id = ids.next("view");
-            bp.log(
-                format!("{id}/ViewContents"),
-                &ViewContents::new([QueryExpression("$origin/**".into())]),
+            let id = log_view(
+                &bp,
+                &mut ids,
+                ("TimeSeries", plot.name, plot.origin),
+                "$origin/**",
             )?;
-            bp.log(id.as_str(), &view("TimeSeries", plot.name, plot.origin))?;
             bp.log(
                 format!("{id}/TimeAxis"),
                 &TimeAxis::new()
@@ -371,21 +366,13 @@ impl Layout {
                 .with_grid_columns(GridColumns(2.into())),
         )?;
 
-        let metrics = ids.next("view");
-        bp.log(
-            format!("{metrics}/ViewContents"),
-            &ViewContents::new([QueryExpression("$origin/**".into())]),
+        let metrics = log_view(
+            &bp,
+            &mut ids,
+            ("TextDocument", "Metrics", "metrics/table"),
+            "$origin/**",
         )?;
-        bp.log(
-            metrics.as_str(),
-            &view("TextDocument", "Metrics", "metrics/table"),
-        )?;
-        let sections = ids.next("view");
-        bp.log(
-            format!("{sections}/ViewContents"),
-            &ViewContents::new([QueryExpression("$origin/**".into())]),
-        )?;
-        bp.log(sections.as_str(), &view("TextLog", "Sections", "log"))?;
+        let sections = log_view(&bp, &mut ids, ("TextLog", "Sections", "log"), "$origin/**")?;
         let report = ids.next("container");
         bp.log(
             report.as_str(),
@@ -459,10 +446,25 @@ fn range(s: Span) -> Range1D {
     Range1D::new(s.min, s.max)
 }
 
-fn view(class: &str, name: &str, origin: &str) -> ViewBlueprint {
-    ViewBlueprint::new(ViewClass(class.into()))
-        .with_display_name(Name(name.into()))
-        .with_space_origin(origin)
+/// Logs a view (`class`, display name, space origin) showing `contents` into `bp`; its path.
+fn log_view(
+    bp: &RecordingStream,
+    ids: &mut Ids,
+    (class, name, origin): (&str, &str, &str),
+    contents: &str,
+) -> Result<String, RecordingStreamError> {
+    let id = ids.next("view");
+    bp.log(
+        format!("{id}/ViewContents"),
+        &ViewContents::new([QueryExpression(contents.into())]),
+    )?;
+    bp.log(
+        id.as_str(),
+        &ViewBlueprint::new(ViewClass(class.into()))
+            .with_display_name(Name(name.into()))
+            .with_space_origin(origin),
+    )?;
+    Ok(id)
 }
 
 fn container(kind: ContainerKind, name: &str, contents: &[String]) -> ContainerBlueprint {
