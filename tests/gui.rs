@@ -1049,3 +1049,18 @@ fn bode_plots_scrolled_out_of_sight_are_not_built_and_nothing_below_them_moves()
     assert_eq!(builds(&short), settled, "built while out of sight");
     assert_eq!(below(&short), first, "the rows below kept their place");
 }
+
+#[test]
+fn the_trail_checkbox_shows_and_hides_the_centreline_without_a_restart() {
+    let mut h = harness(800.0);
+    h.run();
+    assert!(h.state().session.status().show_trail);
+    let run = h.state().session.status().run_id;
+    h.get_by_label("centreline trail").click();
+    h.run();
+    assert!(!h.state().session.status().show_trail);
+    h.get_by_label("centreline trail").click();
+    h.run();
+    assert!(h.state().session.status().show_trail);
+    assert_eq!(h.state().session.status().run_id, run, "no restart");
+}

@@ -244,6 +244,14 @@ impl Panel {
                     actions.push(Action::SetPlotWindow(window));
                 }
             }
+            let mut trail = self.status.show_trail;
+            if ui
+                .checkbox(&mut trail, "centreline trail")
+                .on_hover_text("The thin line of the robot's path over the swath")
+                .changed()
+            {
+                actions.push(Action::ShowTrail(trail));
+            }
         });
         let s = &self.status;
         let fraction = if s.planned_s > 0.0 {

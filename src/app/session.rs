@@ -63,6 +63,8 @@ pub enum Action {
     /// Show this much history in the plots: the current run's layout is sent again (and what
     /// the user changed in it is reset).
     SetPlotWindow(PlotWindow),
+    /// Show or hide the centreline trail over the swath (the layout is sent again).
+    ShowTrail(bool),
 }
 
 /// How many runs can be pinned at once.
@@ -109,6 +111,8 @@ pub struct Status {
     pub speed: Option<Speed>,
     /// How much history the plots show.
     pub plot_window: PlotWindow,
+    /// Whether the map shows the centreline trail.
+    pub show_trail: bool,
     /// Metrics of the run so far.
     pub metrics: Option<Metrics>,
     /// Pinned runs, oldest first: the metrics table shows each one's difference from the live
@@ -165,6 +169,7 @@ pub struct Session {
     playing: bool,
     speed: Speed,
     plot_window: PlotWindow,
+    show_trail: bool,
     /// Simulated time owed to the run by the pacing \[us\].
     budget_us: f64,
     sink: Sink,
@@ -196,6 +201,7 @@ impl Session {
             playing: false,
             speed: Speed::Times(10.0),
             plot_window: PlotWindow::default(),
+            show_trail: true,
             budget_us: 0.0,
             sink,
             feeds: Vec::new(),
@@ -252,18 +258,31 @@ impl Session {
             Action::SetSpeed(speed) => self.speed = speed,
             Action::Pin => self.pin(),
             Action::Unpin(index) => self.unpin(index),
-            Action::SetPlotWindow(window) => self.set_plot_window(window),
+            Action::SetPlotWindow(window) => {
+                if window != self.plot_window {
+                    self.plot_window = window;
+                    self.send_layout();
+                }
+            }
+            Action::ShowTrail(shown) => {
+                if shown != self.show_trail {
+                    self.show_trail = shown;
+                    self.send_layout();
+                }
+            }
         }
     }
 
-    fn set_plot_window(&mut self, window: PlotWindow) {
-        if window == self.plot_window {
-            return;
-        }
-        self.plot_window = window;
-        let layout = self.scene().layout();
+    /// Sends the current run's layout again (after a change of the plot window or the trail).
+    fn send_layout(&mut self) {
+        let layout = self.layout();
         let result = self.to_each(|r| r.log_layout(&layout));
         self.report(result);
+    }
+
+    /// The current run's layout, with the plot window and the trail setting in force.
+    fn layout(&self) -> covtune_rerun::Layout {
+        self.scene().layout().with_trail(self.show_trail)
     }
 
     /// The current run's scene, with the plot window in force.
@@ -365,8 +384,9 @@ impl Session {
             }
         }
         let scene = self.scene();
+        let layout = self.layout();
         let result = self.to_each(|recorder| {
-            recorder.log_layout(&scene.layout())?;
+            recorder.log_layout(&layout)?;
             recorder.log_scene(&scene)?;
             for pin in &self.pins {
                 log_pin(recorder, pin)?;
@@ -528,6 +548,7 @@ impl Session {
             done: self.sim.is_done(),
             speed: Some(self.speed),
             plot_window: self.plot_window,
+            show_trail: self.show_trail,
             metrics: self.metrics.clone(),
             pins: self.pins.iter().map(|p| p.info.clone()).collect(),
             run_id: self.run_id,

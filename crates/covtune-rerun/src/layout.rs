@@ -237,6 +237,8 @@ pub struct Layout {
     pub plots: Vec<Plot>,
     /// How much history the plots show.
     pub window: PlotWindow,
+    /// Whether the map shows the centreline trail (`world/trail`) over the swath.
+    pub trail: bool,
 }
 
 impl Layout {
@@ -285,7 +287,13 @@ impl Layout {
             map_bounds: map.map(framed),
             plots,
             window,
+            trail: true,
         }
+    }
+
+    /// The layout with the centreline trail shown or hidden (the swath stays).
+    pub fn with_trail(self, trail: bool) -> Self {
+        Self { trail, ..self }
     }
 
     /// The layout with each plot's span widened to hold every value `ticks` logged under it:
@@ -328,7 +336,12 @@ impl Layout {
         bp.set_time_sequence("blueprint", 0);
         let mut ids = Ids::default();
 
-        let map = log_view(&bp, &mut ids, ("2D", "Map", "/"), "/world/**")?;
+        let map_contents: &[&str] = if self.trail {
+            &["+ /world/**"]
+        } else {
+            &["+ /world/**", "- /world/trail/**"]
+        };
+        let map = log_view(&bp, &mut ids, ("2D", "Map", "/"), map_contents)?;
         if let Some([x, y]) = self.map_bounds {
             bp.log(
                 format!("{map}/VisualBounds2D"),
@@ -345,7 +358,7 @@ impl Layout {
                 &bp,
                 &mut ids,
                 ("TimeSeries", plot.name, plot.origin),
-                "$origin/**",
+                &["$origin/**"],
             )?;
             bp.log(
                 format!("{id}/TimeAxis"),
@@ -370,9 +383,14 @@ impl Layout {
             &bp,
             &mut ids,
             ("TextDocument", "Metrics", "metrics/table"),
-            "$origin/**",
+            &["$origin/**"],
         )?;
-        let sections = log_view(&bp, &mut ids, ("TextLog", "Sections", "log"), "$origin/**")?;
+        let sections = log_view(
+            &bp,
+            &mut ids,
+            ("TextLog", "Sections", "log"),
+            &["$origin/**"],
+        )?;
         let report = ids.next("container");
         bp.log(
             report.as_str(),
@@ -446,17 +464,18 @@ fn range(s: Span) -> Range1D {
     Range1D::new(s.min, s.max)
 }
 
-/// Logs a view (`class`, display name, space origin) showing `contents` into `bp`; its path.
+/// Logs a view (`class`, display name, space origin) showing `contents` (query expressions,
+/// `+`/`-` entity path patterns) into `bp`; its path.
 fn log_view(
     bp: &RecordingStream,
     ids: &mut Ids,
     (class, name, origin): (&str, &str, &str),
-    contents: &str,
+    contents: &[&str],
 ) -> Result<String, RecordingStreamError> {
     let id = ids.next("view");
     bp.log(
         format!("{id}/ViewContents"),
-        &ViewContents::new([QueryExpression(contents.into())]),
+        &ViewContents::new(contents.iter().map(|&c| QueryExpression(c.into()))),
     )?;
     bp.log(
         id.as_str(),
@@ -653,6 +672,48 @@ mod tests {
             }
         );
         assert_eq!(span("plots/angular_velocity"), Span::symmetric(0.625));
+    }
+
+    /// Every query expression of the layout's views, as logged.
+    fn queries(layout: &Layout) -> Vec<String> {
+        use rerun::log::Chunk;
+        let component = ViewContents::descriptor_query().component;
+        layout
+            .messages()
+            .unwrap()
+            .into_iter()
+            .filter_map(|msg| match msg {
+                LogMsg::ArrowMsg(_, arrow) => Some(Chunk::from_arrow_msg(&arrow).unwrap()),
+                _ => None,
+            })
+            .flat_map(|chunk| {
+                (0..chunk.num_rows())
+                    .filter_map(|row| chunk.component_batch::<QueryExpression>(component, row))
+                    .flat_map(|batch| batch.unwrap())
+                    .map(|q| q.0.to_string())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_trail_can_be_left_out_of_the_map_and_the_swath_stays() {
+        let layout = Layout::new(
+            ControllerKind::TrackingPid,
+            None,
+            PlotScales::default(),
+            PlotWindow::Last2min,
+        );
+        let shown = queries(&layout);
+        assert!(shown.contains(&"+ /world/**".to_owned()), "{shown:?}");
+        assert!(!shown.iter().any(|q| q.contains("trail")), "{shown:?}");
+        let hidden = queries(&layout.with_trail(false));
+        assert!(hidden.contains(&"+ /world/**".to_owned()));
+        assert!(
+            hidden.contains(&"- /world/trail/**".to_owned()),
+            "{hidden:?}"
+        );
+        assert!(!hidden.iter().any(|q| q.contains("swath")));
     }
 
     #[test]
