@@ -691,19 +691,24 @@ impl Recorder {
                 .swath_radius
                 .map(|r| (format!("world/swath/{piece:04}"), r));
             if piece >= state.trail_pieces_styled {
-                self.static_(
+                // Sent straight out like the strips below (a static `log` would wait in the
+                // stream's batcher, and a long batch's strips would reach a file or a viewer
+                // before their styles, drawn in fallback colours until the styles came).
+                self.static_columns(
                     &path,
-                    &LineStrips2D::update_fields()
+                    LineStrips2D::update_fields()
                         .with_colors([self.run.as_ref().map_or(TRAIL, |r| r.1)])
-                        .with_radii([TRAIL_RADIUS_POINTS]),
+                        .with_radii([TRAIL_RADIUS_POINTS])
+                        .columns_of_unit_batches(),
                 )?;
                 if let Some((swath_path, radius)) = &swath {
-                    self.static_(
+                    self.static_columns(
                         swath_path,
-                        &LineStrips2D::update_fields()
+                        LineStrips2D::update_fields()
                             .with_colors([SWATH])
                             .with_radii([*radius])
-                            .with_draw_order(SWATH_DRAW_ORDER),
+                            .with_draw_order(SWATH_DRAW_ORDER)
+                            .columns_of_unit_batches(),
                     )?;
                 }
                 state.trail_pieces_styled = piece + 1;
@@ -876,6 +881,22 @@ impl Recorder {
     }
 
     /// `send_columns` on one time column, with the entity named in the error.
+    /// Static data as one row of `columns`, sent at once (not through the batcher).
+    fn static_columns<C>(
+        &self,
+        path: &str,
+        columns: rerun::SerializationResult<C>,
+    ) -> Result<(), RecordError>
+    where
+        C: IntoIterator<Item = rerun::SerializedComponentColumn>,
+    {
+        let path = format!("{}{path}", self.prefix);
+        let columns = columns.map_err(|e| log_error(&path, e.into()))?;
+        self.stream
+            .send_columns(path.as_str(), [], columns)
+            .map_err(|source| log_error(&path, source))
+    }
+
     fn columns<C>(
         &self,
         path: &str,

@@ -915,3 +915,42 @@ fn layout_y_axes_have_the_quantity_span_and_hold_the_run() {
     assert!(close(ranges["plots/errors"], (-0.32, 0.12)));
     assert!(close(ranges["plots/angular_velocity"], (-0.6875, 0.6875)));
 }
+
+#[test]
+fn each_trail_and_swath_piece_has_its_style_before_its_first_strip() {
+    let (_dir, path) = written();
+    let file = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
+    // Entity -> (position of its first static chunk, of its first temporal chunk).
+    let mut first: BTreeMap<String, (Option<usize>, Option<usize>)> = BTreeMap::new();
+    for (i, msg) in DecoderApp::decode_lazy(file)
+        .map(Result::unwrap)
+        .enumerate()
+    {
+        let LogMsg::ArrowMsg(store, arrow) = msg else {
+            continue;
+        };
+        if !store.is_recording() {
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+        let entity = chunk.entity_path().to_string();
+        if !entity.starts_with("/world/trail/") && !entity.starts_with("/world/swath/") {
+            continue;
+        }
+        let slot = first.entry(entity).or_default();
+        let which = if chunk.is_static() {
+            &mut slot.0
+        } else {
+            &mut slot.1
+        };
+        which.get_or_insert(i);
+    }
+    assert!(first.len() >= 4, "{first:?}");
+    for (entity, (style, strips)) in first {
+        let (style, strips) = (style.unwrap(), strips.unwrap());
+        assert!(
+            style < strips,
+            "{entity}: style at {style}, strips from {strips}"
+        );
+    }
+}
