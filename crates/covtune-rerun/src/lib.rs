@@ -880,7 +880,6 @@ impl Recorder {
         )
     }
 
-    /// `send_columns` on one time column, with the entity named in the error.
     /// Static data as one row of `columns`, sent at once (not through the batcher).
     fn static_columns<C>(
         &self,
@@ -890,13 +889,10 @@ impl Recorder {
     where
         C: IntoIterator<Item = rerun::SerializedComponentColumn>,
     {
-        let path = format!("{}{path}", self.prefix);
-        let columns = columns.map_err(|e| log_error(&path, e.into()))?;
-        self.stream
-            .send_columns(path.as_str(), [], columns)
-            .map_err(|source| log_error(&path, source))
+        self.send_columns(path, None, columns)
     }
 
+    /// `send_columns` on one time column, with the entity named in the error.
     fn columns<C>(
         &self,
         path: &str,
@@ -906,10 +902,24 @@ impl Recorder {
     where
         C: IntoIterator<Item = rerun::SerializedComponentColumn>,
     {
+        self.send_columns(path, Some(time), columns)
+    }
+
+    /// `send_columns` under the recorder's prefix, on `time` (static without), the entity
+    /// named in the error.
+    fn send_columns<C>(
+        &self,
+        path: &str,
+        time: Option<TimeColumn>,
+        columns: rerun::SerializationResult<C>,
+    ) -> Result<(), RecordError>
+    where
+        C: IntoIterator<Item = rerun::SerializedComponentColumn>,
+    {
         let path = format!("{}{path}", self.prefix);
         let columns = columns.map_err(|e| log_error(&path, e.into()))?;
         self.stream
-            .send_columns(path.as_str(), [time], columns)
+            .send_columns(path.as_str(), time, columns)
             .map_err(|source| log_error(&path, source))
     }
 }
