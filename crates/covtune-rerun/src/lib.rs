@@ -648,7 +648,12 @@ impl Recorder {
                     .map(|t| (t.t_s, value(t)))
                     .filter(|(_, v)| !v.is_nan())
                     .unzip();
-                let (t, v) = min_max_per_bucket(&t, &v, bucket_s);
+                // Unthinned (a file, a whole run): no copy of every series.
+                let (t, v) = if bucket_s > 0.0 {
+                    min_max_per_bucket(&t, &v, bucket_s)
+                } else {
+                    (t, v)
+                };
                 if v.is_empty() {
                     continue;
                 }
