@@ -994,6 +994,70 @@ fn above_10x_the_viewer_gets_each_series_thinned_to_its_extremes_and_the_file_ev
     }
 }
 
+/// Entity paths in recorded messages, and whether each has temporal rows.
+fn entity_paths(msgs: Vec<rerun::log::LogMsg>) -> std::collections::BTreeMap<String, bool> {
+    let mut paths = std::collections::BTreeMap::new();
+    for msg in msgs {
+        let rerun::log::LogMsg::ArrowMsg(store, arrow) = msg else {
+            continue;
+        };
+        if store.is_recording() {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).unwrap();
+            *paths.entry(chunk.entity_path().to_string()).or_default() |= !chunk.is_static();
+        }
+    }
+    paths
+}
+
+#[test]
+fn the_viewer_gets_the_map_as_it_is_now_and_the_file_with_its_history() {
+    let (viewer, viewer_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .memory()
+        .unwrap();
+    let (file, file_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .memory()
+        .unwrap();
+    let streams = std::sync::Mutex::new(Some(RunStreams {
+        viewer,
+        file: Some(file),
+    }));
+    let sink = Sink::Streams(Box::new(move |_run| {
+        Ok(streams.lock().unwrap().take().expect("one run"))
+    }));
+    let mut session = Session::new(default_preset(), sink).unwrap();
+    session.apply(Action::SetSpeed(Speed::Times(10.0)));
+    session.apply(Action::Play);
+    for _ in 0..4 {
+        session.advance(0.5);
+        session.flush();
+    }
+    let (shown, kept) = (
+        entity_paths(viewer_msgs.take()),
+        entity_paths(file_msgs.take()),
+    );
+    let under = |paths: &std::collections::BTreeMap<String, bool>, prefix: &str| {
+        paths
+            .iter()
+            .filter(|(p, _)| p.starts_with(prefix))
+            .map(|(p, temporal)| (p.clone(), *temporal))
+            .collect::<Vec<_>>()
+    };
+    // The viewer: one static swath image, static trail groups.
+    assert_eq!(shown.get("/world/swath"), Some(&false));
+    assert!(under(&shown, "/world/swath/").is_empty());
+    let trail = under(&shown, "/world/trail/");
+    assert!(!trail.is_empty() && trail.iter().all(|(_, temporal)| !temporal));
+    // The file: swath and trail strips on the timeline.
+    assert!(!kept.contains_key("/world/swath"));
+    for prefix in ["/world/swath/", "/world/trail/"] {
+        let pieces = under(&kept, prefix);
+        assert!(
+            !pieces.is_empty() && pieces.iter().all(|(_, temporal)| *temporal),
+            "{prefix}"
+        );
+    }
+}
+
 #[test]
 fn the_thinning_bucket_follows_the_speed_and_the_plot_window() {
     use covtune::app::session::BUCKETS_PER_WINDOW;

@@ -422,3 +422,51 @@ fn connect_to_a_viewer_that_is_not_there_still_exits_and_says_so() {
         "no word of the missing viewer: {stderr}"
     );
 }
+
+#[test]
+fn runs_n_restarts_the_run_as_it_ends_reports_each_end_and_closes_after_the_nth() {
+    // The default preset cut to 30 s of simulated time, so each run ends at once at max speed.
+    let dir = tempfile::tempdir().unwrap();
+    let preset = dir.path().join("short.toml");
+    let default = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/default.toml"),
+    )
+    .unwrap();
+    std::fs::write(&preset, format!("{default}\n[sim]\nmax_time = 30.0\n")).unwrap();
+    let args: Vec<&std::ffi::OsStr> = [
+        "gui",
+        "--play",
+        "--speed",
+        "1000",
+        "--runs",
+        "3",
+        "--report-fps",
+        "--preset",
+    ]
+    .into_iter()
+    .map(std::ffi::OsStr::new)
+    .chain([preset.as_os_str()])
+    .collect();
+    let Some((status, stderr)) = run_app(&args) else {
+        return;
+    };
+    assert!(status.success(), "exit {status}: {stderr}");
+    let ends: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.contains(" ended at "))
+        .collect();
+    assert_eq!(ends.len(), 3, "{stderr}");
+    for (k, line) in ends.iter().enumerate() {
+        assert!(
+            line.starts_with(&format!(
+                "covtune gui: run {} of 3 ended at 30.0 s simulated",
+                k + 1
+            )),
+            "{line}"
+        );
+        assert!(
+            line.contains(" MB, resident ") && line.ends_with(" MB"),
+            "{line}"
+        );
+    }
+}

@@ -28,7 +28,12 @@ pub struct GuiOptions {
     /// Close the window once this much time is simulated \[s\] (smoke tests, benchmarks).
     #[arg(long, value_name = "SECONDS")]
     pub exit_after: Option<f64>,
-    /// Print the frame rate when the window closes.
+    /// Run N times in a row, restarting as each run ends, then close the window (benchmarks:
+    /// memory over a day of restarts; with `--report-fps` each run's end is reported).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub runs: Option<u32>,
+    /// Print the frame rate, the viewer's latency and memory every 10 s and when the window
+    /// closes.
     #[arg(long)]
     pub report_fps: bool,
     /// Start from the settings a recording (.rrd) ran with instead of `--preset`.
@@ -66,6 +71,7 @@ impl Default for GuiOptions {
             play: false,
             speed: None,
             exit_after: None,
+            runs: None,
             report_fps: false,
             from: None,
             at: None,

@@ -8,7 +8,7 @@ use covtune_core::metrics::Metrics;
 use covtune_core::preset::{Apply, Preset, SCHEMA};
 use covtune_core::setup::{Setup, SetupError};
 use covtune_core::sim::Sim;
-use covtune_rerun::{PinnedRun, PlotWindow, RecordError, Recorder, SceneInfo};
+use covtune_rerun::{MapHistory, PinnedRun, PlotWindow, RecordError, Recorder, SceneInfo};
 use rerun::{RecordingStream, RecordingStreamError};
 
 /// Simulation speed relative to real time.
@@ -372,7 +372,9 @@ impl Session {
             match factory(self.run_id) {
                 Ok(streams) => {
                     self.feeds.push(Feed {
-                        recorder: Recorder::new(streams.viewer),
+                        // The viewer shows the map as it is now, at a cost that does not
+                        // grow with the run; the file keeps its history.
+                        recorder: Recorder::new(streams.viewer).with_history(MapHistory::Latest),
                         viewer: true,
                     });
                     self.feeds.extend(streams.file.map(|stream| Feed {

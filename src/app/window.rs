@@ -157,6 +157,9 @@ pub struct CovtuneApp {
     viewer: Option<re_viewer::App>,
     connect: Option<String>,
     exit_after: Option<f64>,
+    /// `--runs`: runs in all, and the runs that ended so far (their ids).
+    runs: Option<u32>,
+    ended: Vec<u64>,
     frames: u64,
     started: std::time::Instant,
     report_fps: bool,
@@ -198,6 +201,42 @@ impl CovtuneApp {
                 ));
         }
         self.open_runs.retain(|id| *id == current);
+    }
+}
+
+impl CovtuneApp {
+    /// `--runs N`: when a run ends, report it (`--report-fps`) and start the next, or close
+    /// the window after the `N`th.
+    fn repeat_runs(&mut self, ui: &egui::Ui) {
+        let status = &self.panel.status;
+        let Some(runs) = self.runs else { return };
+        if !status.done || self.ended.contains(&status.run_id) {
+            return;
+        }
+        self.ended.push(status.run_id);
+        if self.report_fps {
+            let store_mb = self
+                .viewer
+                .as_ref()
+                .and_then(|v| v.recording_db())
+                .map_or(f64::NAN, |db| {
+                    db.byte_size_of_physical_chunks() as f64 / 1e6
+                });
+            eprintln!(
+                "covtune gui: run {} of {runs} ended at {:.1} s simulated, {:.0} s wall: store {store_mb:.0} MB, \
+                 resident {:.0} MB",
+                self.ended.len(),
+                status.sim_time_s,
+                self.started.elapsed().as_secs_f64(),
+                resident_mb().unwrap_or(f64::NAN),
+            );
+        }
+        if self.ended.len() >= runs as usize {
+            ui.send_viewport_cmd(egui::ViewportCommand::Close);
+        } else {
+            self.worker.send(Action::Reset);
+            self.worker.send(Action::Play);
+        }
     }
 }
 
@@ -307,6 +346,7 @@ impl eframe::App for CovtuneApp {
         {
             ui.send_viewport_cmd(egui::ViewportCommand::Close);
         }
+        self.repeat_runs(ui);
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
@@ -405,6 +445,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
     let GuiOptions {
         connect,
         exit_after,
+        runs,
         report_fps,
         ..
     } = opts;
@@ -444,6 +485,8 @@ pub fn run(opts: GuiOptions) -> Result<()> {
                 viewer,
                 connect,
                 exit_after,
+                runs,
+                ended: Vec::new(),
                 frames: 0,
                 started: std::time::Instant::now(),
                 report_fps,

@@ -29,6 +29,11 @@
 //! The same pieces are the swath, `world/swath/NNNN`: strips as wide as the tool (radius =
 //! `tool_radius` in metres), translucent, drawn under the plan, the trail and the robot, so
 //! overlap shows darker and a missed strip shows the map (a run of its own only).
+//!
+//! That is the map with its history ([`MapHistory::Kept`], files). A live viewer gets it
+//! without ([`MapHistory::Latest`]): the swath as one image ([`SwathRaster`]) and the trail as
+//! static groups of simplified pieces ([`simplify`]), so that what the viewer holds and paints
+//! does not grow with the run.
 
 #![warn(missing_docs)]
 
@@ -51,6 +56,10 @@ pub use layout::{
     ERROR_HALF_SPAN, Layout, MAP_MARGIN, PLOT_MARGIN, Plot, PlotScales, PlotWindow, SPEED_HEADROOM,
     Span,
 };
+mod simplify;
+pub use simplify::{TRAIL_TOLERANCE_M, simplify};
+mod swath;
+pub use swath::{SWATH_CELL_MAX_M, SWATH_CELLS_MAX, SWATH_SAMPLES_PER_SIDE, SwathRaster};
 mod settings;
 pub use settings::{
     ReadError, RecordedSettings, SETTINGS_CHANGES, SETTINGS_LIVE, SETTINGS_PRESET,
@@ -190,7 +199,28 @@ pub struct Recorder {
     /// The run's name and colour when it is one of several: its trail and its measured and
     /// error series are drawn in that colour and named after it.
     run: Option<(String, Color)>,
+    /// Whether the map keeps its history.
+    history: MapHistory,
 }
+
+/// Whether a recording's map (trail and swath) keeps its history.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MapHistory {
+    /// Trail and swath as strips on the timeline (`world/trail/NNNN`, `world/swath/NNNN`, see
+    /// the crate docs): scrubbing back shows them as they were then; what a viewer holds and
+    /// paints grows with the run (files).
+    #[default]
+    Kept,
+    /// Only the map as it is now, at a cost that does not grow with the run (live viewers):
+    /// the swath one image, `world/swath` ([`SwathRaster`]); the trail its pieces in groups of
+    /// [`TRAIL_GROUP_PIECES`], `world/trail/NNNN`, each piece simplified to within
+    /// [`TRAIL_TOLERANCE_M`] (a straight lane is a few vertices); both static, re-sent once a
+    /// batch where they changed, so the viewer holds one copy of each.
+    Latest,
+}
+
+/// Trail pieces per entity when the map keeps no history ([`MapHistory::Latest`]).
+pub const TRAIL_GROUP_PIECES: usize = 20;
 
 /// What consecutive batches share.
 #[derive(Debug, Default)]
@@ -198,8 +228,15 @@ struct BatchState {
     trail: Trail,
     /// Number of trail pieces whose style has been logged.
     trail_pieces_styled: usize,
-    /// The swath's half-width, the tool radius of the scene \[m\]; `None` before a scene.
+    /// The swath strips' half-width, the tool radius of the scene \[m\]; `None` before a
+    /// scene and when the swath is a raster.
     swath_radius: Option<f32>,
+    /// The swath raster when the map keeps no history ([`MapHistory::Latest`]).
+    swath_raster: Option<SwathRaster>,
+    /// The strips of the current trail group when the map keeps no history \[m\].
+    trail_group: Vec<Vec<[f32; 2]>>,
+    /// Index of that group (its entity is `world/trail/{index:04}`).
+    trail_group_index: usize,
     /// Start points of every section logged so far \[m\].
     section_starts: Vec<[f32; 2]>,
 }
@@ -228,11 +265,13 @@ struct TrailRow {
 
 impl Trail {
     /// Adds a true position \[m\] at `t_s` \[s\]; pushes onto `out` the piece states that became due.
-    fn push(&mut self, t_s: f64, x: f64, y: f64, out: &mut Vec<TrailRow>) {
+    /// Whether the position became a vertex (it is not closer than [`TRAIL_MIN_STEP_M`] to the
+    /// last one).
+    fn push(&mut self, t_s: f64, x: f64, y: f64, out: &mut Vec<TrailRow>) -> bool {
         if let Some([lx, ly]) = self.last
             && (x - lx).hypot(y - ly) < TRAIL_MIN_STEP_M
         {
-            return;
+            return false;
         }
         self.last = Some([x, y]);
         self.last_t_s = t_s;
@@ -247,6 +286,7 @@ impl Trail {
         } else if self.unsent >= TRAIL_EMIT_EVERY {
             self.emit(out);
         }
+        true
     }
 
     /// Logs the current piece if it has vertices not yet logged.
@@ -285,6 +325,8 @@ pub const TRAIL_RADIUS_POINTS: f32 = -0.5;
 const SWATH: Color = Color(rerun::Rgba32::from_unmultiplied_rgba(60, 140, 255, 70));
 /// Draw order of the swath: above the map image, below the plan, trail and robot.
 const SWATH_DRAW_ORDER: f32 = 5.0;
+/// Entity of the swath drawn as one image ([`MapHistory::Latest`]).
+pub const SWATH_IMAGE: &str = "world/swath";
 const CARROT: Color = rgb(255, 140, 0);
 const CONTROL_POINT: Color = rgb(50, 170, 50);
 const GOAL_POINT: Color = rgb(220, 40, 40);
@@ -418,7 +460,13 @@ impl Recorder {
             state: Mutex::new(BatchState::default()),
             prefix: String::new(),
             run: None,
+            history: MapHistory::default(),
         }
+    }
+
+    /// The recorder with the map's `history` kept or not (kept unless told otherwise).
+    pub fn with_history(self, history: MapHistory) -> Self {
+        Self { history, ..self }
     }
 
     /// A recorder logging one of several runs into `stream`, everything under
@@ -450,11 +498,24 @@ impl Recorder {
     pub fn log_scene(&self, scene: &SceneInfo) -> Result<(), RecordError> {
         // Rerun's 2-D view has y down; flip once so the map frame shows y up (module docs).
         self.static_("world", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
-        self.state
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
+        {
+            let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
             // A comparison's runs have their trails in their colours and no swath each.
-            .swath_radius = self.run.is_none().then_some(scene.tool_radius as f32);
+            let own = self.run.is_none();
+            let raster = self.history == MapHistory::Latest;
+            state.swath_radius = (own && !raster).then_some(scene.tool_radius as f32);
+            state.swath_raster =
+                (own && raster).then(|| SwathRaster::new(scene.map, scene.tool_radius));
+            if let Some(raster) = &state.swath_raster {
+                // Placed like the map: pixel row r is raster row r, from the bottom.
+                let [x, y] = raster.origin().map(|v| v as f32);
+                let cell = raster.cell_m() as f32;
+                self.static_(
+                    SWATH_IMAGE,
+                    &Transform3D::from_translation_scale([x, y, 0.0], [cell, cell, 1.0]),
+                )?;
+            }
+        }
         if let Some(toml) = &scene.preset_toml {
             self.log_settings(toml)?;
         }
@@ -674,19 +735,41 @@ impl Recorder {
         // Held while logging too, so batches from two threads cannot interleave pieces.
         let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
         let mut rows = Vec::new();
-        if plant.is_empty() {
-            for t in ticks {
+        let positions: Box<dyn Iterator<Item = (f64, f64, f64)>> = if plant.is_empty() {
+            Box::new(ticks.iter().map(|t| {
                 let p = t.world_from_robot_true;
-                state.trail.push(t.t_s, p.x, p.y, &mut rows);
-            }
+                (t.t_s, p.x, p.y)
+            }))
         } else {
-            for s in plant {
+            Box::new(plant.iter().map(|s| {
                 let p = s.world_from_robot;
-                state.trail.push(s.t_s, p.x, p.y, &mut rows);
+                (s.t_s, p.x, p.y)
+            }))
+        };
+        let state = &mut *state;
+        for (t_s, x, y) in positions {
+            if state.trail.push(t_s, x, y, &mut rows)
+                && let Some(raster) = &mut state.swath_raster
+            {
+                raster.stamp(t_s, x, y);
             }
         }
         // A live view should show the trail up to the end of the batch.
         state.trail.emit(&mut rows);
+        if let Some(raster) = &mut state.swath_raster
+            && raster.take_changed()
+        {
+            let [r, g, b, a] = SWATH.0.to_array();
+            let [cols, rows] = raster.size().map(|n| n as u32);
+            self.static_(
+                SWATH_IMAGE,
+                &Image::from_rgba32(raster.rgba([r, g, b], a), [cols, rows])
+                    .with_draw_order(SWATH_DRAW_ORDER),
+            )?;
+        }
+        if self.history == MapHistory::Latest {
+            return self.log_trail_groups(state, rows);
+        }
 
         for piece_rows in rows.chunk_by(|a, b| a.piece == b.piece) {
             let piece = piece_rows[0].piece;
@@ -730,6 +813,43 @@ impl Recorder {
                 self.columns(swath_path, times(), Ok(strips.clone()))?;
             }
             self.columns(&path, times(), Ok(strips))?;
+        }
+        Ok(())
+    }
+
+    /// The trail without history ([`MapHistory::Latest`]): each group of
+    /// [`TRAIL_GROUP_PIECES`] pieces that `rows` touch, as it is after them, static.
+    fn log_trail_groups(
+        &self,
+        state: &mut BatchState,
+        rows: Vec<TrailRow>,
+    ) -> Result<(), RecordError> {
+        let colour = self.run.as_ref().map_or(TRAIL, |r| r.1);
+        let mut rows = rows.into_iter().peekable();
+        while let Some(row) = rows.next() {
+            let group = row.piece / TRAIL_GROUP_PIECES;
+            if group != state.trail_group_index {
+                // The previous group is complete: it went out as it ended.
+                state.trail_group.clear();
+                state.trail_group_index = group;
+            }
+            let k = row.piece % TRAIL_GROUP_PIECES;
+            if state.trail_group.len() <= k {
+                state.trail_group.resize(k + 1, Vec::new());
+            }
+            state.trail_group[k] = simplify(&row.strip, TRAIL_TOLERANCE_M);
+            // Sent once the group's last row of this batch is in.
+            if rows
+                .peek()
+                .is_none_or(|next| next.piece / TRAIL_GROUP_PIECES != group)
+            {
+                self.static_(
+                    &format!("world/trail/{group:04}"),
+                    &LineStrips2D::new(state.trail_group.iter().cloned())
+                        .with_colors([colour])
+                        .with_radii([TRAIL_RADIUS_POINTS]),
+                )?;
+            }
         }
         Ok(())
     }

@@ -954,3 +954,125 @@ fn each_trail_and_swath_piece_has_its_style_before_its_first_strip() {
         );
     }
 }
+
+/// The strips of the last row of `chunks` that has any.
+fn last_strips(chunks: &[Chunk]) -> Vec<Vec<[f32; 2]>> {
+    let component = rerun::LineStrips2D::descriptor_strips().component;
+    chunks
+        .iter()
+        .flat_map(|c| {
+            (0..c.num_rows()).filter_map(move |row| {
+                c.component_batch::<rerun::components::LineStrip2D>(component, row)
+            })
+        })
+        .map(|batch| {
+            batch
+                .unwrap()
+                .into_iter()
+                .map(|strip| strip.0.iter().map(|v| v.0).collect())
+                .collect()
+        })
+        .next_back()
+        .unwrap_or_default()
+}
+
+/// The synthetic run logged live, in one-second batches, into a recorder keeping `history`.
+fn logged_live(history: covtune_rerun::MapHistory) -> BTreeMap<String, Entity> {
+    let map = map();
+    let plan = plan();
+    let trace = trace();
+    let (stream, storage) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .enabled(true)
+        .memory()
+        .unwrap();
+    let recorder = Recorder::new(stream).with_history(history);
+    recorder.log_scene(&scene(&map, &plan)).unwrap();
+    for (i, ticks) in trace.ticks.chunks(20).enumerate() {
+        let plant = &trace.plant[i * 20 * PLANT_PER_TICK..(i * 20 + ticks.len()) * PLANT_PER_TICK];
+        recorder.log_ticks(ticks, plant).unwrap();
+    }
+    recorder.stream().flush_blocking().unwrap();
+    collect(storage.take()).0
+}
+
+#[test]
+fn a_live_map_holds_the_swath_as_one_static_image_of_the_passes() {
+    use covtune_rerun::MapHistory;
+    let entities = logged_live(MapHistory::Latest);
+    assert!(
+        !entities.keys().any(|k| k.starts_with("/world/swath/")),
+        "no swath strips"
+    );
+    let swath = &entities["/world/swath"];
+    assert_eq!(swath.temporal_rows, 0, "static only");
+    // Placed like the map: its corner at the map's origin, one image cell per map cell.
+    let translation = rerun::Transform3D::descriptor_translation().component;
+    let scale = rerun::Transform3D::descriptor_scale().component;
+    let t: rerun::components::Translation3D = last(&swath.chunks, translation).unwrap();
+    let s: rerun::components::Scale3D = last(&swath.chunks, scale).unwrap();
+    assert_eq!(t.0.0, [-0.5, -1.0, 0.0]);
+    assert_eq!(s.0.0, [0.05, 0.05, 1.0]);
+    // Re-sent each batch the tool covered new floor: while its front (x + 0.2 m) is inside
+    // the map (x < 3.5 m), t < 8.25 s, the first 9 one-second batches of 20.
+    let buffer = rerun::Image::descriptor_buffer().component;
+    let images: Vec<Vec<u8>> = swath
+        .chunks
+        .iter()
+        .flat_map(|c| {
+            (0..c.num_rows()).filter_map(move |row| {
+                c.component_batch::<rerun::components::ImageBuffer>(buffer, row)
+            })
+        })
+        .map(|b| b.unwrap()[0].0.0.to_vec())
+        .collect();
+    assert_eq!(images.len(), 9);
+    // The last: 80 x 40 RGBA cells. The robot drove y = 0.01 from x = 0 to past the map's
+    // end (3.5 m), the tool's radius 0.2 m: the band y in [-0.19, 0.21] passed over once.
+    let image = images.last().unwrap();
+    assert_eq!(image.len(), 80 * 40 * 4);
+    let alpha = |col: usize, row: usize| image[(row * 80 + col) * 4 + 3];
+    let [r, g, b, one_pass] = [60, 140, 255, 70];
+    assert_eq!(&image[(20 * 80 + 50) * 4..][..3], [r, g, b]);
+    // Row 20 is y in [0, 0.05] (rows from the bottom at -1 m): inside the band, opaque to
+    // one layer; row 24, y in [0.2, 0.25], has one of its four sample rows (0.206 m) inside.
+    for col in 10..80 {
+        assert_eq!(alpha(col, 20), one_pass, "col {col}");
+        assert_eq!(alpha(col, 24), (f64::from(one_pass) / 4.0).round() as u8);
+        // Rows 25 and up and 15 and down (y < -0.2) are never passed over.
+        assert_eq!(alpha(col, 25), 0);
+        assert_eq!(alpha(col, 15), 0);
+    }
+    // Behind the start (x < -0.2) nothing either.
+    assert_eq!(alpha(2, 20), 0);
+}
+
+#[test]
+fn a_live_map_holds_the_trail_as_static_groups_of_simplified_pieces() {
+    use covtune_rerun::{MapHistory, TRAIL_GROUP_PIECES};
+    let live = logged_live(MapHistory::Latest);
+    let kept = logged_live(MapHistory::Kept);
+    let pieces = |e: &BTreeMap<String, Entity>| -> Vec<String> {
+        e.keys()
+            .filter(|k| k.starts_with("/world/trail/"))
+            .cloned()
+            .collect()
+    };
+    // 4 or 5 pieces (8 m at 2 cm a vertex, 100 a piece, each starting at the last one's
+    // end): one group.
+    let kept_pieces = pieces(&kept);
+    assert!((4..=5).contains(&kept_pieces.len()));
+    assert!(kept_pieces.len() <= TRAIL_GROUP_PIECES);
+    assert_eq!(pieces(&live), ["/world/trail/0000"]);
+    let group = &live["/world/trail/0000"];
+    assert_eq!(group.temporal_rows, 0, "static only");
+    // Each piece of the straight run is drawn by its two ends: those of the kept piece.
+    let strips = last_strips(&group.chunks);
+    assert_eq!(strips.len(), kept_pieces.len());
+    for (strip, path) in strips.iter().zip(&kept_pieces) {
+        let full = last_strips(&kept[path].chunks);
+        assert_eq!(full.len(), 1);
+        let full = &full[0];
+        assert!(full.len() > 2);
+        assert_eq!(*strip, [full[0], *full.last().unwrap()], "{path}");
+    }
+}
