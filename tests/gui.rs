@@ -937,23 +937,33 @@ fn measured_speed(msgs: Vec<rerun::log::LogMsg>) -> Vec<(f64, f64)> {
     samples
 }
 
+/// A sink for one run whose viewer and file streams record into memory; their messages.
+fn viewer_and_file_in_memory() -> (
+    Sink,
+    rerun::sink::MemorySinkStorage,
+    rerun::sink::MemorySinkStorage,
+) {
+    let (viewer, viewer_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .memory()
+        .unwrap();
+    let (file, file_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
+        .memory()
+        .unwrap();
+    let streams = std::sync::Mutex::new(Some(RunStreams {
+        viewer,
+        file: Some(file),
+    }));
+    let sink = Sink::Streams(Box::new(move |_run| {
+        Ok(streams.lock().unwrap().take().expect("one run"))
+    }));
+    (sink, viewer_msgs, file_msgs)
+}
+
 #[test]
 fn above_10x_the_viewer_gets_each_series_thinned_to_its_extremes_and_the_file_every_tick() {
     use covtune::app::session::{BUCKETS_PER_WINDOW, THIN_ABOVE_SPEED};
     for factor in [5.0, THIN_ABOVE_SPEED, 50.0] {
-        let (viewer, viewer_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
-            .memory()
-            .unwrap();
-        let (file, file_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
-            .memory()
-            .unwrap();
-        let streams = std::sync::Mutex::new(Some(RunStreams {
-            viewer,
-            file: Some(file),
-        }));
-        let sink = Sink::Streams(Box::new(move |_run| {
-            Ok(streams.lock().unwrap().take().expect("one run"))
-        }));
+        let (sink, viewer_msgs, file_msgs) = viewer_and_file_in_memory();
         let mut session = Session::new(default_preset(), sink).unwrap();
         session.apply(Action::SetSpeed(Speed::Times(factor)));
         session.apply(Action::Play);
@@ -1011,19 +1021,7 @@ fn entity_paths(msgs: Vec<rerun::log::LogMsg>) -> std::collections::BTreeMap<Str
 
 #[test]
 fn the_viewer_gets_the_map_as_it_is_now_and_the_file_with_its_history() {
-    let (viewer, viewer_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
-        .memory()
-        .unwrap();
-    let (file, file_msgs) = rerun::RecordingStreamBuilder::new("covtune-test")
-        .memory()
-        .unwrap();
-    let streams = std::sync::Mutex::new(Some(RunStreams {
-        viewer,
-        file: Some(file),
-    }));
-    let sink = Sink::Streams(Box::new(move |_run| {
-        Ok(streams.lock().unwrap().take().expect("one run"))
-    }));
+    let (sink, viewer_msgs, file_msgs) = viewer_and_file_in_memory();
     let mut session = Session::new(default_preset(), sink).unwrap();
     session.apply(Action::SetSpeed(Speed::Times(10.0)));
     session.apply(Action::Play);
