@@ -175,6 +175,26 @@ pub struct CovtuneApp {
     open_runs: Vec<u64>,
 }
 
+/// Interval of `--report-fps`'s progress lines \[s of wall time\].
+const REPORT_EVERY_S: f64 = 10.0;
+
+/// The process's resident memory \[MB\], from `/proc/self/statm` (Linux; `None` elsewhere).
+fn resident_mb() -> Option<f64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: f64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096.0 / 1e6)
+}
+
+/// The `q`-quantile (0..1) of `samples`, which it sorts; NaN when empty.
+fn quantile(samples: &mut [f32], q: f64) -> f64 {
+    if samples.is_empty() {
+        return f64::NAN;
+    }
+    samples.sort_by(f32::total_cmp);
+    let i = ((samples.len() - 1) as f64 * q).round() as usize;
+    f64::from(samples[i])
+}
+
 impl CovtuneApp {
     /// After a restart, close the earlier runs' recordings, so that a morning of restarts does
     /// not pile recordings (and memory) up in the viewer.
@@ -202,9 +222,7 @@ impl CovtuneApp {
         }
         self.open_runs.retain(|id| *id == current);
     }
-}
 
-impl CovtuneApp {
     /// `--runs N`: when a run ends, report it (`--report-fps`) and start the next, or close
     /// the window after the `N`th.
     fn repeat_runs(&mut self, ui: &egui::Ui) {
@@ -215,13 +233,7 @@ impl CovtuneApp {
         }
         self.ended.push(status.run_id);
         if self.report_fps {
-            let store_mb = self
-                .viewer
-                .as_ref()
-                .and_then(|v| v.recording_db())
-                .map_or(f64::NAN, |db| {
-                    db.byte_size_of_physical_chunks() as f64 / 1e6
-                });
+            let store_mb = self.store_mb();
             eprintln!(
                 "covtune gui: run {} of {runs} ended at {:.1} s simulated, {:.0} s wall: store {store_mb:.0} MB, \
                  resident {:.0} MB",
@@ -238,29 +250,17 @@ impl CovtuneApp {
             self.worker.send(Action::Play);
         }
     }
-}
 
-/// Interval of `--report-fps`'s progress lines \[s of wall time\].
-const REPORT_EVERY_S: f64 = 10.0;
-
-/// The process's resident memory \[MB\], from `/proc/self/statm` (Linux; `None` elsewhere).
-fn resident_mb() -> Option<f64> {
-    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
-    let pages: f64 = statm.split_whitespace().nth(1)?.parse().ok()?;
-    Some(pages * 4096.0 / 1e6)
-}
-
-/// The `q`-quantile (0..1) of `samples`, which it sorts; NaN when empty.
-fn quantile(samples: &mut [f32], q: f64) -> f64 {
-    if samples.is_empty() {
-        return f64::NAN;
+    /// The size of the viewer's store of the shown recording \[MB\]; NaN without one.
+    fn store_mb(&self) -> f64 {
+        self.viewer
+            .as_ref()
+            .and_then(|v| v.recording_db())
+            .map_or(f64::NAN, |db| {
+                db.byte_size_of_physical_chunks() as f64 / 1e6
+            })
     }
-    samples.sort_by(f32::total_cmp);
-    let i = ((samples.len() - 1) as f64 * q).round() as usize;
-    f64::from(samples[i])
-}
 
-impl CovtuneApp {
     /// `--report-fps`: samples the viewer's latency each frame and every [`REPORT_EVERY_S`]
     /// prints simulated time, frame rate, latency, the viewer's store of the shown recording
     /// and the process's resident memory.
@@ -274,9 +274,7 @@ impl CovtuneApp {
         if wall_s < REPORT_EVERY_S {
             return;
         }
-        let store_mb = db.map_or(f64::NAN, |db| {
-            db.byte_size_of_physical_chunks() as f64 / 1e6
-        });
+        let store_mb = self.store_mb();
         let recent = self
             .latencies
             .len()
