@@ -20,7 +20,7 @@ use covtune_core::setup::Setup;
 use covtune_core::trace::{SectionRecord, TickRecord, Trace};
 
 use crate::plot::{Panel, Series, panels_png};
-use crate::sweep_cmd::progress;
+use super::progress;
 
 /// The set speeds of the overshoot study: 0.25 to 1.0 m/s in steps of 0.05 [m/s].
 fn set_speeds() -> Vec<f64> {
@@ -193,16 +193,26 @@ fn table_header(w: &mut String, columns: &[&str]) -> std::fmt::Result {
 /// A row of the turns' table: the metric's key and its value written with its unit.
 type MetricRow = (&'static str, fn(&Metrics) -> String);
 
-/// What the study writes, and where it finds the seed presets.
-pub struct StudyArgs<'a> {
-    /// The folder of `seed-0.25.toml`, `seed-0.85.toml` and their tuned versions.
-    pub presets: &'a Path,
-    /// The report; the plots go to the folder of its name without `.md`, beside it.
-    pub out: &'a Path,
+/// Options of `covtune study`: what it writes, and where it finds the seed presets.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The folder of seed-0.25.toml, seed-0.85.toml and their tuned versions.
+    #[arg(long, value_name = "DIR", default_value = "presets")]
+    presets: PathBuf,
+    /// The report to write; its plots go to the folder of the same name without `.md`.
+    #[arg(long, value_name = "FILE", default_value = "docs/seed-study.md")]
+    out: PathBuf,
+}
+
+impl Args {
+    /// Runs the study and writes the report and its plots.
+    pub fn run(&self) -> Result<()> {
+        study(self)
+    }
 }
 
 /// `covtune study`.
-pub fn study(args: &StudyArgs) -> Result<()> {
+fn study(args: &Args) -> Result<()> {
     let load = |name: &str| -> Result<Preset> {
         let path = args.presets.join(format!("{name}.toml"));
         Preset::load(&path).with_context(|| format!("the seed study needs {}", path.display()))
@@ -904,7 +914,7 @@ pub fn study(args: &StudyArgs) -> Result<()> {
         m085.completion_time_s,
         m025.completion_time_s
     )?;
-    write_text(args.out, &md)?;
+    write_text(&args.out, &md)?;
     eprintln!(
         "wrote {} and its plots in {}",
         args.out.display(),

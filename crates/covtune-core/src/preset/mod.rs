@@ -261,6 +261,16 @@ impl Preset {
         Self::parse(&text, &file)
     }
 
+    /// Reads a preset file and applies `overrides` (`SECTION.KEY=VALUE`, as `--set` gives
+    /// them) in order: the one way every command loads its preset.
+    pub fn load_with(path: &Path, overrides: &[String]) -> Result<Self, PresetError> {
+        let mut preset = Self::load(path)?;
+        for text in overrides {
+            preset.set_from_str(text)?;
+        }
+        Ok(preset)
+    }
+
     /// Parses and checks preset text; `file` names it in errors. Keys left out keep their
     /// defaults.
     pub fn parse(text: &str, file: &str) -> Result<Self, PresetError> {

@@ -1,0 +1,92 @@
+//! `covtune bench`: the wall-clock speed of the core on whole runs, and of a sweep.
+
+use anyhow::Result;
+
+use covtune_core::sweep::{self, Axis, Grid, Shard};
+
+use super::Input;
+
+/// Options of `covtune bench`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    input: Input,
+    /// Number of timed runs.
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Also time a sweep of this many runs of the preset on every core (as `covtune sweep`
+    /// runs them) and report its throughput in runs per second.
+    #[arg(long, value_name = "N")]
+    sweep: Option<usize>,
+}
+
+impl Args {
+    /// Times the runs, then the sweep if asked.
+    pub fn run(&self) -> Result<()> {
+        self.runs()?;
+        match self.sweep {
+            Some(n) => self.sweep(n),
+            None => Ok(()),
+        }
+    }
+
+    /// Times `runs` whole runs: map and plan, simulation, metrics; prints their medians.
+    fn runs(&self) -> Result<()> {
+        let (mut setup_times, mut run_times, mut metric_times) =
+            (Vec::new(), Vec::new(), Vec::new());
+        let mut simulated = 0.0;
+        let mut name = String::new();
+        for _ in 0..self.runs.max(1) {
+            let start = std::time::Instant::now();
+            let setup = self.input.setup()?;
+            setup_times.push(start.elapsed().as_secs_f64());
+            let start = std::time::Instant::now();
+            let trace = setup.run(&mut |_| {});
+            run_times.push(start.elapsed().as_secs_f64());
+            let start = std::time::Instant::now();
+            let metrics = setup.metrics(&trace);
+            metric_times.push(start.elapsed().as_secs_f64());
+            std::hint::black_box(metrics);
+            simulated = trace.end_s;
+            name = setup.preset.name();
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let setup_median = median(&mut setup_times);
+        let run_median = median(&mut run_times);
+        let metrics_median = median(&mut metric_times);
+        println!(
+            "{name}: {} runs; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
+            run_times.len(),
+            run_times[0],
+            run_times[run_times.len() - 1],
+            simulated / run_median,
+            100.0 * metrics_median / run_median
+        );
+        Ok(())
+    }
+
+    /// `--sweep N`: `n` runs of the preset (a grid of `n` equal points) on every core; their
+    /// throughput.
+    fn sweep(&self, n: usize) -> Result<()> {
+        let base = self.input.preset.load()?;
+        let kp = base.settings.pid.long.kp;
+        let grid = Grid::new(vec![Axis::parse(&format!(
+            "controller.Kp_long={kp}:{kp}:{}",
+            n.max(1)
+        ))?])?;
+        let start = std::time::Instant::now();
+        let results = sweep::run(&base, self.input.path.as_deref(), &grid, Shard::ALL, &|_, _| {})?;
+        let elapsed = start.elapsed().as_secs_f64();
+        println!(
+            "sweep of {} runs of {} on {} threads: {elapsed:.2} s wall time, {:.1} runs per second",
+            results.len(),
+            base.name(),
+            rayon::current_num_threads(),
+            results.len() as f64 / elapsed
+        );
+        Ok(())
+    }
+}
