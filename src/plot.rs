@@ -5,13 +5,13 @@
 use std::path::Path;
 use std::sync::Once;
 
-use anyhow::{Context as _, Result, bail};
+use anyhow::{Result, bail};
 use image::ImageEncoder as _;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 
 use covtune_core::atomic::write_atomic;
-use covtune_core::metrics::{METRICS, MetricInfo};
+use covtune_core::metrics::{MetricInfo, MetricKey};
 use covtune_core::sweep::{Axis, Grid, PointResult};
 
 /// Size of a plot [px].
@@ -46,11 +46,13 @@ fn axis_label(axis: &Axis) -> String {
 /// Writes the plot of `metric` over `grid`'s points (`results`, in any order) to `path`: a
 /// curve for one axis, a heatmap for two. Diverged runs and NaN values are left out (a curve's
 /// gap, a grey cell).
-pub fn sweep_png(path: &Path, grid: &Grid, results: &[PointResult], metric: &str) -> Result<()> {
-    let info = METRICS
-        .iter()
-        .find(|m| m.key == metric)
-        .with_context(|| format!("--plot: {metric:?} is not a metric key"))?;
+pub fn sweep_png(
+    path: &Path,
+    grid: &Grid,
+    results: &[PointResult],
+    metric: MetricKey,
+) -> Result<()> {
+    let info = metric.info();
     register_font();
     let (w, h) = SIZE;
     let mut buffer = vec![0u8; (w * h * 3) as usize];

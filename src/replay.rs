@@ -177,7 +177,7 @@ pub fn shown_settings(
         .filter_map(|p| {
             let values: Vec<_> = replays.iter().map(|r| r.preset.value(p)).collect();
             let differ = values.windows(2).any(|w| w[0] != w[1]);
-            let changed = values.iter().any(|v| *v != p.default.value());
+            let changed = values.iter().any(|v| *v != p.default_value());
             (changed || differ).then_some((p, values, differ))
         })
         .collect()

@@ -69,7 +69,7 @@ pub struct Panel {
 impl Panel {
     /// A panel showing `preset` (loaded from `path`).
     pub fn new(preset: Preset, path: &str) -> Self {
-        let map_text = preset.settings.map_file.clone();
+        let map_text = preset.settings.map.file.clone();
         Self {
             edited: preset.clone(),
             loaded: preset,
@@ -122,7 +122,7 @@ impl Panel {
                 }
                 let mut changed = false;
                 // Only the chosen controller's settings (and the shared ones) are shown.
-                let kind = self.edited.settings.controller;
+                let kind = self.edited.settings.run.controller.kind;
                 for group in Group::ALL {
                     if !SCHEMA
                         .iter()
@@ -424,7 +424,7 @@ impl Panel {
     pub fn load(&mut self, actions: &mut Vec<Action>) {
         match Preset::load(std::path::Path::new(&self.preset_path)) {
             Ok(preset) => {
-                self.map_text = preset.settings.map_file.clone();
+                self.map_text = preset.settings.map.file.clone();
                 self.edited = preset.clone();
                 self.loaded = preset.clone();
                 self.message = Some(format!("loaded {}", self.preset_path));
@@ -456,13 +456,23 @@ impl Panel {
         } else {
             ui.visuals().text_color()
         };
-        let hover = format!("{}\nupstream default {}", p.doc, p.default.value());
+        // A setting that has no effect in the current configuration is greyed out, with the
+        // condition under which it would act on hover.
+        let inactive = p.acts_in(&self.edited.settings).err();
+        let hover = match &inactive {
+            None => format!("{}\nupstream default {}", p.doc, p.default_value()),
+            Some(why) => format!("{why}\n{}\nupstream default {}", p.doc, p.default_value()),
+        };
         // Each group is a grid of its own: the first two columns take the widest cell of any
         // group (from the frames drawn so far), so the columns line up across groups.
         let [name_w, value_w] = self.columns;
+        let enabled = inactive.is_none();
         let cell = |ui: &mut Ui, width: f32, add: &mut dyn FnMut(&mut Ui)| {
             ui.scope(|ui| {
                 ui.set_min_width(width);
+                if !enabled {
+                    ui.disable();
+                }
                 add(ui);
             })
             .response
@@ -473,7 +483,8 @@ impl Panel {
             // A checkbox carries its own label (the key) in the first column.
             let name = cell(ui, name_w, &mut |ui| {
                 ui.checkbox(v, RichText::new(p.key).color(color))
-                    .on_hover_text(hover.clone());
+                    .on_hover_text(hover.clone())
+                    .on_disabled_hover_text(hover.clone());
             });
             (
                 name,
@@ -487,6 +498,7 @@ impl Panel {
                 id = Some(
                     ui.label(RichText::new(p.key).color(color))
                         .on_hover_text(hover.clone())
+                        .on_disabled_hover_text(hover.clone())
                         .id,
                 );
             });
@@ -494,6 +506,9 @@ impl Panel {
             let widget = ui
                 .scope(|ui| {
                     ui.set_min_width(value_w);
+                    if !enabled {
+                        ui.disable();
+                    }
                     self.widget_ui(ui, p, id, &mut value);
                 })
                 .response
@@ -503,7 +518,7 @@ impl Panel {
         };
         self.columns = [name_w.max(name), value_w.max(widget)];
         if ui
-            .small_button("⟲")
+            .add_enabled(enabled, egui::Button::new("⟲").small())
             .on_hover_text(format!("reset to {loaded}"))
             .clicked()
         {
@@ -514,7 +529,16 @@ impl Panel {
             }
             value = loaded;
         }
-        ui.label(RichText::new(p.apply.label()).small().weak());
+        ui.label(
+            RichText::new(if enabled {
+                p.apply.label()
+            } else {
+                "no effect"
+            })
+            .small()
+            .weak(),
+        )
+        .on_hover_text(hover);
         if value == before {
             return false;
         }
@@ -557,7 +581,7 @@ impl Panel {
                 }
             }
             (Kind::Cutoff { max }, Value::Float(v)) => {
-                let loop_rate = self.edited.settings.timing.loop_rate;
+                let loop_rate = self.edited.settings.run.controller.node.loop_rate;
                 ui.vertical(|ui| {
                     ui.horizontal(|ui| {
                         let mut set = *v != CUTOFF_UNSET;

@@ -1,7 +1,7 @@
 //! What-if preview: after a change, the whole run with the edited settings is simulated in the
 //! background and its final metrics are shown next to the live ones.
 
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
 use super::panel::Preview;
 use covtune_core::preset::Preset;
@@ -34,12 +34,12 @@ impl Previewer {
                         }
                         Err(e) => Preview::Failed(e.to_string()),
                     };
-                    if let Ok(mut r) = shared.lock() {
-                        // Publish only if no newer request replaced this one meanwhile.
-                        if r.0.as_ref() == Some(&preset) {
-                            r.1 = preview;
-                        }
+                    let mut r = shared.lock().unwrap_or_else(PoisonError::into_inner);
+                    // Publish only if no newer request replaced this one meanwhile.
+                    if r.0.as_ref() == Some(&preset) {
+                        r.1 = preview;
                     }
+                    drop(r);
                     repaint();
                 }
             })?;
@@ -48,9 +48,7 @@ impl Previewer {
 
     /// Asks for a preview of `preset` (replaces any pending one).
     pub fn request(&self, preset: Preset) {
-        let Ok(mut r) = self.result.lock() else {
-            return;
-        };
+        let mut r = self.result.lock().unwrap_or_else(PoisonError::into_inner);
         if r.0.as_ref() == Some(&preset) {
             return;
         }
@@ -62,6 +60,10 @@ impl Previewer {
 
     /// The preview of the newest request.
     pub fn latest(&self) -> Preview {
-        self.result.lock().map(|r| r.1.clone()).unwrap_or_default()
+        match self.result.lock() {
+            Ok(r) => r.1.clone(),
+            // The what-if thread panicked while publishing: say so rather than show nothing.
+            Err(_) => Preview::Failed("the what-if thread stopped (it panicked)".to_owned()),
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! viewer. No egui here: the panel produces [`Action`]s, the session carries them out, so the
 //! same logic runs in the worker thread and, synchronously, in tests.
 
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex, PoisonError, mpsc};
 
 use covtune_core::metrics::Metrics;
 use covtune_core::preset::{Apply, Preset, SCHEMA};
@@ -306,20 +306,9 @@ impl Session {
             }
             return;
         }
-        let new = &preset.settings;
-        let running = self.sim.scenario();
-        // controller_timeout is a Pid.cfg key too (it lives in the scheduler's timing): its
-        // change reconfigures the controller as any other does.
-        let timeout = new.timing.controller_timeout;
-        if new.pid != running.pid || timeout != running.timing.controller_timeout {
-            self.sim.reconfigure_controller(new.pid, timeout);
-        }
-        if new.interp != self.sim.scenario().interp {
-            self.sim.set_interp(new.interp);
-        }
-        if new.trackers != self.sim.scenario().trackers {
-            self.sim.reconfigure_trackers(new.trackers);
-        }
+        // Every live change goes to the running simulation in one call, each stage with
+        // upstream's semantics.
+        self.sim.reconfigure(&preset.settings.run);
         // The recording shows when which setting changed.
         let summary: Vec<String> = SCHEMA
             .iter()
@@ -610,9 +599,7 @@ impl Worker {
                         session.update_metrics();
                         last_metrics = now;
                     }
-                    if let Ok(mut s) = shared.lock() {
-                        *s = session.status();
-                    }
+                    *shared.lock().unwrap_or_else(PoisonError::into_inner) = session.status();
                     repaint();
                 }
             })?;
@@ -626,9 +613,8 @@ impl Worker {
     /// Sends an action (never blocks). If the simulation thread has stopped, the status says
     /// so instead.
     pub fn send(&self, action: Action) {
-        if self.commands.send(action).is_err()
-            && let Ok(mut s) = self.status.lock()
-        {
+        if self.commands.send(action).is_err() {
+            let mut s = self.status.lock().unwrap_or_else(PoisonError::into_inner);
             s.playing = false;
             s.error = Some("the simulation thread stopped; restart covtune".to_owned());
         }
@@ -636,7 +622,21 @@ impl Worker {
 
     /// The latest status.
     pub fn status(&self) -> Status {
-        self.status.lock().map(|s| s.clone()).unwrap_or_default()
+        match self.status.lock() {
+            Ok(s) => s.clone(),
+            // The simulation thread panicked while publishing its status: the last status,
+            // saying so, rather than a default one that reads as a fresh run.
+            Err(poisoned) => {
+                let mut s = poisoned.into_inner().clone();
+                s.playing = false;
+                s.error = Some(
+                    "the simulation thread stopped (it panicked; the terminal says why); restart \
+                     covtune"
+                        .to_owned(),
+                );
+                s
+            }
+        }
     }
 }
 

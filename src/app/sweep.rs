@@ -10,7 +10,7 @@ use egui::{Color32, RichText, Ui};
 use super::background::Background;
 use egui_plot::{Line, Plot, PlotPoint, Points, Polygon};
 
-use covtune_core::metrics::{Better, METRICS, MetricInfo};
+use covtune_core::metrics::{Better, METRICS, MetricInfo, MetricKey};
 use covtune_core::preset::{Kind, Param, Preset, SCHEMA};
 use covtune_core::sweep::{self, Axis, Grid, PointResult, Shard};
 
@@ -67,7 +67,7 @@ pub struct SweepPanel {
     /// Whether the sweep has two keys.
     pub two: bool,
     /// The metric to minimise (or maximise, if larger is better).
-    pub objective: &'static str,
+    pub objective: MetricKey,
     job: Option<Job>,
     /// The last finished sweep.
     pub finished: Option<Finished>,
@@ -93,7 +93,7 @@ impl Default for SweepPanel {
                 log: true,
             },
             two: false,
-            objective: "path_deviation_rms_m",
+            objective: MetricKey::path_deviation_rms_m,
             job: None,
             finished: None,
             error: None,
@@ -154,17 +154,15 @@ impl SweepPanel {
         let Some(job) = self.job.take() else {
             return;
         };
-        let objective = METRICS.iter().find(|m| m.key == self.objective);
-        match (job.work.join(), objective) {
-            (Ok(results), Some(objective)) => {
+        match job.work.join() {
+            Ok(results) => {
                 self.finished = Some(Finished {
                     grid: job.grid,
                     results,
-                    objective,
+                    objective: self.objective.info(),
                 });
             }
-            (Err(e), _) => self.error = Some(e),
-            (_, None) => self.error = Some(format!("unknown metric {}", self.objective)),
+            Err(e) => self.error = Some(e),
         }
     }
 
@@ -176,18 +174,18 @@ impl SweepPanel {
             .default_open(false)
             .show(ui, |ui| {
                 ui.add_enabled_ui(!self.running(), |ui| {
-                    axis_ui(ui, "key", &mut self.first);
+                    axis_ui(ui, "key", &mut self.first, base);
                     ui.checkbox(&mut self.two, "second key");
                     if self.two {
-                        axis_ui(ui, "key 2", &mut self.second);
+                        axis_ui(ui, "key 2", &mut self.second, base);
                     }
                     ui.horizontal(|ui| {
                         ui.label("objective");
                         egui::ComboBox::from_id_salt("sweep objective")
-                            .selected_text(self.objective)
+                            .selected_text(self.objective.name())
                             .show_ui(ui, |ui| {
                                 for m in METRICS.iter().filter(|m| m.better != Better::Neither) {
-                                    ui.selectable_value(&mut self.objective, m.key, m.key);
+                                    ui.selectable_value(&mut self.objective, m.id, m.key);
                                 }
                             });
                         if ui.button("▶ Run sweep").clicked() {
@@ -208,24 +206,34 @@ impl SweepPanel {
                 if let Some(e) = &self.error {
                     ui.colored_label(Color32::from_rgb(220, 60, 60), e);
                 }
-                if let Some(finished) = &self.finished
-                    && let Some(index) = finished_ui(ui, finished)
-                {
-                    apply = finished.grid.preset(base, index).ok();
+                let clicked = self
+                    .finished
+                    .as_ref()
+                    .and_then(|finished| Some((finished, finished_ui(ui, finished)?)))
+                    .map(|(finished, index)| finished.grid.preset(base, index));
+                match clicked {
+                    Some(Ok(preset)) => apply = Some(preset),
+                    // The point's values do not go on the live run's settings (a cutoff above
+                    // half the loop rate set since, say): say why instead of doing nothing.
+                    Some(Err(e)) => self.error = Some(format!("cannot apply that point: {e}")),
+                    None => {}
                 }
             });
         apply
     }
 }
 
-/// One key's row: the key, from, to, count, log spacing.
-fn axis_ui(ui: &mut Ui, label: &str, edit: &mut AxisEdit) {
+/// One key's row: the key (those that act on `base`), from, to, count, log spacing.
+fn axis_ui(ui: &mut Ui, label: &str, edit: &mut AxisEdit, base: &Preset) {
     ui.horizontal(|ui| {
         ui.label(label);
         egui::ComboBox::from_id_salt(("sweep key", label))
             .selected_text(edit.key.clone())
             .show_ui(ui, |ui| {
-                for p in SCHEMA.iter().filter(|p| numeric(p)) {
+                for p in SCHEMA
+                    .iter()
+                    .filter(|p| numeric(p) && p.acts.holds(&base.settings))
+                {
                     let name = p.name();
                     if ui.selectable_label(edit.key == name, &name).clicked() {
                         edit.key = name;
@@ -276,7 +284,7 @@ fn finished_ui(ui: &mut Ui, finished: &Finished) -> Option<usize> {
     let objective = finished.objective;
     let values = objective_values(finished);
     let maximise = objective.better == Better::Higher;
-    if let Ok(Some(best)) = sweep::best(&finished.results, objective.key, maximise) {
+    if let Some(best) = sweep::best(&finished.results, objective.id, maximise) {
         ui.label(format!(
             "best: {} gives {} {:.4} {}",
             finished.grid.describe(best),

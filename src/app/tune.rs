@@ -2,7 +2,7 @@
 //! and the seed; the search runs in the background with a progress bar and the best cost and
 //! values so far; at the end **Apply** puts the values found on the live run.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use egui::{Color32, RichText, Ui};
 
@@ -36,7 +36,7 @@ pub struct TunePanel {
 impl Default for TunePanel {
     fn default() -> Self {
         Self {
-            keys: "controller.Kp_long,controller.Kp_lat,controller.Kp_ang".to_owned(),
+            keys: "controller.Kp_long,controller.Kd_long,controller.Kp_ang".to_owned(),
             evals: 40,
             seed: 1,
             job: None,
@@ -55,7 +55,12 @@ impl TunePanel {
     /// The newest progress of the running search.
     pub fn progress(&self) -> Option<Progress> {
         let job = self.job.as_ref()?;
-        job.progress.lock().ok()?.clone()
+        // A poisoned lock (the search panicked while reporting) still holds the last
+        // progress; the search's own result says it failed.
+        job.progress
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
     }
 
     /// Starts tuning the keys on `base` (the one scenario) with the documented default cost.
@@ -79,9 +84,7 @@ impl TunePanel {
         let (shared, base, evals, seed) = (progress.clone(), base.clone(), self.evals, self.seed);
         let spawned = Background::spawn("tune", move || {
             let report = |p: &Progress| {
-                if let Ok(mut slot) = shared.lock() {
-                    *slot = Some(p.clone());
-                }
+                *shared.lock().unwrap_or_else(PoisonError::into_inner) = Some(p.clone());
             };
             let spec = CostSpec::default();
             tune::tune(&base, &keys, &[], &spec, evals, seed, &report).map_err(|e| e.to_string())

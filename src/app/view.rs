@@ -54,7 +54,7 @@ impl ViewPanel {
                 }
                 ui.label(format!(
                     "controller {} · {} live change(s) in the app",
-                    replay.preset.settings.controller.name(),
+                    replay.preset.settings.run.controller.kind.name(),
                     replay.changes
                 ));
                 ui.horizontal(|ui| {

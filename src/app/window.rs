@@ -2,7 +2,7 @@
 //! feed, the `--rrd` file, and start-up.
 
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
 use anyhow::{Context as _, Result};
@@ -91,11 +91,10 @@ fn stream_factory(
             None => {
                 let tx = viewer_tx.clone();
                 callback_stream(run_id, move |msg| {
-                    if let Ok(tx) = tx.lock() {
-                        // The viewer drops its receiver only as the window closes; a message
-                        // it no longer takes has nowhere to be shown.
-                        let _ = tx.send(re_log_channel::DataSourceMessage::LogMsg(msg.clone()));
-                    }
+                    let tx = tx.lock().unwrap_or_else(PoisonError::into_inner);
+                    // The viewer drops its receiver only as the window closes; a message it no
+                    // longer takes has nowhere to be shown.
+                    let _ = tx.send(re_log_channel::DataSourceMessage::LogMsg(msg.clone()));
                 })?
             }
             Some(url) => {

@@ -72,13 +72,20 @@ impl Args {
     /// throughput.
     fn sweep(&self, n: usize) -> Result<()> {
         let base = self.input.preset.load()?;
-        let kp = base.settings.pid.long.kp;
+        // A key every run reads, at the preset's own value at every point.
+        let t = base.settings.run.sim.max_time;
         let grid = Grid::new(vec![Axis::parse(&format!(
-            "controller.Kp_long={kp}:{kp}:{}",
+            "sim.max_time={t}:{t}:{}",
             n.max(1)
         ))?])?;
         let start = std::time::Instant::now();
-        let results = sweep::run(&base, self.input.path.as_deref(), &grid, Shard::ALL, &|_, _| {})?;
+        let results = sweep::run(
+            &base,
+            self.input.path.as_deref(),
+            &grid,
+            Shard::ALL,
+            &|_, _| {},
+        )?;
         let elapsed = start.elapsed().as_secs_f64();
         println!(
             "sweep of {} runs of {} on {} threads: {elapsed:.2} s wall time, {:.1} runs per second",

@@ -34,80 +34,81 @@ pub struct Args {
 impl Args {
     /// Every preset run (with the overrides applied to each), the table printed.
     pub fn run(&self) -> Result<()> {
-    let (presets, rrd, markdown) = (&self.presets, self.rrd.as_deref(), self.markdown.as_deref());
-    let mut names = Vec::new();
-    let mut setups = Vec::new();
-    for path in presets {
-        let preset = Preset::load_with(path, &self.overrides)?;
-        names.push(preset.name());
-        setups.push(Setup::build(preset, None)?);
-    }
-    // Two presets of the same name (from different folders) are told apart by their paths.
-    let unique: Vec<String> = names
-        .iter()
-        .zip(presets)
-        .map(|(name, path)| {
-            if names.iter().filter(|n| *n == name).count() > 1 {
-                path.display().to_string()
-            } else {
-                name.clone()
-            }
-        })
-        .collect();
-    let bar = progress(setups.len() as u64, "runs");
-    let runs: Vec<_> = {
-        use rayon::prelude::*;
-        setups
-            .par_iter()
-            .map(|setup| {
-                let trace = setup.run(&mut |_| {});
-                let metrics = setup.metrics(&trace);
-                bar.inc(1);
-                (trace, metrics)
-            })
-            .collect()
-    };
-    bar.finish_and_clear();
-    let metrics: Vec<_> = runs.iter().map(|(_, m)| m.clone()).collect();
-    let table = compare::table(&unique, &metrics);
-    print!("{table}");
-    if let Some(path) = markdown {
-        let rows: Vec<_> = unique
+        let (presets, rrd, markdown) =
+            (&self.presets, self.rrd.as_deref(), self.markdown.as_deref());
+        let mut names = Vec::new();
+        let mut setups = Vec::new();
+        for path in presets {
+            let preset = Preset::load_with(path, &self.overrides)?;
+            names.push(preset.name());
+            setups.push(Setup::build(preset, None)?);
+        }
+        // Two presets of the same name (from different folders) are told apart by their paths.
+        let unique: Vec<String> = names
             .iter()
-            .zip(&setups)
-            .zip(&metrics)
-            .map(|((name, setup), m)| compare::MarkdownRow {
-                name: name.clone(),
-                controller: setup.scenario.controller.name().to_owned(),
-                metrics: m.clone(),
+            .zip(presets)
+            .map(|(name, path)| {
+                if names.iter().filter(|n| *n == name).count() > 1 {
+                    path.display().to_string()
+                } else {
+                    name.clone()
+                }
             })
             .collect();
-        write_text(path, &compare::markdown(&rows, compare::COMPARISON_KEYS))?;
-        eprintln!("wrote {}", path.display());
+        let bar = progress(setups.len() as u64, "runs");
+        let runs: Vec<_> = {
+            use rayon::prelude::*;
+            setups
+                .par_iter()
+                .map(|setup| {
+                    let trace = setup.run(&mut |_| {});
+                    let metrics = setup.metrics(&trace);
+                    bar.inc(1);
+                    (trace, metrics)
+                })
+                .collect()
+        };
+        bar.finish_and_clear();
+        let metrics: Vec<_> = runs.iter().map(|(_, m)| m.clone()).collect();
+        let table = compare::table(&unique, &metrics);
+        print!("{table}");
+        if let Some(path) = markdown {
+            let rows: Vec<_> = unique
+                .iter()
+                .zip(&setups)
+                .zip(&metrics)
+                .map(|((name, setup), m)| compare::MarkdownRow {
+                    name: name.clone(),
+                    controller: setup.scenario.run.controller.kind.name().to_owned(),
+                    metrics: m.clone(),
+                })
+                .collect();
+            write_text(path, &compare::markdown(&rows, compare::COMPARISON_KEYS))?;
+            eprintln!("wrote {}", path.display());
+        }
+        if let Some(path) = rrd {
+            let compared: Vec<_> = recording_names(&unique)
+                .into_iter()
+                .zip(&setups)
+                .zip(&runs)
+                .map(
+                    |((name, setup), (trace, metrics))| covtune_rerun::ComparedRun {
+                        name,
+                        scene: covtune_rerun::SceneInfo::of(setup),
+                        trace,
+                        metrics,
+                    },
+                )
+                .collect();
+            covtune_rerun::write_compare_rrd(path, &compared, &format!("```text\n{table}```\n"))?;
+            eprintln!(
+                "wrote {} ({} runs under runs/)",
+                path.display(),
+                compared.len()
+            );
+        }
+        Ok(())
     }
-    if let Some(path) = rrd {
-        let compared: Vec<_> = recording_names(&unique)
-            .into_iter()
-            .zip(&setups)
-            .zip(&runs)
-            .map(
-                |((name, setup), (trace, metrics))| covtune_rerun::ComparedRun {
-                    name,
-                    scene: covtune_rerun::SceneInfo::of(setup),
-                    trace,
-                    metrics,
-                },
-            )
-            .collect();
-        covtune_rerun::write_compare_rrd(path, &compared, &format!("```text\n{table}```\n"))?;
-        eprintln!(
-            "wrote {} ({} runs under runs/)",
-            path.display(),
-            compared.len()
-        );
-    }
-    Ok(())
-}
 }
 
 /// The runs' names as entity path parts: made fit ([`covtune_rerun::entity_name`]), and told

@@ -37,63 +37,63 @@ pub struct Args {
 impl Args {
     /// Fits the log; the table on standard error, the section to `--out` or standard output.
     pub fn run(&self) -> Result<()> {
-    let log = self.log.as_path();
-    let columns = &covtune_core::fit::Columns {
-        t: self.t.clone(),
-        v_cmd: self.v_cmd.clone(),
-        w_cmd: self.w_cmd.clone(),
-        v: self.v.clone(),
-        w: self.w.clone(),
-    };
-    let out = self.out.as_deref();
-    use covtune_core::fit;
-    let data = fit::Log::load(log, columns)?;
-    let f = fit::fit(&data, log)?;
-    let limit = |x: Option<f64>, seen: f64| match x {
-        Some(x) => format!("{x:.4} (reached)"),
-        None => format!(">= {seen:.4} (not reached)"),
-    };
-    eprintln!(
-        "fitted {} samples every {:.4} s from {}",
-        f.samples,
-        f.dt,
-        log.display()
-    );
-    eprintln!("{:<14} {:>22}  unit", "parameter", "value");
-    eprintln!(
-        "{:<14} {:>22}  s",
-        "cmd_latency",
-        format!("{:.4}", f.latency)
-    );
-    for (name, c, unit) in [("v", &f.v, "m/s"), ("w", &f.w, "rad/s")] {
-        let (tau, vel, acc) = if name == "v" {
-            ("tau_v", "max_vel", "max_acc")
-        } else {
-            ("tau_w", "max_ang_vel", "max_ang_acc")
+        let log = self.log.as_path();
+        let columns = &covtune_core::fit::Columns {
+            t: self.t.clone(),
+            v_cmd: self.v_cmd.clone(),
+            w_cmd: self.w_cmd.clone(),
+            v: self.v.clone(),
+            w: self.w.clone(),
         };
-        eprintln!("{tau:<14} {:>22}  s", format!("{:.4}", c.tau));
-        eprintln!("{vel:<14} {:>22}  {unit}", limit(c.max_vel, c.largest_vel));
+        let out = self.out.as_deref();
+        use covtune_core::fit;
+        let data = fit::Log::load(log, columns)?;
+        let f = fit::fit(&data, log)?;
+        let limit = |x: Option<f64>, seen: f64| match x {
+            Some(x) => format!("{x:.4} (reached)"),
+            None => format!(">= {seen:.4} (not reached)"),
+        };
         eprintln!(
-            "{acc:<14} {:>22}  {unit}/s",
-            limit(c.max_acc, c.largest_acc)
+            "fitted {} samples every {:.4} s from {}",
+            f.samples,
+            f.dt,
+            log.display()
         );
+        eprintln!("{:<14} {:>22}  unit", "parameter", "value");
         eprintln!(
-            "{:<14} {:>22}  R2 {:.4}, replay RMS {:.4} {unit}, {} steps at the acceleration limit",
-            format!("fit of {name}"),
-            "",
-            c.r2,
-            c.replay_rms,
-            c.limited_steps
+            "{:<14} {:>22}  s",
+            "cmd_latency",
+            format!("{:.4}", f.latency)
         );
-    }
-    let section = f.robot_section(&log.display().to_string());
-    match out {
-        Some(path) => {
-            write_text(path, &section)?;
-            eprintln!("wrote {}", path.display());
+        for (name, c, unit) in [("v", &f.v, "m/s"), ("w", &f.w, "rad/s")] {
+            let (tau, vel, acc) = if name == "v" {
+                ("tau_v", "max_vel", "max_acc")
+            } else {
+                ("tau_w", "max_ang_vel", "max_ang_acc")
+            };
+            eprintln!("{tau:<14} {:>22}  s", format!("{:.4}", c.tau));
+            eprintln!("{vel:<14} {:>22}  {unit}", limit(c.max_vel, c.largest_vel));
+            eprintln!(
+                "{acc:<14} {:>22}  {unit}/s",
+                limit(c.max_acc, c.largest_acc)
+            );
+            eprintln!(
+                "{:<14} {:>22}  R2 {:.4}, replay RMS {:.4} {unit}, {} steps at the acceleration limit",
+                format!("fit of {name}"),
+                "",
+                c.r2,
+                c.replay_rms,
+                c.limited_steps
+            );
         }
-        None => print!("{section}"),
+        let section = f.robot_section(&log.display().to_string());
+        match out {
+            Some(path) => {
+                write_text(path, &section)?;
+                eprintln!("wrote {}", path.display());
+            }
+            None => print!("{section}"),
+        }
+        Ok(())
     }
-    Ok(())
-}
 }

@@ -6,23 +6,25 @@ use anyhow::Result;
 
 use covtune_core::preset::{SCHEMA, Value};
 
-/// Prints the table: key, type and range, default, unit, live or restart, origin, meaning.
+/// Prints the table: key, type and range, default, unit, live or restart, origin, when it acts
+/// at all, meaning.
 pub fn run() -> Result<()> {
     let mut out = String::from(
-        "| key | type / range | default | unit | applies | origin | meaning |\n|---|---|---|---|---|---|---|\n",
+        "| key | type / range | default | unit | applies | origin | acts when | meaning |\n|---|---|---|---|---|---|---|---|\n",
     );
     for p in SCHEMA {
-        let default = match p.default.value() {
+        let default = match p.default_value() {
             Value::Text(v) => format!("`{v}`"),
             other => other.to_string(),
         };
         out.push_str(&format!(
-            "| `{}` | {} | {default} | {} | {} | {} | {} |\n",
+            "| `{}` | {} | {default} | {} | {} | {} | {} | {} |\n",
             p.name(),
             p.kind.describe(),
             p.unit,
             p.apply.label(),
             p.origin.label(),
+            p.acts.when,
             p.doc
         ));
     }

@@ -6,21 +6,21 @@
 //! report comes from these runs: the same build writes the same report.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context as _, Result, anyhow};
 use rayon::prelude::*;
 
 use covtune_core::atomic::write_text;
 use covtune_core::geom::normalize_angle;
-use covtune_core::metrics::Metrics;
 use covtune_core::metrics::path::is_turn;
+use covtune_core::metrics::{MetricKey, Metrics};
 use covtune_core::preset::Preset;
 use covtune_core::setup::Setup;
 use covtune_core::trace::{SectionRecord, TickRecord, Trace};
 
-use crate::plot::{Panel, Series, panels_png};
 use super::progress;
+use crate::plot::{Panel, Series, panels_png};
 
 /// The set speeds of the overshoot study: 0.25 to 1.0 m/s in steps of 0.05 [m/s].
 fn set_speeds() -> Vec<f64> {
@@ -191,7 +191,7 @@ fn table_header(w: &mut String, columns: &[&str]) -> std::fmt::Result {
 }
 
 /// A row of the turns' table: the metric's key and its value written with its unit.
-type MetricRow = (&'static str, fn(&Metrics) -> String);
+type MetricRow = (MetricKey, fn(&Metrics) -> String);
 
 /// Options of `covtune study`: what it writes, and where it finds the seed presets.
 #[derive(clap::Args)]
@@ -211,716 +211,865 @@ impl Args {
     }
 }
 
-/// `covtune study`.
+/// The seed presets the study starts from, and where its plots go.
+struct Study {
+    seed025: Preset,
+    seed085: Preset,
+    tuned025: Preset,
+    tuned085: Preset,
+    /// The plots' folder, beside the report.
+    plots_dir: PathBuf,
+    /// Its name, as the report links it.
+    stem: String,
+}
+
+/// What section 1 found, for the sections after it.
+struct Overshoot {
+    /// Every run of the overshoot study (set speeds by plants).
+    runs: Vec<Metrics>,
+    /// Its verdict, in the report's words.
+    verdict: String,
+    /// The shipped seed-0.85 run.
+    trace085: Trace,
+    m085: Metrics,
+}
+
+/// What section 2 found.
+struct Reversing {
+    /// The shipped seed-0.25 run and its first in-place turn.
+    trace025: Trace,
+    m025: Metrics,
+    turn: SectionRecord,
+}
+
+/// What section 3 found.
+struct Turns {
+    /// Whether the turns are the same at both speeds.
+    same: bool,
+    /// The tuned presets' runs.
+    mt025: Metrics,
+    mt085: Metrics,
+}
+
+/// `covtune study`: the report's sections in order, each writing its part of `md`.
 fn study(args: &Args) -> Result<()> {
-    let load = |name: &str| -> Result<Preset> {
-        let path = args.presets.join(format!("{name}.toml"));
-        Preset::load(&path).with_context(|| format!("the seed study needs {}", path.display()))
-    };
-    let seed025 = load("seed-0.25")?;
-    let seed085 = load("seed-0.85")?;
-    let tuned025 = load("seed-0.25-tuned")?;
-    let tuned085 = load("seed-0.85-tuned")?;
-    let stem = args
-        .out
-        .file_stem()
-        .context("--out: expected a file name such as docs/seed-study.md")?;
-    let plots_dir = args.out.with_file_name(stem);
-    std::fs::create_dir_all(&plots_dir)
-        .with_context(|| format!("cannot create {}", plots_dir.display()))?;
-    let plot = |name: &str| -> (PathBuf, String) {
-        (
-            plots_dir.join(name),
-            format!("{}/{name}", stem.to_string_lossy()),
-        )
-    };
+    let study = Study::load(args)?;
     let mut md = String::new();
-    let w = &mut md;
-
-    writeln!(w, "# The seed study")?;
-    writeln!(w)?;
-    writeln!(
-        w,
-        "Written by `covtune study --out docs/seed-study.md` (covtune {}) from the runs it makes; \
-         every number below comes from those runs. The seed document saw, at a set speed of \
-         0.85 m/s, the speed rise above 0.85 m/s and turns that were \"not silky\"; at 0.25 m/s no \
-         large overshoot and a smoother heading, but the speed negative for a while: the robot \
-         reversing in the turns. The study starts from `presets/seed-0.85.toml` and \
-         `presets/seed-0.25.toml` (boustrophedon lanes 0.25 m apart on the hall, FCPP's gains with \
-         `track_base_link`, `l` = 0.5 m, a realistic base: 0.3 s speed lag, 0.1 s command and \
-         pose latency, 10 Hz pose feedback) and varies one thing at a time. \"Lane overshoot\" is \
-         `lane_speed_over_set_pct`: the largest speed on the lanes over the set speed, in percent \
-         of it; a reversal is a run of 10 ms plant samples below -1 mm/s.",
-        env!("CARGO_PKG_VERSION")
-    )?;
-    writeln!(w)?;
-
-    // 1. Overshoot against set speed, for plant lags and latencies.
-    let speeds = set_speeds();
-    let cases = PlantCase::all();
-    let mut presets = Vec::new();
-    for case in &cases {
-        let plant = with(&seed085, &case.settings())?;
-        for v in &speeds {
-            presets.push(with(&plant, &[format!("interpolator.target_x_vel={v}")])?);
-        }
-    }
-    let runs = metrics_of(&presets, "overshoot runs")?;
-    let per_case: Vec<&[Metrics]> = runs.chunks(speeds.len()).collect();
-    let at = |ms: &[Metrics], v: f64| -> f64 {
-        let i = speeds
-            .iter()
-            .position(|s| (s - v).abs() < 1e-9)
-            .unwrap_or(0);
-        ms[i].lane_speed_over_set_pct
-    };
-    writeln!(w, "## 1. Speed over the set speed, against the set speed")?;
-    writeln!(w)?;
-    writeln!(
-        w,
-        "`presets/seed-0.85.toml` with `interpolator.target_x_vel` from 0.25 to 1.0 m/s in steps \
-         of 0.05, on the ideal plant and on the realistic plant with `robot.tau_v` 0.1, 0.3 and \
-         0.6 s and both latencies 0, 0.1 and 0.2 s ({} runs, the whole coverage each).",
-        presets.len()
-    )?;
-    writeln!(w)?;
-    let mut pct_series = Vec::new();
-    let mut mps_series = Vec::new();
-    for (case, ms) in cases.iter().zip(&per_case) {
-        pct_series.push(Series {
-            name: case.name(),
-            points: speeds
-                .iter()
-                .zip(ms.iter())
-                .map(|(v, m)| (*v, m.lane_speed_over_set_pct))
-                .collect(),
-        });
-        mps_series.push(Series {
-            name: case.name(),
-            points: speeds
-                .iter()
-                .zip(ms.iter())
-                .map(|(v, m)| (*v, m.lane_speed_over_set_pct / 100.0 * v))
-                .collect(),
-        });
-    }
-    let (file, link) = plot("overshoot-vs-set-speed.png");
-    panels_png(
-        &file,
-        "Lane speed over the set speed (seed-0.85 at every set speed)",
-        "interpolator.target_x_vel [m/s]",
-        &[
-            Panel {
-                y_label: "lane_speed_over_set_pct [%]".to_owned(),
-                series: pct_series,
-            },
-            Panel {
-                y_label: "largest lane speed - set speed [m/s]".to_owned(),
-                series: mps_series,
-            },
-        ],
-    )?;
-    writeln!(w, "![overshoot against set speed]({link})")?;
-    writeln!(w)?;
-    write!(w, "| plant |")?;
-    for v in &speeds {
-        if ((v * 100.0).round() as i64) % 25 == 0 || (v - 0.85).abs() < 1e-9 {
-            write!(w, " {v:.2} m/s |")?;
-        }
-    }
-    writeln!(w, " over set at 0.25 / 0.85 / 1.0 [m/s] |")?;
-    write!(w, "|---|")?;
-    for v in &speeds {
-        if ((v * 100.0).round() as i64) % 25 == 0 || (v - 0.85).abs() < 1e-9 {
-            write!(w, "---|")?;
-        }
-    }
-    writeln!(w, "---|")?;
-    for (case, ms) in cases.iter().zip(&per_case) {
-        write!(w, "| {} |", case.name())?;
-        for (v, m) in speeds.iter().zip(ms.iter()) {
-            if ((v * 100.0).round() as i64) % 25 == 0 || (v - 0.85).abs() < 1e-9 {
-                write!(w, " {:.2} % |", m.lane_speed_over_set_pct)?;
-            }
-        }
-        writeln!(
-            w,
-            " {:.4} / {:.4} / {:.4} |",
-            at(ms, 0.25) / 100.0 * 0.25,
-            at(ms, 0.85) / 100.0 * 0.85,
-            at(ms, 1.0) / 100.0
-        )?;
-    }
-    writeln!(w)?;
-
-    // The transient behind it, from the shipped seed-0.85 run.
-    let (trace085, m085) = traced(&seed085)?;
-    let peak = trace085
-        .plant
-        .iter()
-        .filter(|p| p.t_s < 600.0)
-        .max_by(|a, b| a.v.total_cmp(&b.v))
-        .context("seed-0.85 left no plant samples")?;
-    let window = (peak.t_s - 14.0, peak.t_s + 6.0);
-    let ticks = ticks_in(&trace085, window.0, window.1);
-    let t0 = peak.t_s;
-    let (file, link) = plot("overshoot-transient.png");
-    panels_png(
-        &file,
-        "seed-0.85: where the speed goes over 0.85 m/s (time 0 = the largest speed of the first 600 s)",
-        "time from the peak [s]",
-        &[
-            Panel {
-                y_label: "speed [m/s]".to_owned(),
-                series: vec![
-                    plant_series("robot speed (plant)", &trace085, window, t0, |p| p.v),
-                    tick_series("carrot speed", ticks, t0, |t| t.goal_v),
-                    tick_series("v_cmd", ticks, t0, |t| t.v_cmd),
-                ],
-            },
-            Panel {
-                y_label: "longitudinal loop [m, m/s]".to_owned(),
-                series: vec![
-                    tick_series("e_long [m]", ticks, t0, |t| t.e_long),
-                    tick_series("P term [m/s]", ticks, t0, |t| t.p_long),
-                    tick_series("D term [m/s]", ticks, t0, |t| t.d_long),
-                ],
-            },
-        ],
-    )?;
-    let e_peak = ticks
-        .iter()
-        .map(|t| t.e_long)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let tail = ticks_in(&trace085, window.1 - 2.0, window.1);
-    let e_steady = tail.iter().map(|t| t.e_long).sum::<f64>() / tail.len().max(1) as f64;
-    // How much the overshoot in m/s changes from 0.25 to 1.0 m/s where the lanes overshoot.
-    let spread = cases
-        .iter()
-        .zip(&per_case)
-        .filter(|(c, ms)| c.tau_v.is_some() && at(ms, 1.0) / 100.0 > 0.001)
-        .map(|(_, ms)| {
-            let mps = [
-                at(ms, 0.25) / 100.0 * 0.25,
-                at(ms, 0.85) / 100.0 * 0.85,
-                at(ms, 1.0) / 100.0,
-            ];
-            let hi = mps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let lo = mps.iter().copied().fold(f64::INFINITY, f64::min);
-            hi / lo
-        })
-        .fold(1.0, f64::max);
-    let carrot_at_peak = ticks
-        .iter()
-        .min_by(|a, b| (a.t_s - t0).abs().total_cmp(&(b.t_s - t0).abs()))
-        .map_or(f64::NAN, |t| t.goal_v);
-    writeln!(w, "![the overshoot transient of seed-0.85]({link})")?;
-    writeln!(w)?;
-    writeln!(
-        w,
-        "The mechanism, from the curves of the shipped seed-0.85 run: the robot's largest speed \
-         in its first 600 s is {:.4} m/s at t = {:.2} s, while the carrot moves at {:.4} m/s. \
-         tracking_pid has no velocity feedforward (upstream's is dead code), so the forward \
-         command is the P and D of the distance to the carrot: the robot falls behind while the \
-         carrot accelerates, to about v / `Kp_long` at the cruise speed ({:.3} m here). With the \
-         base's speed lag and the latencies the robot's speed trails the command, so while the \
-         carrot accelerates the error grows past that value (to {:.3} m), and the P term, \
-         proportional to it, asks for more than the set speed when the carrot reaches it; the D \
-         term adds `Kd_long` times the error's growth during the ramp. The size of this \
-         overshoot in m/s is set by the acceleration transient (the carrot accelerates at \
-         `target_x_acc` = 0.2 m/s² whatever the set speed) and the delays, not by the set speed: \
-         on every realistic plant that overshoots, the overshoot in m/s changes by a factor of at \
-         most {:.2} from 0.25 to 1.0 m/s (the last column) while the speed quadruples, so in \
-         percent it is largest at the slowest speed.",
-        peak.v, peak.t_s, carrot_at_peak, e_steady, e_peak, spread
-    )?;
-    writeln!(w)?;
-    let reproducing: Vec<String> = cases
-        .iter()
-        .zip(&per_case)
-        .filter(|(_, ms)| shows_seed_overshoot(at(ms, 0.25), at(ms, 0.85)))
-        .map(|(c, _)| c.name())
-        .collect();
-    let larger_at_025 = per_case
-        .iter()
-        .filter(|ms| at(ms, 0.85) > 0.01)
-        .all(|ms| at(ms, 0.25) >= at(ms, 0.85));
-    let overshoot_verdict = if reproducing.is_empty() {
-        format!(
-            "**Not reproduced.** No plant of the {} studied shows the seed's pattern (over 1 % at \
-             0.85 m/s and less at 0.25 m/s){}",
-            cases.len(),
-            if larger_at_025 {
-                ": wherever the lanes overshoot at 0.85 m/s, they overshoot more, in percent, at \
-                 0.25 m/s."
-            } else {
-                "."
-            }
-        )
-    } else {
-        format!(
-            "**Reproduced** (over 1 % at 0.85 m/s and less at 0.25 m/s) by: {}.",
-            reproducing.join("; ")
-        )
-    };
-    writeln!(w, "{overshoot_verdict}")?;
-    writeln!(w)?;
-
-    // 2. Reversing.
-    writeln!(w, "## 2. Reversing in the turns")?;
-    writeln!(w)?;
-    let (trace025, m025) = traced(&seed025)?;
-    let turn = first_turn(&trace025, 10.0).context("seed-0.25 has no in-place turn")?;
-    let l = 0.5;
-    let window = (turn.start_s - 3.0, turn.start_s + turn.duration_s + 3.0);
-    let ticks = ticks_in(&trace025, window.0, window.1);
-    let t0 = turn.start_s;
-    let (file, link) = plot("reversing-turn.png");
-    panels_png(
-        &file,
-        &format!(
-            "seed-0.25: the first in-place turn after the first lane ({:.1} deg, time 0 = its start)",
-            turn.yaw_change_rad.to_degrees()
-        ),
-        "time from the turn's start [s]",
-        &[
-            Panel {
-                y_label: "speed [m/s]".to_owned(),
-                series: vec![
-                    plant_series("robot speed (plant)", &trace025, window, t0, |p| p.v),
-                    tick_series("v_cmd", ticks, t0, |t| t.v_cmd),
-                ],
-            },
-            Panel {
-                y_label: "longitudinal error [m]".to_owned(),
-                series: vec![
-                    tick_series("e_long", ticks, t0, |t| t.e_long),
-                    tick_series("-l (1 - cos(goal yaw - yaw))", ticks, t0, |t| {
-                        long_error_parts(t, l).1
-                    }),
-                    tick_series("goal base_link ahead of base_link", ticks, t0, |t| {
-                        long_error_parts(t, l).0
-                    }),
-                ],
-            },
-            Panel {
-                y_label: "heading [rad]".to_owned(),
-                series: vec![tick_series("goal yaw - yaw", ticks, t0, |t| {
-                    normalize_angle(t.world_from_goal.yaw - t.world_from_robot_feedback.yaw)
-                })],
-            },
-        ],
-    )?;
-    let min_v = trace025
-        .plant
-        .iter()
-        .filter(|p| p.t_s >= window.0 && p.t_s <= window.1)
-        .map(|p| p.v)
-        .fold(f64::INFINITY, f64::min);
-    let lag = ticks
-        .iter()
-        .map(|t| normalize_angle(t.world_from_goal.yaw - t.world_from_robot_feedback.yaw).abs())
-        .fold(0.0, f64::max);
-    let parts: Vec<(f64, f64, f64)> = ticks
-        .iter()
-        .map(|t| {
-            let (offset, geometric) = long_error_parts(t, l);
-            (t.t_s - t0, offset, geometric)
-        })
-        .collect();
-    let overrun = parts.iter().map(|p| -p.1).fold(0.0, f64::max);
-    let backed_up = parts
-        .iter()
-        .filter(|p| p.0 > 0.0 && p.0 < turn.duration_s)
-        .map(|p| p.1)
-        .fold(0.0, f64::max);
-    let deepest = parts.iter().map(|p| p.2).fold(0.0, f64::min);
-    writeln!(w, "![the first turn of seed-0.25]({link})")?;
-    writeln!(w)?;
-    writeln!(
-        w,
-        "The mechanism, from the curves of the shipped seed-0.25 run ({} reversals, {} of them in \
-         turns, {:.2} m driven backwards in all). With `track_base_link` the controller chases a \
-         goal point `l` ahead of the carrot with a control point `l` ahead of the robot, so the \
-         longitudinal error is the carrot's base_link ahead of the robot's plus \
-         `-l (1 - cos(goal yaw - yaw))` (the two curves add up to `e_long`, a test checks it). In \
-         an in-place turn the carrot only rotates; the robot's heading lags it (here by up to \
-         {:.3} rad, about `target_yaw_vel` / `Kp_ang` plus the base's lag), the second term goes \
-         negative (to {:.4} m) and the longitudinal loop backs the robot up (down to {:.4} m/s \
-         in this turn), until the robot's base_link is {:.4} m behind the carrot's. The reversal \
-         starts before the rotation: the robot runs past the carrot that stopped at the lane's \
-         end by up to {:.4} m (the speed lag and the latencies again) and the loop pulls it \
-         back.",
-        m025.reversing_events,
-        m025.reversing_in_turns,
-        m025.reversing_distance_m,
-        lag,
-        deepest,
-        min_v,
-        backed_up,
-        overrun
-    )?;
-    writeln!(w)?;
-
-    // The sweeps: l, target_yaw_vel, Kp_ang, Kp_long at both speeds.
-    let sweeps: [(&str, &str, Vec<f64>); 4] = [
-        (
-            "controller.l",
-            "m",
-            (1..=10).map(|i| f64::from(i) / 10.0).collect(),
-        ),
-        (
-            "interpolator.target_yaw_vel",
-            "rad/s",
-            (1..=10).map(|i| f64::from(i) / 10.0).collect(),
-        ),
-        (
-            "controller.Kp_ang",
-            "1/s",
-            (1..=10).map(|i| f64::from(i) / 2.0).collect(),
-        ),
-        (
-            "controller.Kp_long",
-            "1/s",
-            (1..=10).map(|i| f64::from(i) * 0.3).collect(),
-        ),
-    ];
-    let bases = [("seed-0.25", &seed025), ("seed-0.85", &seed085)];
-    writeln!(
-        w,
-        "Reversing against `l`, `target_yaw_vel` and the two gains the mechanism names, each \
-         varied alone from both seed presets:"
-    )?;
-    writeln!(w)?;
-    let mut summary = Vec::new();
-    for (key, unit, values) in &sweeps {
-        let mut presets = Vec::new();
-        for (_, base) in &bases {
-            for v in values {
-                presets.push(with(base, &[format!("{key}={v}")])?);
-            }
-        }
-        let swept = metrics_of(&presets, key)?;
-        let halves: Vec<&[Metrics]> = swept.chunks(values.len()).collect();
-        let series = |f: fn(&Metrics) -> f64| -> Vec<Series> {
-            bases
-                .iter()
-                .zip(&halves)
-                .map(|((name, _), ms)| Series {
-                    name: (*name).to_owned(),
-                    points: values
-                        .iter()
-                        .zip(ms.iter())
-                        .map(|(v, m)| (*v, f(m)))
-                        .collect(),
-                })
-                .collect()
-        };
-        let short = key.split('.').nth(1).unwrap_or(key);
-        let (file, link) = plot(&format!("reversing-vs-{short}.png"));
-        panels_png(
-            &file,
-            &format!("Reversing against {key} (each seed preset, the rest as shipped)"),
-            &format!("{key} [{unit}]"),
-            &[
-                Panel {
-                    y_label: "reversing_distance_m [m]".to_owned(),
-                    series: series(|m| m.reversing_distance_m),
-                },
-                Panel {
-                    y_label: "reversing_events".to_owned(),
-                    series: series(|m| m.reversing_events as f64),
-                },
-            ],
-        )?;
-        writeln!(w, "![reversing against {key}]({link})")?;
-        writeln!(w)?;
-        for ((name, _), ms) in bases.iter().zip(&halves) {
-            let none: Vec<String> = values
-                .iter()
-                .zip(ms.iter())
-                .filter(|(_, m)| m.reversing_events == 0)
-                .map(|(v, _)| format!("{v}"))
-                .collect();
-            summary.push(format!(
-                "| `{key}` | {name} | {:.3} .. {:.3} m | {} .. {} | {} |",
-                ms.iter()
-                    .map(|m| m.reversing_distance_m)
-                    .fold(f64::INFINITY, f64::min),
-                ms.iter()
-                    .map(|m| m.reversing_distance_m)
-                    .fold(0.0, f64::max),
-                ms.iter().map(|m| m.reversing_events).min().unwrap_or(0),
-                ms.iter().map(|m| m.reversing_events).max().unwrap_or(0),
-                if none.is_empty() {
-                    "none".to_owned()
-                } else {
-                    none.join(", ")
-                }
-            ));
-        }
-    }
-    // The switches: track_base_link and the coupling.
-    let switches = [
-        ("as shipped", vec![]),
-        (
-            "track_base_link = false",
-            vec!["controller.track_base_link=false".to_owned()],
-        ),
-        (
-            "coupling_ang_long = true (0.06 .. 0.25 rad)",
-            vec!["controller.coupling_ang_long=true".to_owned()],
-        ),
-    ];
-    let mut presets = Vec::new();
-    for (_, base) in &bases {
-        for (_, settings) in &switches {
-            presets.push(with(base, settings)?);
-        }
-    }
-    let bar = progress(presets.len() as u64, "switches");
-    let switched: Vec<(Trace, Metrics)> = presets
-        .par_iter()
-        .map(|p| {
-            let out = traced(p);
-            bar.inc(1);
-            out
-        })
-        .collect::<Result<_>>()?;
-    bar.finish_and_clear();
-    table_header(
-        w,
-        &[
-            "key",
-            "from",
-            "reversing distance",
-            "reversals",
-            "values without reversing",
-        ],
-    )?;
-    for line in &summary {
-        writeln!(w, "{line}")?;
-    }
-    writeln!(w)?;
-    table_header(
-        w,
-        &[
-            "setting",
-            "preset",
-            "reversals",
-            "in turns",
-            "reversing distance [m]",
-            "reversing time [s]",
-            "floor coverage [%]",
-            "lane deviation rms [m]",
-            "the run",
-        ],
-    )?;
-    for (b, (name, _)) in bases.iter().enumerate() {
-        for (s, (what, _)) in switches.iter().enumerate() {
-            let (trace, m) = &switched[b * switches.len() + s];
-            let outcome = match &trace.diverged {
-                Some(d) => format!("diverged at {:.2} s: {}", d.t_s, d.reason),
-                None if m.completed => format!("completed in {:.1} s", m.completion_time_s),
-                None => "stopped at max_time".to_owned(),
-            };
-            writeln!(
-                w,
-                "| {what} | {name} | {} | {} | {:.3} | {:.1} | {:.2} | {:.4} | {outcome} |",
-                m.reversing_events,
-                m.reversing_in_turns,
-                m.reversing_distance_m,
-                m.reversing_time_s,
-                m.floor_coverage_pct,
-                m.lane_deviation_rms_m
-            )?;
-        }
-    }
-    writeln!(w)?;
-    let both = m025.reversing_in_turns > 0 && m085.reversing_in_turns > 0;
-    writeln!(
-        w,
-        "{} At 0.25 m/s the robot reverses in {} of {} turns (as the seed saw); at 0.85 m/s in \
-         {} of {}, which the seed did not report: the reversal does not depend on the lane \
-         speed, because the turn is a rotation in place whatever the set speed; of the {} runs \
-         of section 1 (every set speed and plant), {} reverse in their turns. Without \
-         `track_base_link` (carrot mode) the goal's yaw is ignored and the rotation sections are \
-         a pause, so the turn's reversal goes; but these presets start the robot 0.25 m from the \
-         map's edge facing away from the first lane, and in carrot mode it swings round through \
-         that edge and leaves the map (the last column). The coupling scales the forward command down while the heading error is \
-         large, which shortens the reversals but does not remove them.",
-        if both {
-            "**Reproduced, at both speeds.**"
-        } else {
-            "**Not reproduced at both speeds.**"
-        },
-        m025.reversing_in_turns,
-        m025.turns,
-        m085.reversing_in_turns,
-        m085.turns,
-        runs.len(),
-        runs.iter().filter(|m| m.reversing_in_turns > 0).count()
-    )?;
-    writeln!(w)?;
-
-    // 3. Turn smoothness at 0.25 against 0.85.
-    writeln!(w, "## 3. The turns at 0.25 m/s against 0.85 m/s")?;
-    writeln!(w)?;
-    let turn085 = first_turn(&trace085, 10.0).context("seed-0.85 has no in-place turn")?;
-    let (trace_t025, mt025) = traced(&tuned025)?;
-    let (trace_t085, mt085) = traced(&tuned085)?;
-    let turn_series = |name: &str, trace: &Trace, turn: &SectionRecord| {
-        let window = (turn.start_s - 2.0, turn.start_s + turn.duration_s + 4.0);
-        plant_series(name, trace, window, turn.start_s, |p| p.w)
-    };
-    let w025 = turn_series("seed-0.25", &trace025, turn);
-    let w085 = turn_series("seed-0.85", &trace085, turn085);
-    let difference = largest_difference(&w025.points, &w085.points);
-    let carrot_ticks = ticks_in(
-        &trace025,
-        turn.start_s - 2.0,
-        turn.start_s + turn.duration_s + 4.0,
-    );
-    let carrot_w = tick_series("carrot yaw rate", carrot_ticks, turn.start_s, |t| t.goal_w);
-    let tw025 = first_turn(&trace_t025, 10.0)
-        .map(|t| turn_series("seed-0.25-tuned", &trace_t025, t))
-        .context("seed-0.25-tuned has no in-place turn")?;
-    let tw085 = first_turn(&trace_t085, 10.0)
-        .map(|t| turn_series("seed-0.85-tuned", &trace_t085, t))
-        .context("seed-0.85-tuned has no in-place turn")?;
-    let (file, link) = plot("turn-yaw-rate.png");
-    panels_png(
-        &file,
-        "The yaw rate through the first in-place turn after the first lane (time 0 = its start)",
-        "time from the turn's start [s]",
-        &[
-            Panel {
-                y_label: "yaw rate [rad/s]".to_owned(),
-                series: vec![w025, w085, carrot_w.clone()],
-            },
-            Panel {
-                y_label: "yaw rate, tuned presets [rad/s]".to_owned(),
-                series: vec![tw025, tw085, carrot_w],
-            },
-        ],
-    )?;
-    writeln!(w, "![the yaw rate in a turn at both speeds]({link})")?;
-    writeln!(w)?;
-    table_header(
-        w,
-        &[
-            "metric",
-            "seed-0.25",
-            "seed-0.85",
-            "seed-0.25-tuned",
-            "seed-0.85-tuned",
-        ],
-    )?;
-    let rows: [MetricRow; 7] = [
-        ("turn_overshoot_max_rad", |m| {
-            format!("{:.4} rad", m.turn_overshoot_max_rad)
-        }),
-        ("turn_rate_reversals_mean", |m| {
-            format!("{:.4}", m.turn_rate_reversals_mean)
-        }),
-        ("turn_settle_excess_mean_s", |m| {
-            format!("{:.3} s", m.turn_settle_excess_mean_s)
-        }),
-        ("turn_drift_mean_m", |m| {
-            format!("{:.4} m", m.turn_drift_mean_m)
-        }),
-        ("turns_unsettled", |m| {
-            format!("{} of {}", m.turns_unsettled, m.turns)
-        }),
-        ("angular_jerk_rms_radps3", |m| {
-            format!("{:.4} rad/s³", m.angular_jerk_rms_radps3)
-        }),
-        ("jerk_rms_mps3", |m| format!("{:.4} m/s³", m.jerk_rms_mps3)),
-    ];
-    for (key, f) in rows {
-        writeln!(
-            w,
-            "| `{key}` | {} | {} | {} | {} |",
-            f(&m025),
-            f(&m085),
-            f(&mt025),
-            f(&mt085)
-        )?;
-    }
-    writeln!(w)?;
-    let same_turns = difference < 0.01;
-    writeln!(
-        w,
-        "{} The yaw rate of the two runs through their first in-place turn differs by at most \
-         {difference:.4} rad/s at the same time after the turn's start (10 ms samples). The \
-         interpolator turns the carrot with `target_yaw_vel` and `target_yaw_acc` alone (0.5 rad/s \
-         and 0.2 rad/s² in both presets) and the carrot stops at the lane's end before it turns, so \
-         the turn does not know the lane speed. The heading loop's own lag (`Kp_ang` = 1) makes \
-         every turn settle {:.2} s (0.25 m/s) and {:.2} s (0.85 m/s) after the carrot on average. \
-         Where the faster run differs is on the lanes (its jerk) and in how far behind the carrot \
-         it arrives at a lane's end; a heading that is less smooth at 0.85 m/s needs a plant this \
-         study does not have (wheels that share one speed budget, or slip).",
-        if same_turns {
-            "**Not reproduced: the turns are the same at both speeds.**"
-        } else {
-            "**The turns differ between the speeds.**"
-        },
-        m025.turn_settle_excess_mean_s,
-        m085.turn_settle_excess_mean_s
-    )?;
-    writeln!(w)?;
-
-    // 4. What it comes to.
-    writeln!(w, "## 4. What reproduces the seed, and what does not")?;
-    writeln!(w)?;
-    writeln!(
-        w,
-        "- *Reversing in the turns* (seen at 0.25 m/s): reproduced, in {} of the {} runs of \
-         section 1 and at both seed speeds; it is the geometry of `track_base_link` in-place turns (section 2) plus \
-         the overrun where the carrot stops, not a property of 0.25 m/s.",
-        runs.iter().filter(|m| m.reversing_in_turns > 0).count(),
-        runs.len()
-    )?;
-    writeln!(
-        w,
-        "- *The speed over the set value at 0.85 m/s, little at 0.25 m/s*: {}",
-        overshoot_verdict.replace("**", "")
-    )?;
-    writeln!(
-        w,
-        "- *Turns less smooth at 0.85 m/s*: {}",
-        if same_turns {
-            "not reproduced: the simulated turns are the same at both speeds (section 3)."
-        } else {
-            "the turns differ between the speeds (section 3)."
-        }
-    )?;
-    writeln!(
-        w,
-        "- *The fix*: `presets/seed-0.85-tuned.toml` and `presets/seed-0.25-tuned.toml` (found by \
-         `covtune tune`, the command in their comments) have {} and {} reversals, {:.2} % and \
-         {:.2} % lane overshoot, {:.2} % and {:.2} % floor coverage (the twins: {:.2} % and \
-         {:.2} %), in {:.1} s and {:.1} s (the twins: {:.1} s and {:.1} s).",
-        mt085.reversing_events,
-        mt025.reversing_events,
-        mt085.lane_speed_over_set_pct,
-        mt025.lane_speed_over_set_pct,
-        mt085.floor_coverage_pct,
-        mt025.floor_coverage_pct,
-        m085.floor_coverage_pct,
-        m025.floor_coverage_pct,
-        mt085.completion_time_s,
-        mt025.completion_time_s,
-        m085.completion_time_s,
-        m025.completion_time_s
-    )?;
+    study.intro(&mut md)?;
+    let overshoot = study.overshoot(&mut md)?;
+    let reversing = study.reversing(&mut md, &overshoot)?;
+    let turns = study.turns(&mut md, &overshoot, &reversing)?;
+    study.verdict(&mut md, &overshoot, &reversing, &turns)?;
     write_text(&args.out, &md)?;
     eprintln!(
         "wrote {} and its plots in {}",
         args.out.display(),
-        plots_dir.display()
+        study.plots_dir.display()
     );
     Ok(())
+}
+
+impl Study {
+    /// The seed presets from `args.presets`, the plots' folder made.
+    fn load(args: &Args) -> Result<Self> {
+        let load = |name: &str| -> Result<Preset> {
+            let path = args.presets.join(format!("{name}.toml"));
+            Preset::load(&path).with_context(|| format!("the seed study needs {}", path.display()))
+        };
+        // Every preset first: a study that cannot run writes nothing, not even its folder.
+        let (seed025, seed085) = (load("seed-0.25")?, load("seed-0.85")?);
+        let (tuned025, tuned085) = (load("seed-0.25-tuned")?, load("seed-0.85-tuned")?);
+        let stem = args
+            .out
+            .file_stem()
+            .context("--out: expected a file name such as docs/seed-study.md")?;
+        let plots_dir = args.out.with_file_name(stem);
+        std::fs::create_dir_all(&plots_dir)
+            .with_context(|| format!("cannot create {}", plots_dir.display()))?;
+        Ok(Self {
+            seed025,
+            seed085,
+            tuned025,
+            tuned085,
+            plots_dir,
+            stem: stem.to_string_lossy().into_owned(),
+        })
+    }
+
+    /// A plot's file, and its link from the report.
+    fn plot(&self, name: &str) -> (PathBuf, String) {
+        (self.plots_dir.join(name), format!("{}/{name}", self.stem))
+    }
+
+    /// The title and what the study starts from (the seed presets' own values).
+    fn intro(&self, w: &mut String) -> Result<()> {
+        let s = &self.seed085.settings;
+        let (pid, plant) = (&s.run.controller.pid, &s.run.plant);
+        let latency = if plant.realistic.cmd_latency == plant.feedback.latency {
+            format!("{} s command and pose latency", plant.realistic.cmd_latency)
+        } else {
+            format!(
+                "{} s command latency, {} s pose latency",
+                plant.realistic.cmd_latency, plant.feedback.latency
+            )
+        };
+        writeln!(w, "# The seed study")?;
+        writeln!(w)?;
+        writeln!(
+            w,
+            "Written by `covtune study --out docs/seed-study.md` (covtune {}) from the runs it makes; \
+             every number below comes from those runs. The seed document saw, at a set speed of \
+             0.85 m/s, the speed rise above 0.85 m/s and turns that were \"not silky\"; at 0.25 m/s no \
+             large overshoot and a smoother heading, but the speed negative for a while: the robot \
+             reversing in the turns. The study starts from `presets/seed-0.85.toml` and \
+             `presets/seed-0.25.toml` (boustrophedon lanes {} m apart on the hall, FCPP's gains with \
+             `track_base_link`, `l` = {} m, a realistic base: {} s speed lag, {latency}, {} Hz pose \
+             feedback) and varies one thing at a time. \"Lane overshoot\" is \
+             `lane_speed_over_set_pct`: the largest speed on the lanes over the set speed, in percent \
+             of it; a reversal is a run of 10 ms plant samples below -1 mm/s.",
+            env!("CARGO_PKG_VERSION"),
+            2.0 * s.planner.tool_radius,
+            pid.l,
+            plant.realistic.tau_v,
+            plant.feedback.rate
+        )?;
+        writeln!(w)?;
+        Ok(())
+    }
+
+    /// Section 1: the speed over the set speed against the set speed, on ten plants; the
+    /// transient behind it; the verdict.
+    fn overshoot(&self, w: &mut String) -> Result<Overshoot> {
+        // 1. Overshoot against set speed, for plant lags and latencies.
+        let seed085 = &self.seed085;
+        let speeds = set_speeds();
+        let cases = PlantCase::all();
+        let mut presets = Vec::new();
+        for case in &cases {
+            let plant = with(seed085, &case.settings())?;
+            for v in &speeds {
+                presets.push(with(&plant, &[format!("interpolator.target_x_vel={v}")])?);
+            }
+        }
+        let runs = metrics_of(&presets, "overshoot runs")?;
+        let per_case: Vec<&[Metrics]> = runs.chunks(speeds.len()).collect();
+        // The three speeds the text quotes: each is one of the set speeds run.
+        let index_of = |v: f64| -> Result<usize> {
+            speeds
+                .iter()
+                .position(|s| (s - v).abs() < 1e-9)
+                .with_context(|| format!("the overshoot study ran no set speed of {v} m/s"))
+        };
+        let (i025, i085, i100) = (index_of(0.25)?, index_of(0.85)?, index_of(1.0)?);
+        let at = |ms: &[Metrics], i: usize| -> f64 { ms[i].lane_speed_over_set_pct };
+        writeln!(w, "## 1. Speed over the set speed, against the set speed")?;
+        writeln!(w)?;
+        writeln!(
+            w,
+            "`presets/seed-0.85.toml` with `interpolator.target_x_vel` from 0.25 to 1.0 m/s in steps \
+             of 0.05, on the ideal plant and on the realistic plant with `robot.tau_v` 0.1, 0.3 and \
+             0.6 s and both latencies 0, 0.1 and 0.2 s ({} runs, the whole coverage each).",
+            presets.len()
+        )?;
+        writeln!(w)?;
+        let mut pct_series = Vec::new();
+        let mut mps_series = Vec::new();
+        for (case, ms) in cases.iter().zip(&per_case) {
+            pct_series.push(Series {
+                name: case.name(),
+                points: speeds
+                    .iter()
+                    .zip(ms.iter())
+                    .map(|(v, m)| (*v, m.lane_speed_over_set_pct))
+                    .collect(),
+            });
+            mps_series.push(Series {
+                name: case.name(),
+                points: speeds
+                    .iter()
+                    .zip(ms.iter())
+                    .map(|(v, m)| (*v, m.lane_speed_over_set_pct / 100.0 * v))
+                    .collect(),
+            });
+        }
+        let (file, link) = self.plot("overshoot-vs-set-speed.png");
+        panels_png(
+            &file,
+            "Lane speed over the set speed (seed-0.85 at every set speed)",
+            "interpolator.target_x_vel [m/s]",
+            &[
+                Panel {
+                    y_label: "lane_speed_over_set_pct [%]".to_owned(),
+                    series: pct_series,
+                },
+                Panel {
+                    y_label: "largest lane speed - set speed [m/s]".to_owned(),
+                    series: mps_series,
+                },
+            ],
+        )?;
+        writeln!(w, "![overshoot against set speed]({link})")?;
+        writeln!(w)?;
+        write!(w, "| plant |")?;
+        for v in &speeds {
+            if ((v * 100.0).round() as i64) % 25 == 0 || (v - 0.85).abs() < 1e-9 {
+                write!(w, " {v:.2} m/s |")?;
+            }
+        }
+        writeln!(w, " over set at 0.25 / 0.85 / 1.0 [m/s] |")?;
+        write!(w, "|---|")?;
+        for v in &speeds {
+            if ((v * 100.0).round() as i64) % 25 == 0 || (v - 0.85).abs() < 1e-9 {
+                write!(w, "---|")?;
+            }
+        }
+        writeln!(w, "---|")?;
+        for (case, ms) in cases.iter().zip(&per_case) {
+            write!(w, "| {} |", case.name())?;
+            for (v, m) in speeds.iter().zip(ms.iter()) {
+                if ((v * 100.0).round() as i64) % 25 == 0 || (v - 0.85).abs() < 1e-9 {
+                    write!(w, " {:.2} % |", m.lane_speed_over_set_pct)?;
+                }
+            }
+            writeln!(
+                w,
+                " {:.4} / {:.4} / {:.4} |",
+                at(ms, i025) / 100.0 * 0.25,
+                at(ms, i085) / 100.0 * 0.85,
+                at(ms, i100) / 100.0
+            )?;
+        }
+        writeln!(w)?;
+
+        // The transient behind it, from the shipped seed-0.85 run.
+        let (trace085, m085) = traced(seed085)?;
+        let peak = trace085
+            .plant
+            .iter()
+            .filter(|p| p.t_s < 600.0)
+            .max_by(|a, b| a.v.total_cmp(&b.v))
+            .context("seed-0.85 left no plant samples")?;
+        let window = (peak.t_s - 14.0, peak.t_s + 6.0);
+        let ticks = ticks_in(&trace085, window.0, window.1);
+        let t0 = peak.t_s;
+        let (file, link) = self.plot("overshoot-transient.png");
+        panels_png(
+            &file,
+            "seed-0.85: where the speed goes over 0.85 m/s (time 0 = the largest speed of the first 600 s)",
+            "time from the peak [s]",
+            &[
+                Panel {
+                    y_label: "speed [m/s]".to_owned(),
+                    series: vec![
+                        plant_series("robot speed (plant)", &trace085, window, t0, |p| p.v),
+                        tick_series("carrot speed", ticks, t0, |t| t.goal_v),
+                        tick_series("v_cmd", ticks, t0, |t| t.v_cmd),
+                    ],
+                },
+                Panel {
+                    y_label: "longitudinal loop [m, m/s]".to_owned(),
+                    series: vec![
+                        tick_series("e_long [m]", ticks, t0, |t| t.e_long),
+                        tick_series("P term [m/s]", ticks, t0, |t| t.p_long),
+                        tick_series("D term [m/s]", ticks, t0, |t| t.d_long),
+                    ],
+                },
+            ],
+        )?;
+        let e_peak = ticks
+            .iter()
+            .map(|t| t.e_long)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let tail = ticks_in(&trace085, window.1 - 2.0, window.1);
+        let e_steady = tail.iter().map(|t| t.e_long).sum::<f64>() / tail.len().max(1) as f64;
+        // How much the overshoot in m/s changes from 0.25 to 1.0 m/s where the lanes overshoot.
+        let spread = cases
+            .iter()
+            .zip(&per_case)
+            .filter(|(c, ms)| c.tau_v.is_some() && at(ms, i100) / 100.0 > 0.001)
+            .map(|(_, ms)| {
+                let mps = [
+                    at(ms, i025) / 100.0 * 0.25,
+                    at(ms, i085) / 100.0 * 0.85,
+                    at(ms, i100) / 100.0,
+                ];
+                let hi = mps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let lo = mps.iter().copied().fold(f64::INFINITY, f64::min);
+                hi / lo
+            })
+            .fold(1.0, f64::max);
+        let carrot_at_peak = ticks
+            .iter()
+            .min_by(|a, b| (a.t_s - t0).abs().total_cmp(&(b.t_s - t0).abs()))
+            .map_or(f64::NAN, |t| t.goal_v);
+        writeln!(w, "![the overshoot transient of seed-0.85]({link})")?;
+        writeln!(w)?;
+        writeln!(
+            w,
+            "The mechanism, from the curves of the shipped seed-0.85 run: the robot's largest speed \
+             in its first 600 s is {:.4} m/s at t = {:.2} s, while the carrot moves at {:.4} m/s. \
+             tracking_pid has no velocity feedforward (upstream's is dead code), so the forward \
+             command is the P and D of the distance to the carrot: the robot falls behind while the \
+             carrot accelerates, to about v / `Kp_long` at the cruise speed ({:.3} m here). With the \
+             base's speed lag and the latencies the robot's speed trails the command, so while the \
+             carrot accelerates the error grows past that value (to {:.3} m), and the P term, \
+             proportional to it, asks for more than the set speed when the carrot reaches it; the D \
+             term adds `Kd_long` times the error's growth during the ramp. The size of this \
+             overshoot in m/s is set by the acceleration transient (the carrot accelerates at \
+             `target_x_acc` = {} m/s² whatever the set speed) and the delays, not by the set speed: \
+             on every realistic plant that overshoots, the overshoot in m/s changes by a factor of at \
+             most {:.2} from 0.25 to 1.0 m/s (the last column) while the speed quadruples, so in \
+             percent it is largest at the slowest speed.",
+            peak.v,
+            peak.t_s,
+            carrot_at_peak,
+            e_steady,
+            e_peak,
+            seed085.settings.run.interp.target_x_acc,
+            spread
+        )?;
+        writeln!(w)?;
+        let reproducing: Vec<String> = cases
+            .iter()
+            .zip(&per_case)
+            .filter(|(_, ms)| shows_seed_overshoot(at(ms, i025), at(ms, i085)))
+            .map(|(c, _)| c.name())
+            .collect();
+        let larger_at_025 = per_case
+            .iter()
+            .filter(|ms| at(ms, i085) > 0.01)
+            .all(|ms| at(ms, i025) >= at(ms, i085));
+        let overshoot_verdict = if reproducing.is_empty() {
+            format!(
+                "**Not reproduced.** No plant of the {} studied shows the seed's pattern (over 1 % at \
+                 0.85 m/s and less at 0.25 m/s){}",
+                cases.len(),
+                if larger_at_025 {
+                    ": wherever the lanes overshoot at 0.85 m/s, they overshoot more, in percent, at \
+                     0.25 m/s."
+                } else {
+                    "."
+                }
+            )
+        } else {
+            format!(
+                "**Reproduced** (over 1 % at 0.85 m/s and less at 0.25 m/s) by: {}.",
+                reproducing.join("; ")
+            )
+        };
+        writeln!(w, "{overshoot_verdict}")?;
+        writeln!(w)?;
+        Ok(Overshoot {
+            runs,
+            verdict: overshoot_verdict,
+            trace085,
+            m085,
+        })
+    }
+
+    /// Section 2: reversing in the turns, its mechanism, and the settings it depends on.
+    fn reversing(&self, w: &mut String, overshoot: &Overshoot) -> Result<Reversing> {
+        writeln!(w, "## 2. Reversing in the turns")?;
+        writeln!(w)?;
+        let (seed025, seed085) = (&self.seed025, &self.seed085);
+        let (trace025, m025) = traced(seed025)?;
+        let turn = *first_turn(&trace025, 10.0).context("seed-0.25 has no in-place turn")?;
+        let l = seed025.settings.run.controller.pid.l;
+        let window = (turn.start_s - 3.0, turn.start_s + turn.duration_s + 3.0);
+        let ticks = ticks_in(&trace025, window.0, window.1);
+        let t0 = turn.start_s;
+        let (file, link) = self.plot("reversing-turn.png");
+        panels_png(
+            &file,
+            &format!(
+                "seed-0.25: the first in-place turn after the first lane ({:.1} deg, time 0 = its start)",
+                turn.yaw_change_rad.to_degrees()
+            ),
+            "time from the turn's start [s]",
+            &[
+                Panel {
+                    y_label: "speed [m/s]".to_owned(),
+                    series: vec![
+                        plant_series("robot speed (plant)", &trace025, window, t0, |p| p.v),
+                        tick_series("v_cmd", ticks, t0, |t| t.v_cmd),
+                    ],
+                },
+                Panel {
+                    y_label: "longitudinal error [m]".to_owned(),
+                    series: vec![
+                        tick_series("e_long", ticks, t0, |t| t.e_long),
+                        tick_series("-l (1 - cos(goal yaw - yaw))", ticks, t0, |t| {
+                            long_error_parts(t, l).1
+                        }),
+                        tick_series("goal base_link ahead of base_link", ticks, t0, |t| {
+                            long_error_parts(t, l).0
+                        }),
+                    ],
+                },
+                Panel {
+                    y_label: "heading [rad]".to_owned(),
+                    series: vec![tick_series("goal yaw - yaw", ticks, t0, |t| {
+                        normalize_angle(t.world_from_goal.yaw - t.world_from_robot_feedback.yaw)
+                    })],
+                },
+            ],
+        )?;
+        let min_v = trace025
+            .plant
+            .iter()
+            .filter(|p| p.t_s >= window.0 && p.t_s <= window.1)
+            .map(|p| p.v)
+            .fold(f64::INFINITY, f64::min);
+        let lag = ticks
+            .iter()
+            .map(|t| normalize_angle(t.world_from_goal.yaw - t.world_from_robot_feedback.yaw).abs())
+            .fold(0.0, f64::max);
+        let parts: Vec<(f64, f64, f64)> = ticks
+            .iter()
+            .map(|t| {
+                let (offset, geometric) = long_error_parts(t, l);
+                (t.t_s - t0, offset, geometric)
+            })
+            .collect();
+        let overrun = parts.iter().map(|p| -p.1).fold(0.0, f64::max);
+        let backed_up = parts
+            .iter()
+            .filter(|p| p.0 > 0.0 && p.0 < turn.duration_s)
+            .map(|p| p.1)
+            .fold(0.0, f64::max);
+        let deepest = parts.iter().map(|p| p.2).fold(0.0, f64::min);
+        writeln!(w, "![the first turn of seed-0.25]({link})")?;
+        writeln!(w)?;
+        writeln!(
+            w,
+            "The mechanism, from the curves of the shipped seed-0.25 run ({} reversals, {} of them in \
+             turns, {:.2} m driven backwards in all). With `track_base_link` the controller chases a \
+             goal point `l` ahead of the carrot with a control point `l` ahead of the robot, so the \
+             longitudinal error is the carrot's base_link ahead of the robot's plus \
+             `-l (1 - cos(goal yaw - yaw))` (the two curves add up to `e_long`, a test checks it). In \
+             an in-place turn the carrot only rotates; the robot's heading lags it (here by up to \
+             {:.3} rad, about `target_yaw_vel` / `Kp_ang` plus the base's lag), the second term goes \
+             negative (to {:.4} m) and the longitudinal loop backs the robot up (down to {:.4} m/s \
+             in this turn), until the robot's base_link is {:.4} m behind the carrot's. The reversal \
+             starts before the rotation: the robot runs past the carrot that stopped at the lane's \
+             end by up to {:.4} m (the speed lag and the latencies again) and the loop pulls it \
+             back.",
+            m025.reversing_events,
+            m025.reversing_in_turns,
+            m025.reversing_distance_m,
+            lag,
+            deepest,
+            min_v,
+            backed_up,
+            overrun
+        )?;
+        writeln!(w)?;
+
+        // The sweeps: l, target_yaw_vel, Kp_ang, Kp_long at both speeds.
+        let sweeps: [(&str, &str, Vec<f64>); 4] = [
+            (
+                "controller.l",
+                "m",
+                (1..=10).map(|i| f64::from(i) / 10.0).collect(),
+            ),
+            (
+                "interpolator.target_yaw_vel",
+                "rad/s",
+                (1..=10).map(|i| f64::from(i) / 10.0).collect(),
+            ),
+            (
+                "controller.Kp_ang",
+                "1/s",
+                (1..=10).map(|i| f64::from(i) / 2.0).collect(),
+            ),
+            (
+                "controller.Kp_long",
+                "1/s",
+                (1..=10).map(|i| f64::from(i) * 0.3).collect(),
+            ),
+        ];
+        let bases = [("seed-0.25", seed025), ("seed-0.85", seed085)];
+        writeln!(
+            w,
+            "Reversing against `l`, `target_yaw_vel` and the two gains the mechanism names, each \
+             varied alone from both seed presets:"
+        )?;
+        writeln!(w)?;
+        let mut summary = Vec::new();
+        for (key, unit, values) in &sweeps {
+            let mut presets = Vec::new();
+            for (_, base) in &bases {
+                for v in values {
+                    presets.push(with(base, &[format!("{key}={v}")])?);
+                }
+            }
+            let swept = metrics_of(&presets, key)?;
+            let halves: Vec<&[Metrics]> = swept.chunks(values.len()).collect();
+            let series = |f: fn(&Metrics) -> f64| -> Vec<Series> {
+                bases
+                    .iter()
+                    .zip(&halves)
+                    .map(|((name, _), ms)| Series {
+                        name: (*name).to_owned(),
+                        points: values
+                            .iter()
+                            .zip(ms.iter())
+                            .map(|(v, m)| (*v, f(m)))
+                            .collect(),
+                    })
+                    .collect()
+            };
+            let short = key.split('.').nth(1).unwrap_or(key);
+            let (file, link) = self.plot(&format!("reversing-vs-{short}.png"));
+            panels_png(
+                &file,
+                &format!("Reversing against {key} (each seed preset, the rest as shipped)"),
+                &format!("{key} [{unit}]"),
+                &[
+                    Panel {
+                        y_label: "reversing_distance_m [m]".to_owned(),
+                        series: series(|m| m.reversing_distance_m),
+                    },
+                    Panel {
+                        y_label: "reversing_events".to_owned(),
+                        series: series(|m| m.reversing_events as f64),
+                    },
+                ],
+            )?;
+            writeln!(w, "![reversing against {key}]({link})")?;
+            writeln!(w)?;
+            for ((name, _), ms) in bases.iter().zip(&halves) {
+                let none: Vec<String> = values
+                    .iter()
+                    .zip(ms.iter())
+                    .filter(|(_, m)| m.reversing_events == 0)
+                    .map(|(v, _)| format!("{v}"))
+                    .collect();
+                summary.push(format!(
+                    "| `{key}` | {name} | {:.3} .. {:.3} m | {} .. {} | {} |",
+                    ms.iter()
+                        .map(|m| m.reversing_distance_m)
+                        .fold(f64::INFINITY, f64::min),
+                    ms.iter()
+                        .map(|m| m.reversing_distance_m)
+                        .fold(0.0, f64::max),
+                    ms.iter()
+                        .map(|m| m.reversing_events)
+                        .min()
+                        .context("a sweep without values")?,
+                    ms.iter()
+                        .map(|m| m.reversing_events)
+                        .max()
+                        .context("a sweep without values")?,
+                    if none.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        none.join(", ")
+                    }
+                ));
+            }
+        }
+        // The switches: track_base_link and the coupling.
+        let switches = [
+            ("as shipped", vec![]),
+            (
+                "track_base_link = false",
+                vec!["controller.track_base_link=false".to_owned()],
+            ),
+            (
+                "coupling_ang_long = true (0.06 .. 0.25 rad)",
+                vec!["controller.coupling_ang_long=true".to_owned()],
+            ),
+        ];
+        let mut presets = Vec::new();
+        for (_, base) in &bases {
+            for (_, settings) in &switches {
+                presets.push(with(base, settings)?);
+            }
+        }
+        let bar = progress(presets.len() as u64, "switches");
+        let switched: Vec<(Trace, Metrics)> = presets
+            .par_iter()
+            .map(|p| {
+                let out = traced(p);
+                bar.inc(1);
+                out
+            })
+            .collect::<Result<_>>()?;
+        bar.finish_and_clear();
+        table_header(
+            w,
+            &[
+                "key",
+                "from",
+                "reversing distance",
+                "reversals",
+                "values without reversing",
+            ],
+        )?;
+        for line in &summary {
+            writeln!(w, "{line}")?;
+        }
+        writeln!(w)?;
+        table_header(
+            w,
+            &[
+                "setting",
+                "preset",
+                "reversals",
+                "in turns",
+                "reversing distance [m]",
+                "reversing time [s]",
+                "floor coverage [%]",
+                "lane deviation rms [m]",
+                "the run",
+            ],
+        )?;
+        for (b, (name, _)) in bases.iter().enumerate() {
+            for (s, (what, _)) in switches.iter().enumerate() {
+                let (trace, m) = &switched[b * switches.len() + s];
+                let outcome = match &trace.diverged {
+                    Some(d) => format!("diverged at {:.2} s: {}", d.t_s, d.reason),
+                    None if m.completed => format!("completed in {:.1} s", m.completion_time_s),
+                    None => "stopped at max_time".to_owned(),
+                };
+                writeln!(
+                    w,
+                    "| {what} | {name} | {} | {} | {:.3} | {:.1} | {:.2} | {:.4} | {outcome} |",
+                    m.reversing_events,
+                    m.reversing_in_turns,
+                    m.reversing_distance_m,
+                    m.reversing_time_s,
+                    m.floor_coverage_pct,
+                    m.lane_deviation_rms_m
+                )?;
+            }
+        }
+        writeln!(w)?;
+        let (runs, m085) = (&overshoot.runs, &overshoot.m085);
+        let both = m025.reversing_in_turns > 0 && m085.reversing_in_turns > 0;
+        writeln!(
+            w,
+            "{} At 0.25 m/s the robot reverses in {} of {} turns (as the seed saw); at 0.85 m/s in \
+             {} of {}, which the seed did not report: the reversal does not depend on the lane \
+             speed, because the turn is a rotation in place whatever the set speed; of the {} runs \
+             of section 1 (every set speed and plant), {} reverse in their turns. Without \
+             `track_base_link` (carrot mode) the goal's yaw is ignored and the rotation sections are \
+             a pause, so the turn's reversal goes; but these presets start the robot 0.25 m from the \
+             map's edge facing away from the first lane, and in carrot mode it swings round through \
+             that edge and leaves the map (the last column). The coupling scales the forward command down while the heading error is \
+             large, which shortens the reversals but does not remove them.",
+            if both {
+                "**Reproduced, at both speeds.**"
+            } else {
+                "**Not reproduced at both speeds.**"
+            },
+            m025.reversing_in_turns,
+            m025.turns,
+            m085.reversing_in_turns,
+            m085.turns,
+            runs.len(),
+            runs.iter().filter(|m| m.reversing_in_turns > 0).count()
+        )?;
+        writeln!(w)?;
+        Ok(Reversing {
+            trace025,
+            m025,
+            turn,
+        })
+    }
+
+    /// Section 3: the turns at 0.25 m/s against 0.85 m/s, and on the tuned presets.
+    fn turns(&self, w: &mut String, overshoot: &Overshoot, reversing: &Reversing) -> Result<Turns> {
+        // 3. Turn smoothness at 0.25 against 0.85.
+        writeln!(w, "## 3. The turns at 0.25 m/s against 0.85 m/s")?;
+        writeln!(w)?;
+        let (trace085, m085) = (&overshoot.trace085, &overshoot.m085);
+        let (trace025, m025, turn) = (&reversing.trace025, &reversing.m025, &reversing.turn);
+        let turn085 = first_turn(trace085, 10.0).context("seed-0.85 has no in-place turn")?;
+        let (trace_t025, mt025) = traced(&self.tuned025)?;
+        let (trace_t085, mt085) = traced(&self.tuned085)?;
+        let turn_series = |name: &str, trace: &Trace, turn: &SectionRecord| {
+            let window = (turn.start_s - 2.0, turn.start_s + turn.duration_s + 4.0);
+            plant_series(name, trace, window, turn.start_s, |p| p.w)
+        };
+        let w025 = turn_series("seed-0.25", trace025, turn);
+        let w085 = turn_series("seed-0.85", trace085, turn085);
+        let difference = largest_difference(&w025.points, &w085.points);
+        let carrot_ticks = ticks_in(
+            trace025,
+            turn.start_s - 2.0,
+            turn.start_s + turn.duration_s + 4.0,
+        );
+        let carrot_w = tick_series("carrot yaw rate", carrot_ticks, turn.start_s, |t| t.goal_w);
+        let tw025 = first_turn(&trace_t025, 10.0)
+            .map(|t| turn_series("seed-0.25-tuned", &trace_t025, t))
+            .context("seed-0.25-tuned has no in-place turn")?;
+        let tw085 = first_turn(&trace_t085, 10.0)
+            .map(|t| turn_series("seed-0.85-tuned", &trace_t085, t))
+            .context("seed-0.85-tuned has no in-place turn")?;
+        let (file, link) = self.plot("turn-yaw-rate.png");
+        panels_png(
+            &file,
+            "The yaw rate through the first in-place turn after the first lane (time 0 = its start)",
+            "time from the turn's start [s]",
+            &[
+                Panel {
+                    y_label: "yaw rate [rad/s]".to_owned(),
+                    series: vec![w025, w085, carrot_w.clone()],
+                },
+                Panel {
+                    y_label: "yaw rate, tuned presets [rad/s]".to_owned(),
+                    series: vec![tw025, tw085, carrot_w],
+                },
+            ],
+        )?;
+        writeln!(w, "![the yaw rate in a turn at both speeds]({link})")?;
+        writeln!(w)?;
+        table_header(
+            w,
+            &[
+                "metric",
+                "seed-0.25",
+                "seed-0.85",
+                "seed-0.25-tuned",
+                "seed-0.85-tuned",
+            ],
+        )?;
+        let rows: [MetricRow; 7] = [
+            (MetricKey::turn_overshoot_max_rad, |m| {
+                format!("{:.4} rad", m.turn_overshoot_max_rad)
+            }),
+            (MetricKey::turn_rate_reversals_mean, |m| {
+                format!("{:.4}", m.turn_rate_reversals_mean)
+            }),
+            (MetricKey::turn_settle_excess_mean_s, |m| {
+                format!("{:.3} s", m.turn_settle_excess_mean_s)
+            }),
+            (MetricKey::turn_drift_mean_m, |m| {
+                format!("{:.4} m", m.turn_drift_mean_m)
+            }),
+            (MetricKey::turns_unsettled, |m| {
+                format!("{} of {}", m.turns_unsettled, m.turns)
+            }),
+            (MetricKey::angular_jerk_rms_radps3, |m| {
+                format!("{:.4} rad/s³", m.angular_jerk_rms_radps3)
+            }),
+            (MetricKey::jerk_rms_mps3, |m| {
+                format!("{:.4} m/s³", m.jerk_rms_mps3)
+            }),
+        ];
+        for (key, f) in rows {
+            writeln!(
+                w,
+                "| `{key}` | {} | {} | {} | {} |",
+                f(m025),
+                f(m085),
+                f(&mt025),
+                f(&mt085)
+            )?;
+        }
+        writeln!(w)?;
+        let same_turns = difference < 0.01;
+        // The text quotes the interpolator's yaw settings and the heading gain of both presets.
+        let yaw = self.seed025.settings.run.interp;
+        let (other, kp) = (
+            self.seed085.settings.run.interp,
+            self.seed085.settings.run.controller.pid.ang.kp,
+        );
+        anyhow::ensure!(
+            (yaw.target_yaw_vel, yaw.target_yaw_acc)
+                == (other.target_yaw_vel, other.target_yaw_acc)
+                && kp == self.seed025.settings.run.controller.pid.ang.kp,
+            "the seed presets differ in target_yaw_vel, target_yaw_acc or Kp_ang: the turns' text \
+             assumes they do not"
+        );
+        writeln!(
+            w,
+            "{} The yaw rate of the two runs through their first in-place turn differs by at most \
+             {difference:.4} rad/s at the same time after the turn's start (10 ms samples). The \
+             interpolator turns the carrot with `target_yaw_vel` and `target_yaw_acc` alone ({} rad/s \
+             and {} rad/s² in both presets) and the carrot stops at the lane's end before it turns, so \
+             the turn does not know the lane speed. The heading loop's own lag (`Kp_ang` = {}) makes \
+             every turn settle {:.2} s (0.25 m/s) and {:.2} s (0.85 m/s) after the carrot on average. \
+             Where the faster run differs is on the lanes (its jerk) and in how far behind the carrot \
+             it arrives at a lane's end; a heading that is less smooth at 0.85 m/s needs a plant this \
+             study does not have (wheels that share one speed budget, or slip).",
+            if same_turns {
+                "**Not reproduced: the turns are the same at both speeds.**"
+            } else {
+                "**The turns differ between the speeds.**"
+            },
+            yaw.target_yaw_vel,
+            yaw.target_yaw_acc,
+            self.seed025.settings.run.controller.pid.ang.kp,
+            m025.turn_settle_excess_mean_s,
+            m085.turn_settle_excess_mean_s
+        )?;
+        writeln!(w)?;
+        Ok(Turns {
+            same: same_turns,
+            mt025,
+            mt085,
+        })
+    }
+
+    /// Section 4: what reproduces the seed, and what does not.
+    fn verdict(
+        &self,
+        w: &mut String,
+        overshoot: &Overshoot,
+        reversing: &Reversing,
+        turns: &Turns,
+    ) -> Result<()> {
+        // 4. What it comes to.
+        let (runs, m025, m085) = (&overshoot.runs, &reversing.m025, &overshoot.m085);
+        let (mt025, mt085) = (&turns.mt025, &turns.mt085);
+        writeln!(w, "## 4. What reproduces the seed, and what does not")?;
+        writeln!(w)?;
+        writeln!(
+            w,
+            "- *Reversing in the turns* (seen at 0.25 m/s): reproduced, in {} of the {} runs of \
+             section 1 and at both seed speeds; it is the geometry of `track_base_link` in-place turns (section 2) plus \
+             the overrun where the carrot stops, not a property of 0.25 m/s.",
+            runs.iter().filter(|m| m.reversing_in_turns > 0).count(),
+            runs.len()
+        )?;
+        writeln!(
+            w,
+            "- *The speed over the set value at 0.85 m/s, little at 0.25 m/s*: {}",
+            overshoot.verdict.replace("**", "")
+        )?;
+        writeln!(
+            w,
+            "- *Turns less smooth at 0.85 m/s*: {}",
+            if turns.same {
+                "not reproduced: the simulated turns are the same at both speeds (section 3)."
+            } else {
+                "the turns differ between the speeds (section 3)."
+            }
+        )?;
+        writeln!(
+            w,
+            "- *The fix*: `presets/seed-0.85-tuned.toml` and `presets/seed-0.25-tuned.toml` (found by \
+             `covtune tune`, the command in their comments) have {} and {} reversals, {:.2} % and \
+             {:.2} % lane overshoot, {:.2} % and {:.2} % floor coverage (the twins: {:.2} % and \
+             {:.2} %), in {:.1} s and {:.1} s (the twins: {:.1} s and {:.1} s).",
+            mt085.reversing_events,
+            mt025.reversing_events,
+            mt085.lane_speed_over_set_pct,
+            mt025.lane_speed_over_set_pct,
+            mt085.floor_coverage_pct,
+            mt025.floor_coverage_pct,
+            m085.floor_coverage_pct,
+            m025.floor_coverage_pct,
+            mt085.completion_time_s,
+            mt025.completion_time_s,
+            m085.completion_time_s,
+            m025.completion_time_s
+        )?;
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -947,7 +1096,7 @@ mod tests {
 
     #[test]
     fn long_error_parts_add_up_to_the_controllers_e_long_through_a_turn() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/seed-0.25.toml");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/seed-0.25.toml");
         let preset = with(
             &Preset::load(&path).unwrap(),
             &["sim.max_time=140".to_owned()],

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 
 use covtune_core::atomic::write_text;
+use covtune_core::metrics::{MetricInfo, MetricKey};
 use covtune_core::preset::Preset;
 use covtune_core::tune;
 
@@ -41,20 +42,17 @@ pub struct Args {
 
 /// The metrics the tuned preset's comments report for each scenario: the cost's, then floor
 /// coverage, reversing, completion and divergence.
-fn reported(spec: &tune::CostSpec) -> Vec<&'static covtune_core::metrics::MetricInfo> {
-    let mut keys: Vec<&'static covtune_core::metrics::MetricInfo> =
-        spec.weights.iter().map(|(m, _)| *m).collect();
+fn reported(spec: &tune::CostSpec) -> Vec<&'static MetricInfo> {
+    let mut keys: Vec<&'static MetricInfo> = spec.weights.iter().map(|(m, _)| *m).collect();
     for key in [
-        "floor_coverage_pct",
-        "reversing_events",
-        "lane_speed_over_set_pct",
-        "completion_time_s",
-        "diverged",
+        MetricKey::floor_coverage_pct,
+        MetricKey::reversing_events,
+        MetricKey::lane_speed_over_set_pct,
+        MetricKey::completion_time_s,
+        MetricKey::diverged,
     ] {
-        if let Some(m) = covtune_core::metrics::METRICS.iter().find(|m| m.key == key)
-            && !keys.iter().any(|k| k.key == key)
-        {
-            keys.push(m);
+        if !keys.iter().any(|k| k.id == key) {
+            keys.push(key.info());
         }
     }
     keys
@@ -63,104 +61,104 @@ fn reported(spec: &tune::CostSpec) -> Vec<&'static covtune_core::metrics::Metric
 impl Args {
     /// Searches the keys' values, writes the tuned preset with the before/after metrics.
     pub fn run(&self) -> Result<()> {
-    let args = self;
-    let base = Preset::load_with(&args.preset, &args.overrides)?;
-    let keys = args
-        .params
-        .iter()
-        .map(|k| tune::TunedKey::parse(k))
-        .collect::<Result<Vec<_>, _>>()?;
-    let scenarios = args
-        .scenarios
-        .iter()
-        .map(|path| {
-            let preset = Preset::load_with(path, &args.overrides)?;
-            Ok(tune::Scenario {
-                name: preset.name(),
-                preset,
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let spec = match &args.cost {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("{}: cannot read", path.display()))?;
-            tune::CostSpec::parse(&text, &path.display().to_string())?
-        }
-        None => tune::CostSpec::default(),
-    };
-    let names: Vec<String> = keys.iter().map(|k| k.param.name()).collect();
-    eprintln!(
-        "tuning {} of {} over {} scenario(s), at most {} evaluations, seed {}",
-        names.join(", "),
-        base.name(),
-        scenarios.len().max(1),
-        args.evals,
-        args.seed
-    );
-    let progress = |p: &tune::Progress| {
-        let best: Vec<String> = names
+        let args = self;
+        let base = Preset::load_with(&args.preset, &args.overrides)?;
+        let keys = args
+            .params
             .iter()
-            .zip(&p.best)
-            .map(|(n, v)| format!("{n}={v:.4}"))
-            .collect();
+            .map(|k| tune::TunedKey::parse(k))
+            .collect::<Result<Vec<_>, _>>()?;
+        let scenarios = args
+            .scenarios
+            .iter()
+            .map(|path| {
+                let preset = Preset::load_with(path, &args.overrides)?;
+                Ok(tune::Scenario {
+                    name: preset.name(),
+                    preset,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let spec = match &args.cost {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("{}: cannot read", path.display()))?;
+                tune::CostSpec::parse(&text, &path.display().to_string())?
+            }
+            None => tune::CostSpec::default(),
+        };
+        let names: Vec<String> = keys.iter().map(|k| k.param.name()).collect();
         eprintln!(
-            "eval {}/{}: cost {:.4}, best {:.4} ({})",
-            p.evals,
-            p.budget,
-            p.cost,
-            p.best_cost,
-            best.join(", ")
+            "tuning {} of {} over {} scenario(s), at most {} evaluations, seed {}",
+            names.join(", "),
+            base.name(),
+            scenarios.len().max(1),
+            args.evals,
+            args.seed
         );
-    };
-    let tuned = tune::tune(
-        &base, &keys, &scenarios, &spec, args.evals, args.seed, &progress,
-    )?;
-    let command: Vec<String> = std::iter::once("covtune".to_owned())
-        .chain(std::env::args().skip(1))
-        .collect();
-    let mut text = format!(
-        "# Tuned by covtune {}: {}\n# Cost {:.6} -> {:.6} (mean over {} scenario(s)) in {} evaluations.\n",
-        env!("CARGO_PKG_VERSION"),
-        command.join(" "),
-        tuned.cost_before,
-        tuned.cost_after,
-        tuned.before.len(),
-        tuned.evals
-    );
-    for (param, before, after) in &tuned.keys {
-        let line = format!("# {}: {before} -> {after} {}", param.name(), param.unit);
-        text.push_str(line.trim_end());
-        text.push('\n');
-    }
-    let scenario_names: Vec<String> = if scenarios.is_empty() {
-        vec![base.name()]
-    } else {
-        scenarios.iter().map(|s| s.name.clone()).collect()
-    };
-    for ((name, before), after) in scenario_names.iter().zip(&tuned.before).zip(&tuned.after) {
-        text.push_str(&format!("# scenario {name}: before -> after\n"));
-        for m in reported(&spec) {
-            let line = format!(
-                "#   {}: {} -> {} {}",
-                m.key,
-                m.of(before).text(),
-                m.of(after).text(),
-                m.unit
+        let progress = |p: &tune::Progress| {
+            let best: Vec<String> = names
+                .iter()
+                .zip(&p.best)
+                .map(|(n, v)| format!("{n}={v:.4}"))
+                .collect();
+            eprintln!(
+                "eval {}/{}: cost {:.4}, best {:.4} ({})",
+                p.evals,
+                p.budget,
+                p.cost,
+                p.best_cost,
+                best.join(", ")
             );
+        };
+        let tuned = tune::tune(
+            &base, &keys, &scenarios, &spec, args.evals, args.seed, &progress,
+        )?;
+        let command: Vec<String> = std::iter::once("covtune".to_owned())
+            .chain(std::env::args().skip(1))
+            .collect();
+        let mut text = format!(
+            "# Tuned by covtune {}: {}\n# Cost {:.6} -> {:.6} (mean over {} scenario(s)) in {} evaluations.\n",
+            env!("CARGO_PKG_VERSION"),
+            command.join(" "),
+            tuned.cost_before,
+            tuned.cost_after,
+            tuned.before.len(),
+            tuned.evals
+        );
+        for (param, before, after) in &tuned.keys {
+            let line = format!("# {}: {before} -> {after} {}", param.name(), param.unit);
             text.push_str(line.trim_end());
             text.push('\n');
         }
+        let scenario_names: Vec<String> = if scenarios.is_empty() {
+            vec![base.name()]
+        } else {
+            scenarios.iter().map(|s| s.name.clone()).collect()
+        };
+        for ((name, before), after) in scenario_names.iter().zip(&tuned.before).zip(&tuned.after) {
+            text.push_str(&format!("# scenario {name}: before -> after\n"));
+            for m in reported(&spec) {
+                let line = format!(
+                    "#   {}: {} -> {} {}",
+                    m.key,
+                    m.of(before).text(),
+                    m.of(after).text(),
+                    m.unit
+                );
+                text.push_str(line.trim_end());
+                text.push('\n');
+            }
+        }
+        text.push_str(&tuned.preset.to_toml());
+        write_text(&args.out, &text).with_context(|| format!("writing {}", args.out.display()))?;
+        println!(
+            "cost {:.4} -> {:.4} in {} evaluations; wrote {}",
+            tuned.cost_before,
+            tuned.cost_after,
+            tuned.evals,
+            args.out.display()
+        );
+        Ok(())
     }
-    text.push_str(&tuned.preset.to_toml());
-    write_text(&args.out, &text).with_context(|| format!("writing {}", args.out.display()))?;
-    println!(
-        "cost {:.4} -> {:.4} in {} evaluations; wrote {}",
-        tuned.cost_before,
-        tuned.cost_after,
-        tuned.evals,
-        args.out.display()
-    );
-    Ok(())
-}
 }

@@ -6,7 +6,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use covtune_core::control::{ControlInput, Controller, PidConfig, TrackingPid};
+use covtune_core::control::{ControlInput, PidConfig, TrackingPid};
 use covtune_core::geom::{Pose2, Vector2};
 use covtune_core::map::OccupancyGrid;
 use covtune_core::plan::plan;

@@ -15,7 +15,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::metrics::{Better, METRICS, MetricInfo, MetricValue, Metrics};
+use crate::metrics::{Better, METRICS, MetricInfo, MetricKey, MetricValue, Metrics, UnknownMetric};
 
 /// Relative tolerance of the baselines `--update` writes for metrics that had none.
 pub const DEFAULT_TOLERANCE: f64 = 0.02;
@@ -127,14 +127,12 @@ pub enum CheckError {
         message: String,
     },
     /// A key is not a metric.
-    #[error(
-        "expectation file {path}: `{key}` is not a metric (the keys are those `covtune run` prints, e.g. `tracking_cross_p95_m`)"
-    )]
+    #[error("expectation file {path}: {unknown}")]
     UnknownMetric {
         /// The file.
         path: PathBuf,
-        /// The key.
-        key: String,
+        /// The key, and the metrics there are.
+        unknown: UnknownMetric,
     },
     /// A value is not an expectation.
     #[error("expectation file {path}, key `{key}`: {message}")]
@@ -205,10 +203,10 @@ impl Expectations {
             message,
         };
         for key in table.keys() {
-            if !METRICS.iter().any(|m| m.key == key) {
+            if let Err(unknown) = key.parse::<MetricKey>() {
                 return Err(CheckError::UnknownMetric {
                     path: path.to_owned(),
-                    key: key.clone(),
+                    unknown,
                 });
             }
         }
@@ -271,27 +269,29 @@ impl Expectations {
         out
     }
 
-    /// These expectations with every baseline set to its value in `metrics`; from no file,
-    /// a baseline (tolerance [`DEFAULT_TOLERANCE`]) for every metric with a direction.
+    /// These expectations with every baseline set to its value in `metrics` (a metric that
+    /// does not apply to the run keeps its old baseline); from no file, a baseline (tolerance
+    /// [`DEFAULT_TOLERANCE`]) for every metric with a direction that applies.
     pub fn updated(previous: Option<&Self>, metrics: &Metrics) -> Self {
+        let applies = |info: &MetricInfo| info.of(metrics) != MetricValue::NotApplicable;
         let entries = match previous {
             Some(p) => p
                 .entries
                 .iter()
                 .map(|&(info, e)| match e {
-                    Expectation::Baseline { tolerance, .. } => (
+                    Expectation::Baseline { tolerance, .. } if applies(info) => (
                         info,
                         Expectation::Baseline {
                             baseline: info.of(metrics).as_f64(),
                             tolerance,
                         },
                     ),
-                    bound => (info, bound),
+                    kept => (info, kept),
                 })
                 .collect(),
             None => METRICS
                 .iter()
-                .filter(|m| m.better != Better::Neither)
+                .filter(|m| m.better != Better::Neither && applies(m))
                 .map(|info| {
                     let e = match info.of(metrics) {
                         MetricValue::Flag(b) => Expectation::Bound {
@@ -527,6 +527,7 @@ mod tests {
             floor_coverage_pct: 98.0,
             completed: true,
             path_deviation_rms_m: 0.1,
+            plan_coverage_pct: Some(97.0),
             ..Metrics::default()
         }
     }
@@ -592,7 +593,9 @@ mod tests {
         let err = |text: &str| parse(text).unwrap_err().to_string();
         let e = err("tracking_cross_p95 = \"<= 1\"");
         assert!(
-            e.contains("x.expect.toml") && e.contains("`tracking_cross_p95` is not a metric"),
+            e.contains("x.expect.toml")
+                && e.contains("\"tracking_cross_p95\" is not a metric (the metrics: ")
+                && e.contains("tracking_cross_p95_m"),
             "{e}"
         );
         let e = err("tracking_cross_p95_m = \"about 1\"");
@@ -651,6 +654,22 @@ mod tests {
         assert_eq!(fresh.entries.len(), directed);
         assert_eq!(parse(&fresh.to_toml("t")).unwrap(), fresh);
         assert!(fresh.evaluate(&metrics()).iter().all(|o| o.pass));
+        // A metric that does not apply to the run gets no baseline from it, and keeps the one
+        // it had.
+        let without_plan = Metrics {
+            plan_coverage_pct: None,
+            ..metrics()
+        };
+        let fresh = Expectations::updated(None, &without_plan);
+        assert_eq!(fresh.entries.len(), directed - 1);
+        assert!(
+            !fresh
+                .entries
+                .iter()
+                .any(|(i, _)| i.key == "plan_coverage_pct")
+        );
+        let old = parse("plan_coverage_pct = { baseline = 90.0, tolerance = 0.1 }").unwrap();
+        assert_eq!(Expectations::updated(Some(&old), &without_plan), old);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use crate::metrics::{Better, METRICS, MetricValue, Metrics};
+use crate::metrics::{Better, METRICS, MetricKey, MetricValue, Metrics};
 
 /// The word for a difference: `better`, `worse`, or nothing (no change, or no direction).
 fn mark(verdict: Option<bool>) -> &'static str {
@@ -27,7 +27,7 @@ fn cell(value: MetricValue, first: MetricValue, better: Better) -> String {
         MetricValue::Real(_) if delta.abs() < 5e-5 => format!("{delta:+.1e}"),
         MetricValue::Real(_) => format!("{delta:+.4}"),
         MetricValue::Count(_) => format!("{:+}", delta as i64),
-        MetricValue::Flag(_) => String::new(),
+        MetricValue::Flag(_) | MetricValue::NotApplicable => String::new(),
     };
     if delta.abs() < 1e-9 {
         return text;
@@ -83,15 +83,15 @@ pub fn table(names: &[String], runs: &[Metrics]) -> String {
 
 /// The metrics of the controller comparison ([`markdown`]): the path, turns, speed,
 /// reversing and coverage, and the completion time.
-pub const COMPARISON_KEYS: &[&str] = &[
-    "lane_deviation_rms_m",
-    "path_deviation_max_m",
-    "turn_overshoot_max_rad",
-    "turn_rate_reversals_mean",
-    "speed_over_set_pct",
-    "reversing_events",
-    "floor_coverage_pct",
-    "completion_time_s",
+pub const COMPARISON_KEYS: &[MetricKey] = &[
+    MetricKey::lane_deviation_rms_m,
+    MetricKey::path_deviation_max_m,
+    MetricKey::turn_overshoot_max_rad,
+    MetricKey::turn_rate_reversals_mean,
+    MetricKey::speed_over_set_pct,
+    MetricKey::reversing_events,
+    MetricKey::floor_coverage_pct,
+    MetricKey::completion_time_s,
 ];
 
 /// One run of a Markdown comparison: its name, its controller, how it stopped.
@@ -109,11 +109,8 @@ pub struct MarkdownRow {
 /// column headed by its key, units in the keys' suffixes) and how the run ended (`completed`,
 /// `diverged at T s`, `aborted at T s` (a path tracker's controller failed or made no progress),
 /// or `stopped at max_time`).
-pub fn markdown(rows: &[MarkdownRow], keys: &[&str]) -> String {
-    let infos: Vec<_> = keys
-        .iter()
-        .filter_map(|k| METRICS.iter().find(|m| m.key == *k))
-        .collect();
+pub fn markdown(rows: &[MarkdownRow], keys: &[MetricKey]) -> String {
+    let infos: Vec<_> = keys.iter().map(|k| k.info()).collect();
     let mut out = String::from("| run | controller |");
     for info in &infos {
         let _ = write!(out, " {} |", info.key);
@@ -190,7 +187,7 @@ mod tests {
         ];
         let t = markdown(
             &rows,
-            &["lane_deviation_rms_m", "reversing_events", "no_such"],
+            &[MetricKey::lane_deviation_rms_m, MetricKey::reversing_events],
         );
         assert_eq!(
             t,

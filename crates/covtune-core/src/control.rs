@@ -9,7 +9,7 @@
 //! *bearing* from base_link to the goal point.
 //!
 //! Where each setting acts: the gains are read in [`TrackingPid::update`] (`kp` on the filtered
-//! error, `ki` on the integral, `kd` on the filtered error rate); [`Controller::reconfigure`] is
+//! error, `ki` on the integral, `kd` on the filtered error rate); [`TrackingPid::reconfigure`] is
 //! how a live change arrives (upstream's dynamic-reconfigure callback).
 
 use crate::geom::{Isometry2, Point2, Pose2, Vector2, normalize_angle};
@@ -156,16 +156,6 @@ pub struct ControlOutput {
     pub saturated: bool,
 }
 
-/// A trajectory-tracking controller: pose and setpoint in, velocity command out.
-pub trait Controller: Send {
-    /// One control update.
-    fn update(&mut self, input: &ControlInput) -> ControlOutput;
-    /// Apply new settings live, with the controller's own reconfigure semantics.
-    fn reconfigure(&mut self, cfg: &PidConfig);
-    /// Short name for logs and recordings.
-    fn name(&self) -> &'static str;
-}
-
 /// Three-sample histories of one loop (index 0 newest), as upstream keeps them.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct LoopState {
@@ -260,8 +250,9 @@ impl TrackingPid {
     }
 }
 
-impl Controller for TrackingPid {
-    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+impl TrackingPid {
+    /// One control update (upstream's `update`).
+    pub fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let cfg = &self.cfg;
         let l = cfg.l;
         let world_from_robot = input.world_from_robot.isometry();
@@ -372,8 +363,9 @@ impl Controller for TrackingPid {
         }
     }
 
-    /// Upstream `configure()`: zero all filter histories, keep the integrals.
-    fn reconfigure(&mut self, cfg: &PidConfig) {
+    /// A live change of the settings, with upstream's dynamic-reconfigure semantics:
+    /// `configure()` zeroes all filter histories and keeps the integrals.
+    pub fn reconfigure(&mut self, cfg: &PidConfig) {
         self.cfg = *cfg;
         for state in &mut self.loops {
             *state = LoopState {
@@ -381,10 +373,6 @@ impl Controller for TrackingPid {
                 ..LoopState::default()
             };
         }
-    }
-
-    fn name(&self) -> &'static str {
-        "tracking_pid"
     }
 }
 

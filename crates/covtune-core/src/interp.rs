@@ -13,23 +13,28 @@ use crate::rostime::{genpy_duration_ns, genpy_to_sec};
 /// Interpolator settings (upstream `TargetVelocity.cfg` plus the node's private `~rate`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct InterpConfig {
-    /// Cruise speed of the carrot along a section [m/s]. Upstream default 0.5, range [1e-9, 10].
+    /// Cruise speed of the carrot along a section [m/s]. Range [1e-9, 10].
     pub target_x_vel: f64,
-    /// Acceleration and deceleration of the carrot [m/s^2]. Default 0.2, range [1e-9, 100].
+    /// Acceleration and deceleration of the carrot [m/s^2]. Range [1e-9, 100].
     pub target_x_acc: f64,
-    /// Cruise yaw rate of the carrot [rad/s]. Default 0.5, range [1e-9, 10].
+    /// Cruise yaw rate of the carrot [rad/s]. Range [1e-9, 10].
     pub target_yaw_vel: f64,
-    /// Yaw acceleration and deceleration [rad/s^2]. Default 0.2, range [1e-9, 100].
+    /// Yaw acceleration and deceleration [rad/s^2]. Range [1e-9, 100].
     pub target_yaw_acc: f64,
+    /// The interpolator's timer rate \[Hz\] (upstream `~rate`): it publishes a carrot and may
+    /// start a section on each tick.
+    pub rate: f64,
 }
 
 impl Default for InterpConfig {
+    /// Upstream's defaults.
     fn default() -> Self {
         Self {
             target_x_vel: 0.5,
             target_x_acc: 0.2,
             target_yaw_vel: 0.5,
             target_yaw_acc: 0.2,
+            rate: 50.0,
         }
     }
 }
@@ -422,6 +427,7 @@ mod tests {
             target_x_acc: 1.0,
             target_yaw_vel: 1.0,
             target_yaw_acc: 1.0,
+            ..InterpConfig::default()
         }
     }
 
@@ -481,6 +487,7 @@ mod tests {
             target_x_acc: 0.2,
             target_yaw_vel: 0.5,
             target_yaw_acc: 0.2,
+            ..InterpConfig::default()
         }
     }
 
@@ -584,6 +591,7 @@ mod tests {
             target_x_acc: 0.2,
             target_yaw_vel: 0.4,
             target_yaw_acc: 0.2,
+            ..InterpConfig::default()
         };
         // FCPP test values: a 90 degree turn takes pi/2/0.4 + 2 s.
         let turn = duration_of(

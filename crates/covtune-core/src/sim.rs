@@ -27,7 +27,7 @@
 
 use std::collections::VecDeque;
 
-use crate::control::{ControlInput, Controller, PidConfig, TrackingPid};
+use crate::control::{ControlInput, PidConfig, TrackingPid};
 pub use crate::geom::Bounds;
 use crate::geom::{Pose2, normalize_angle};
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
@@ -39,37 +39,69 @@ use crate::track::{
     TrackerOutput,
 };
 
-/// Rates, latencies and limits of the scheduler.
+/// The scheduler's own settings (`[sim]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Timing {
-    /// Interpolator rate \[Hz\]. Upstream `~rate` 50.
-    pub interp_rate: f64,
-    /// Controller loop rate \[Hz\]. Upstream `loop_rate` 20.
-    pub loop_rate: f64,
-    /// The controller goes idle when its setpoint is older than this \[s\]. Upstream 0.2.
-    pub controller_timeout: f64,
-    /// Pose feedback rate \[Hz\]. mobile_robot_simulator publishes TF at 10 Hz.
-    pub feedback_rate: f64,
-    /// Delay of the pose feedback \[s\]. Default 0; typical localisation delays 0.05..0.2.
-    pub feedback_latency: f64,
-    /// Plant integration rate \[Hz\], >= 1000. Default 1000.
-    pub plant_rate: f64,
-    /// The run stops at this simulated time \[s\]. Default 7200.
+pub struct SimConfig {
+    /// The run stops at this simulated time \[s\].
     pub max_time: f64,
+    /// Plant integration rate \[Hz\], >= 1000.
+    pub plant_rate: f64,
 }
 
-impl Default for Timing {
+impl Default for SimConfig {
     fn default() -> Self {
         Self {
-            interp_rate: 50.0,
-            loop_rate: 20.0,
-            controller_timeout: 0.2,
-            feedback_rate: 10.0,
-            feedback_latency: 0.0,
-            plant_rate: 1000.0,
             max_time: 7200.0,
+            plant_rate: 1000.0,
         }
     }
+}
+
+/// The controller node's settings (upstream's `controller_node.cpp`; for a path tracker,
+/// Nav2's controller server).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NodeConfig {
+    /// Controller loop rate \[Hz\] (upstream `loop_rate`; Nav2's `controller_frequency`).
+    pub loop_rate: f64,
+    /// tracking_pid's node goes idle when its setpoint is older than this \[s\] (a `Pid.cfg`
+    /// parameter: its change reconfigures the controller as any other does).
+    pub controller_timeout: f64,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            loop_rate: 20.0,
+            controller_timeout: 0.2,
+        }
+    }
+}
+
+/// `[controller]`: which controller drives the robot, its node, and tracking_pid's settings.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControllerConfig {
+    /// `controller.kind`: tracking_pid or one of the path trackers.
+    pub kind: ControllerKind,
+    /// The node: its loop rate and tracking_pid's timeout.
+    pub node: NodeConfig,
+    /// tracking_pid's controller (its `Pid.cfg` and static parameters).
+    pub pid: PidConfig,
+}
+
+/// Every stage's settings: what a run wires (all but the map and the planner).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunConfig {
+    /// `[interpolator]`.
+    pub interp: InterpConfig,
+    /// `[controller]`.
+    pub controller: ControllerConfig,
+    /// `[regulated_pure_pursuit]`, `[pure_pursuit]`, `[graceful]`, `[goal_checker]`,
+    /// `[progress_checker]`.
+    pub trackers: TrackerConfig,
+    /// `[robot]`: the plant and its pose feedback.
+    pub plant: PlantConfig,
+    /// `[sim]`.
+    pub sim: SimConfig,
 }
 
 /// Everything a run needs.
@@ -77,18 +109,8 @@ impl Default for Timing {
 pub struct Scenario {
     /// The path; the robot starts on its first pose.
     pub path: Vec<Pose2>,
-    /// Interpolator settings.
-    pub interp: InterpConfig,
-    /// Which controller drives the robot.
-    pub controller: ControllerKind,
-    /// tracking_pid's settings.
-    pub pid: PidConfig,
-    /// The path trackers' and the goal checker's settings.
-    pub trackers: TrackerConfig,
-    /// The plant.
-    pub plant: PlantConfig,
-    /// Scheduler settings.
-    pub timing: Timing,
+    /// The stages' settings.
+    pub run: RunConfig,
     /// The map's extent: a robot that leaves it has diverged. `None`: no bound.
     pub bounds: Option<Bounds>,
 }
@@ -171,6 +193,38 @@ impl Every {
     }
 }
 
+/// What drives the robot: tracking_pid behind its interpolator and node, or a path tracker
+/// with Nav2's checkers. Only the parts of the chosen one exist. (One per run: the PID's
+/// state, read on every tick, stays inline rather than boxed.)
+#[allow(clippy::large_enum_variant)]
+enum Drive {
+    /// tracking_pid on the interpolator's timed carrot.
+    Pid(PidDrive),
+    /// A path tracker on the whole plan.
+    Tracker(TrackerDrive),
+}
+
+/// tracking_pid's stages: the interpolator (its timer), the controller node and the controller.
+struct PidDrive {
+    interp: Interpolator,
+    interp_due: Every,
+    node: Node,
+    pid: TrackingPid,
+    /// How many of the interpolator's started sections the trace has.
+    sections_logged: usize,
+}
+
+/// A path tracker and Nav2's goal and progress checkers around it.
+struct TrackerDrive {
+    tracker: Box<dyn PathTracker>,
+    goal_checker: GoalChecker,
+    progress_checker: ProgressChecker,
+    /// The goal checker has passed: the tracker has stopped.
+    done: bool,
+    /// The next path section the tracker has not reached.
+    next_section: usize,
+}
+
 /// A running simulation.
 pub struct Sim {
     scenario: Scenario,
@@ -178,11 +232,10 @@ pub struct Sim {
     next_us: i64,
     base_us: i64,
     loop_us: i64,
-    /// When the plant, trace, feedback, interpolator and controller are due.
+    /// When the plant, trace, feedback and controller are due.
     plant_due: Every,
     trace_due: Every,
     feedback_due: Every,
-    interp_due: Every,
     loop_due: Every,
     /// The check for a robot that strayed from its path.
     stray_due: Every,
@@ -190,49 +243,63 @@ pub struct Sim {
     max_us: i64,
     /// `max_us` on the base step's grid (rounded up).
     max_on_grid_us: i64,
-    interp: Interpolator,
-    controller: Box<dyn Controller>,
-    /// The path tracker, when `controller.kind` is one (then `controller` is not used).
-    tracker: Option<Box<dyn PathTracker>>,
-    goal_checker: GoalChecker,
-    progress_checker: ProgressChecker,
-    /// The goal checker has passed: the tracker has stopped.
-    tracker_done: bool,
-    /// The next path section the tracker has not reached.
-    next_section: usize,
+    drive: Drive,
     plant: Box<dyn Plant>,
     /// Odometry on its way to the node: the instant it arrives (on the base step's grid) and
     /// the pose.
     feedback_queue: VecDeque<(i64, Pose2)>,
     feedback: Option<Pose2>,
-    node: Node,
     trace: Trace,
-    sections_logged: usize,
     done: bool,
 }
 
 impl Sim {
     /// A simulation at t = 0 with the robot on the path's first pose.
     pub fn new(scenario: Scenario) -> Self {
-        let t = scenario.timing;
+        let run = scenario.run;
         let start = scenario.path.first().copied().unwrap_or_default();
-        let plant = scenario.plant.build(start);
-        let interp_us = period_us(t.interp_rate);
-        let loop_us = period_us(t.loop_rate);
-        let feedback_us = period_us(t.feedback_rate);
-        let plant_us = period_us(t.plant_rate);
-        let base_us = [interp_us, loop_us, feedback_us, plant_us, TRACE_PERIOD_US]
-            .into_iter()
-            .fold(0, gcd);
-        let max_us = (t.max_time * 1e6).round() as i64;
+        let plant = run.plant.build(start);
+        let interp_us = period_us(run.interp.rate);
+        let loop_us = period_us(run.controller.node.loop_rate);
+        let feedback_us = period_us(run.plant.feedback.rate);
+        let plant_us = period_us(run.sim.plant_rate);
+        let drive = match crate::track::build(run.controller.kind, &scenario.path, &run.trackers) {
+            Some(tracker) => Drive::Tracker(TrackerDrive {
+                tracker,
+                goal_checker: GoalChecker::default(),
+                progress_checker: ProgressChecker::default(),
+                done: false,
+                next_section: 0,
+            }),
+            None => Drive::Pid(PidDrive {
+                interp: Interpolator::new(&scenario.path, run.interp),
+                interp_due: Every::new(interp_us),
+                node: Node {
+                    // Upstream's node always starts waiting for a setpoint.
+                    waiting: true,
+                    ..Node::default()
+                },
+                pid: TrackingPid::new(run.controller.pid),
+                sections_logged: 0,
+            }),
+        };
+        // The base step divides every period that runs (the interpolator's with tracking_pid).
+        let interp_period = match drive {
+            Drive::Pid(_) => interp_us,
+            Drive::Tracker(_) => 0,
+        };
+        let base_us = [
+            interp_period,
+            loop_us,
+            feedback_us,
+            plant_us,
+            TRACE_PERIOD_US,
+        ]
+        .into_iter()
+        .fold(0, gcd);
+        let max_us = (run.sim.max_time * 1e6).round() as i64;
         Self {
-            interp: Interpolator::new(&scenario.path, scenario.interp),
-            controller: Box::new(TrackingPid::new(scenario.pid)),
-            tracker: crate::track::build(scenario.controller, &scenario.path, &scenario.trackers),
-            goal_checker: GoalChecker::default(),
-            progress_checker: ProgressChecker::default(),
-            tracker_done: false,
-            next_section: 0,
+            drive,
             plant,
             now_us: 0,
             next_us: 0,
@@ -241,21 +308,14 @@ impl Sim {
             plant_due: Every::new(plant_us),
             trace_due: Every::new(TRACE_PERIOD_US),
             feedback_due: Every::new(feedback_us),
-            interp_due: Every::new(interp_us),
             loop_due: Every::new(loop_us),
             stray_due: Every::new(STRAY_CHECK_US),
-            feedback_delay_us: (t.feedback_latency * 1e6).round() as i64,
+            feedback_delay_us: (run.plant.feedback.latency * 1e6).round() as i64,
             max_us,
             max_on_grid_us: round_up(max_us, base_us),
             feedback_queue: VecDeque::new(),
             feedback: None,
-            node: Node {
-                // Upstream's node always starts waiting for a setpoint.
-                waiting: true,
-                ..Node::default()
-            },
             trace: Trace::default(),
-            sections_logged: 0,
             done: false,
             scenario,
         }
@@ -276,11 +336,6 @@ impl Sim {
         &self.scenario
     }
 
-    /// The interpolator (for progress and section information).
-    pub fn interpolator(&self) -> &Interpolator {
-        &self.interp
-    }
-
     /// The trace so far.
     pub fn trace(&self) -> &Trace {
         &self.trace
@@ -296,35 +351,43 @@ impl Sim {
         self.plant.true_pose()
     }
 
-    /// Apply new `Pid.cfg` settings at the next controller tick, as upstream's
-    /// dynamic-reconfigure callback does for a change of any of them: `configure()` (filter
-    /// histories reset, integrals kept), then the new `controller_timeout` \[s\].
-    pub fn reconfigure_controller(&mut self, pid: PidConfig, controller_timeout_s: f64) {
-        self.scenario.pid = pid;
-        self.scenario.timing.controller_timeout = controller_timeout_s;
-        self.controller.reconfigure(&pid);
-    }
-
-    /// Apply new path-tracker and goal-checker settings at the next controller tick (Nav2's
-    /// dynamic parameters: the pruned plan and the trackers' latches are kept).
-    pub fn reconfigure_trackers(&mut self, trackers: TrackerConfig) {
-        self.scenario.trackers = trackers;
-        if let Some(tracker) = self.tracker.as_mut() {
-            tracker.reconfigure(&trackers.wired());
+    /// Applies a live change of the stages' settings at the next tick, each stage as upstream
+    /// applies its own: new interpolator speeds restart the current section from the carrot,
+    /// from standstill (upstream's reconfigure); a change of tracking_pid's `Pid.cfg` (its
+    /// gains, switches, cutoffs and `controller_timeout`) is upstream's dynamic-reconfigure
+    /// callback, `configure()` (filter histories reset, integrals kept) and the new timeout;
+    /// new path-tracker and checker settings are Nav2's dynamic parameters (the pruned plan and
+    /// the trackers' latches kept). A change of a setting that restarts a run (the schema's
+    /// `Apply::Restart`: rates, the plant, the controller's kind, ...) is the caller's to make
+    /// by building a new `Sim`; here it is recorded in [`Sim::scenario`] but not acted on.
+    pub fn reconfigure(&mut self, run: &RunConfig) {
+        let old = self.scenario.run;
+        self.scenario.run = *run;
+        match &mut self.drive {
+            Drive::Pid(d) => {
+                if run.interp != old.interp {
+                    d.interp.reconfigure(run.interp);
+                }
+                let pid_cfg =
+                    |r: &RunConfig| (r.controller.pid, r.controller.node.controller_timeout);
+                if pid_cfg(run) != pid_cfg(&old) {
+                    d.pid.reconfigure(&run.controller.pid);
+                }
+            }
+            Drive::Tracker(d) => {
+                if run.trackers != old.trackers {
+                    d.tracker.reconfigure(&run.trackers.wired());
+                }
+            }
         }
     }
 
-    /// Apply new interpolator speeds (upstream reconfigure: the current section restarts from
-    /// the carrot, from standstill).
-    pub fn set_interp(&mut self, interp: InterpConfig) {
-        self.scenario.interp = interp;
-        self.interp.reconfigure(interp);
-    }
-
-    /// Pause or resume the interpolator (upstream's `pause` topic).
+    /// Pause or resume the interpolator (upstream's `pause` topic; a path tracker has none).
     pub fn set_paused(&mut self, paused: bool) {
-        self.interp
-            .set_paused(paused, self.now_us, self.scenario.timing.interp_rate);
+        if let Drive::Pid(d) = &mut self.drive {
+            d.interp
+                .set_paused(paused, self.now_us, self.scenario.run.interp.rate);
+        }
     }
 
     /// Advance to the next instant at which anything but the plant is due (feedback, an
@@ -401,17 +464,20 @@ impl Sim {
             self.feedback = Some(pose);
             self.feedback_queue.pop_front();
         }
-        if self.interp_due.due(t) && self.tracker.is_none() {
+        if let Drive::Pid(d) = &mut self.drive
+            && d.interp_due.due(t)
+        {
             self.interp_tick(t);
         }
         if self.loop_due.due(t) {
-            if self.tracker.is_some() {
-                self.tracker_tick(t);
-                if self.done {
-                    return false;
+            match self.drive {
+                Drive::Tracker(_) => {
+                    self.tracker_tick(t);
+                    if self.done {
+                        return false;
+                    }
                 }
-            } else {
-                self.controller_tick(t);
+                Drive::Pid(_) => self.controller_tick(t),
             }
         }
         let settled = self.can_settle() && self.at_rest();
@@ -494,9 +560,13 @@ impl Sim {
     /// the plant's next step too once the run can settle).
     fn next_instant(&self) -> i64 {
         let from = self.next_us;
+        let interp_next = match &self.drive {
+            Drive::Pid(d) => d.interp_due.next,
+            Drive::Tracker(_) => i64::MAX,
+        };
         let mut t = [
             self.feedback_due.next,
-            self.interp_due.next,
+            interp_next,
             self.loop_due.next,
             self.stray_due.next,
             self.max_on_grid_us,
@@ -518,16 +588,18 @@ impl Sim {
     /// Whether the run stops once the plant is at rest: the path is done and nothing commands
     /// the plant any more.
     fn can_settle(&self) -> bool {
-        if self.tracker.is_some() {
-            self.tracker_done
-        } else {
-            self.interp.is_finished() && self.node.waiting
+        match &self.drive {
+            Drive::Tracker(d) => d.done,
+            Drive::Pid(d) => d.interp.is_finished() && d.node.waiting,
         }
     }
 
     /// A path tracker's controller tick: command, trace records, goal check.
     fn tracker_tick(&mut self, t: i64) {
-        if self.tracker_done {
+        let Drive::Tracker(d) = &mut self.drive else {
+            return;
+        };
+        if d.done {
             return;
         }
         // No pose yet is a TF lookup failure: skip the cycle.
@@ -538,12 +610,11 @@ impl Sim {
         // Nav2's controllers use the nominal period (`1 / controller_frequency`).
         let dt = roscpp_to_sec(self.loop_us * 1000);
         let t_s = t as f64 / 1e6;
-        let progress = self.scenario.trackers.progress;
-        if !self
-            .progress_checker
-            .check(&progress, world_from_robot, t_s)
-        {
-            self.abort(
+        let progress = self.scenario.run.trackers.progress;
+        if !d.progress_checker.check(&progress, world_from_robot, t_s) {
+            abort(
+                &mut self.done,
+                &mut self.trace,
                 t,
                 format!(
                     "aborted: no progress (base_link moved less than {} m in {} s: Nav2's \
@@ -553,10 +624,7 @@ impl Sim {
             );
             return;
         }
-        let Some(tracker) = self.tracker.as_mut() else {
-            return;
-        };
-        let out = match tracker.update(&TrackerInput {
+        let out = match d.tracker.update(&TrackerInput {
             world_from_robot,
             v: vel.v,
             w: vel.w,
@@ -564,8 +632,8 @@ impl Sim {
         }) {
             Ok(out) => out,
             Err(e) => {
-                let reason = format!("aborted: the {} controller failed: {e}", tracker.name());
-                self.abort(t, reason);
+                let reason = format!("aborted: the {} controller failed: {e}", d.tracker.name());
+                abort(&mut self.done, &mut self.trace, t, reason);
                 return;
             }
         };
@@ -577,92 +645,30 @@ impl Sim {
                 w: out.w,
             },
         );
-        self.reach_sections(t, out.path_index);
-        self.record_tracker_tick(t, dt, world_from_robot, &out);
+        reach_sections(
+            &mut d.next_section,
+            &self.scenario.path,
+            &mut self.trace,
+            t,
+            out.path_index,
+        );
+        record_tracker_tick(&mut self.trace, &*self.plant, t, dt, world_from_robot, &out);
         let goal = self.scenario.path.last().copied().unwrap_or_default();
-        if self.goal_checker.is_reached(
-            &self.scenario.trackers.goal,
+        if d.goal_checker.is_reached(
+            &self.scenario.run.trackers.goal,
             world_from_robot,
             goal,
             out.remaining_m,
         ) {
             // Nav2's controller server publishes a zero command on success.
             self.plant.command(t, Twist::default());
-            self.tracker_done = true;
-            self.reach_sections(t, self.scenario.path.len());
+            d.done = true;
+            let path = &self.scenario.path;
+            reach_sections(&mut d.next_section, path, &mut self.trace, t, path.len());
             if let Some(last) = self.trace.sections.last_mut() {
                 last.duration_s = t as f64 / 1e6 - last.start_s;
             }
         }
-    }
-
-    /// Stops the run at `t` as Nav2's controller server aborts a task (recorded as the run's
-    /// divergence, with `reason`).
-    fn abort(&mut self, t: i64, reason: String) {
-        self.done = true;
-        self.trace.end_s = t as f64 / 1e6;
-        self.trace.diverged = Some(Divergence {
-            t_s: self.trace.end_s,
-            reason,
-        });
-    }
-
-    /// Starts, at `t`, the path's sections up to the one starting at pose `path_index`
-    /// (clamped to the last), and ends the one before each at its start.
-    fn reach_sections(&mut self, t: i64, path_index: usize) {
-        let path = &self.scenario.path;
-        let Some(last) = path.len().checked_sub(2) else {
-            return;
-        };
-        let t_s = t as f64 / 1e6;
-        while self.next_section <= path_index.min(last) {
-            let k = self.next_section;
-            if let Some(prev) = self.trace.sections.last_mut() {
-                prev.duration_s = t_s - prev.start_s;
-            }
-            let (a, b) = (path[k], path[k + 1]);
-            self.trace.sections.push(SectionRecord {
-                index: k,
-                start_s: t_s,
-                world_from_start: a,
-                world_from_end: b,
-                length_m: (b.x - a.x).hypot(b.y - a.y),
-                yaw_change_rad: normalize_angle(b.yaw - a.yaw),
-                duration_s: 0.0,
-            });
-            self.next_section += 1;
-        }
-    }
-
-    fn record_tracker_tick(
-        &mut self,
-        t: i64,
-        dt: f64,
-        world_from_robot: Pose2,
-        out: &TrackerOutput,
-    ) {
-        let t_s = t as f64 / 1e6;
-        let target = out.world_from_target;
-        self.trace.carrot.push(CarrotSample {
-            t_s,
-            world_from_carrot: target,
-            v: out.regulated_v,
-            w: out.w,
-            set_speed: out.set_speed,
-        });
-        let vel = self.plant.velocity();
-        self.trace.ticks.push(TickRecord {
-            v_cmd: out.v,
-            vy_cmd: 0.0,
-            w_cmd: out.w,
-            v: vel.v,
-            w: vel.w,
-            goal_v: out.regulated_v,
-            curvature: out.curvature,
-            regulated_v: out.regulated_v,
-            mode: Some(out.mode),
-            ..TickRecord::path_tracker(t_s, dt, world_from_robot, self.plant.true_pose(), target)
-        });
     }
 
     fn at_rest(&self) -> bool {
@@ -671,9 +677,12 @@ impl Sim {
     }
 
     fn interp_tick(&mut self, t: i64) {
-        let outcome = self.interp.tick(t);
-        let started = self.interp.started_sections();
-        for section in &started[self.sections_logged..] {
+        let Drive::Pid(d) = &mut self.drive else {
+            return;
+        };
+        let outcome = d.interp.tick(t);
+        let started = d.interp.started_sections();
+        for section in &started[d.sections_logged..] {
             self.trace.sections.push(SectionRecord {
                 index: section.index,
                 start_s: section.start_ns as f64 / 1e9,
@@ -684,7 +693,7 @@ impl Sim {
                 duration_s: section.duration_s(),
             });
         }
-        self.sections_logged = started.len();
+        d.sections_logged = started.len();
         if let TickOutcome::Published(setpoint) = outcome {
             self.trace.carrot.push(CarrotSample {
                 t_s: t as f64 / 1e6,
@@ -699,37 +708,45 @@ impl Sim {
     /// Upstream's node loop body, then its `spinOnce()`.
     fn controller_tick(&mut self, t: i64) {
         self.update_controller(t);
+        let Drive::Pid(d) = &mut self.drive else {
+            return;
+        };
         // spinOnce: take in the newest setpoint, if a new one was published.
-        if let Some(latest) = self.interp.latest().copied() {
-            let is_new = self.node.held.is_none_or(|h| latest.stamp_us > h.stamp_us);
+        if let Some(latest) = d.interp.latest().copied() {
+            let is_new = d.node.held.is_none_or(|h| latest.stamp_us > h.stamp_us);
             if is_new {
-                self.node.held = Some(latest);
-                self.node.waiting = false;
+                d.node.held = Some(latest);
+                d.node.waiting = false;
             }
         }
     }
 
     fn update_controller(&mut self, t: i64) {
-        if self.node.waiting {
+        let Drive::Pid(d) = &mut self.drive else {
+            return;
+        };
+        let node = &mut d.node;
+        if node.waiting {
             return;
         }
-        let Some(prev) = self.node.prev_time_us else {
+        let Some(prev) = node.prev_time_us else {
             // Very first pass: only the time is taken.
-            self.node.prev_time_us = Some(t);
+            node.prev_time_us = Some(t);
             return;
         };
         let dt_us = t - prev;
-        self.node.prev_time_us = Some(t);
+        node.prev_time_us = Some(t);
         if dt_us == 0 {
             return;
         }
-        let Some(goal) = self.node.held else {
+        let Some(goal) = node.held else {
             return;
         };
-        let timeout_us = (self.scenario.timing.controller_timeout * 1e6).round() as i64;
+        let timeout_us =
+            (self.scenario.run.controller.node.controller_timeout * 1e6).round() as i64;
         if t - goal.stamp_us > timeout_us {
             // Idle until a new setpoint arrives; no zero command is sent.
-            self.node.waiting = true;
+            node.waiting = true;
             return;
         }
         // No pose yet is upstream's TF lookup failure: skip the update.
@@ -738,7 +755,7 @@ impl Sim {
         };
         // `delta_t.toSec()` of the ros::Duration between loop passes.
         let dt = roscpp_to_sec(dt_us * 1000);
-        let out = self.controller.update(&ControlInput {
+        let out = d.pid.update(&ControlInput {
             world_from_robot: world_from_robot_feedback,
             world_from_goal: goal.world_from_carrot,
             goal_velocity_in_world: goal.velocity_in_world,
@@ -792,6 +809,81 @@ impl Sim {
     }
 }
 
+/// Stops the run at `t` as Nav2's controller server aborts a task (recorded as the run's
+/// divergence, with `reason`).
+fn abort(done: &mut bool, trace: &mut Trace, t: i64, reason: String) {
+    *done = true;
+    trace.end_s = t as f64 / 1e6;
+    trace.diverged = Some(Divergence {
+        t_s: trace.end_s,
+        reason,
+    });
+}
+
+/// Starts, at `t`, the path's sections up to the one starting at pose `path_index`
+/// (clamped to the last), and ends the one before each at its start.
+fn reach_sections(
+    next_section: &mut usize,
+    path: &[Pose2],
+    trace: &mut Trace,
+    t: i64,
+    path_index: usize,
+) {
+    let Some(last) = path.len().checked_sub(2) else {
+        return;
+    };
+    let t_s = t as f64 / 1e6;
+    while *next_section <= path_index.min(last) {
+        let k = *next_section;
+        if let Some(prev) = trace.sections.last_mut() {
+            prev.duration_s = t_s - prev.start_s;
+        }
+        let (a, b) = (path[k], path[k + 1]);
+        trace.sections.push(SectionRecord {
+            index: k,
+            start_s: t_s,
+            world_from_start: a,
+            world_from_end: b,
+            length_m: (b.x - a.x).hypot(b.y - a.y),
+            yaw_change_rad: normalize_angle(b.yaw - a.yaw),
+            duration_s: 0.0,
+        });
+        *next_section += 1;
+    }
+}
+
+fn record_tracker_tick(
+    trace: &mut Trace,
+    plant: &dyn Plant,
+    t: i64,
+    dt: f64,
+    world_from_robot: Pose2,
+    out: &TrackerOutput,
+) {
+    let t_s = t as f64 / 1e6;
+    let target = out.world_from_target;
+    trace.carrot.push(CarrotSample {
+        t_s,
+        world_from_carrot: target,
+        v: out.regulated_v,
+        w: out.w,
+        set_speed: out.set_speed,
+    });
+    let vel = plant.velocity();
+    trace.ticks.push(TickRecord {
+        v_cmd: out.v,
+        vy_cmd: 0.0,
+        w_cmd: out.w,
+        v: vel.v,
+        w: vel.w,
+        goal_v: out.regulated_v,
+        curvature: out.curvature,
+        regulated_v: out.regulated_v,
+        mode: Some(out.mode),
+        ..TickRecord::path_tracker(t_s, dt, world_from_robot, plant.true_pose(), target)
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -800,17 +892,11 @@ mod tests {
     use crate::track::GoalConfig;
 
     fn straight(model: PlantModel) -> Scenario {
+        let mut run = RunConfig::default();
+        run.plant.model = model;
         Scenario {
             path: vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
-            interp: InterpConfig::default(),
-            controller: ControllerKind::TrackingPid,
-            pid: PidConfig::default(),
-            trackers: TrackerConfig::default(),
-            plant: PlantConfig {
-                model,
-                ..PlantConfig::default()
-            },
-            timing: Timing::default(),
+            run,
             bounds: None,
         }
     }
@@ -824,7 +910,7 @@ mod tests {
             ControllerKind::Graceful,
         ] {
             let mut scenario = straight(PlantModel::Ideal);
-            scenario.controller = kind;
+            scenario.run.controller.kind = kind;
             // Five metres, then a quarter turn in place at the end.
             scenario.path.push(Pose2::new(5.0, 0.0, FRAC_PI_2));
             let mut sim = Sim::new(scenario);
@@ -950,8 +1036,8 @@ mod tests {
         // A gain of the wrong sign drives the robot away from the goal: once it is more than
         // 5 m from the path (checked every second) the run stops.
         let mut scenario = straight(PlantModel::Ideal);
-        scenario.pid.long.kp = -2.0;
-        scenario.pid.track_base_link = true;
+        scenario.run.controller.pid.long.kp = -2.0;
+        scenario.run.controller.pid.track_base_link = true;
         let mut sim = Sim::new(scenario);
         sim.run(&mut |_| {});
         let trace = sim.into_trace();
@@ -985,9 +1071,9 @@ mod tests {
     fn steady_lag_is_speed_over_kp() {
         let mut scenario = straight(PlantModel::Ideal);
         scenario.path[1].x = 30.0;
-        scenario.pid.long.kp = 2.0;
-        scenario.pid.track_base_link = true;
-        scenario.timing.feedback_rate = 20.0;
+        scenario.run.controller.pid.long.kp = 2.0;
+        scenario.run.controller.pid.track_base_link = true;
+        scenario.run.plant.feedback.rate = 20.0;
         let mut sim = Sim::new(scenario);
         while sim.now_us() < 30_000_000 {
             sim.step();
@@ -1014,14 +1100,16 @@ mod tests {
         while sim.now_us() < 3_000_000 {
             sim.step();
         }
-        let pid = sim.scenario().pid;
-        sim.reconfigure_controller(pid, 0.4);
+        let mut run = sim.scenario().run;
+        let pid = run.controller.pid;
+        run.controller.node.controller_timeout = 0.4;
+        sim.reconfigure(&run);
         sim.step_controller_tick();
         let tick = *sim.trace().ticks.last().unwrap();
         // The first filter sample after configure(): P = Kp * e / (1 + 1 + 1.414).
         assert!(tick.e_long.abs() > 0.1);
         assert!((tick.p_long - pid.long.kp * tick.e_long / 3.414).abs() < 1e-12);
-        assert_eq!(sim.scenario().timing.controller_timeout, 0.4);
+        assert_eq!(sim.scenario().run.controller.node.controller_timeout, 0.4);
     }
 
     #[test]

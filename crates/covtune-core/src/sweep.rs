@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 
 use rayon::prelude::*;
 
-use crate::metrics::{METRICS, MetricValue, Metrics};
+use crate::metrics::{METRICS, MetricKey, MetricValue, Metrics};
 use crate::preset::{Kind, Param, Preset, Value, find};
 use crate::setup::Setup;
 
@@ -38,9 +38,17 @@ pub enum SweepError {
         /// Why.
         reason: String,
     },
-    /// An objective that is not a metric key.
-    #[error("--objective {0:?}: not a metric key (see the README's metrics table)")]
-    Objective(String),
+    /// A varied key that has no effect at any point of the grid.
+    #[error(
+        "--vary {key}: {reason}; varying it cannot change a run (set what it needs with --set, \
+         or vary a key that acts)"
+    )]
+    Inactive {
+        /// The key.
+        key: String,
+        /// Why it has no effect, with the condition under which it would.
+        reason: String,
+    },
     /// A CSV given to merge that is not a sweep's, or that does not fit the others.
     #[error("{file}: {reason}")]
     Merge {
@@ -357,6 +365,7 @@ pub fn run(
     shard: Shard,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<PointResult>, SweepError> {
+    check_acts(base, grid)?;
     let points: Vec<usize> = shard.points(grid.len()).collect();
     let total = points.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -376,6 +385,32 @@ pub fn run(
             Ok(PointResult { index, metrics })
         })
         .collect()
+}
+
+/// `Err` for a varied key that acts at no point of the grid on `base` (see
+/// [`crate::preset::Acts`]): every run would be the same whatever its value.
+pub fn check_acts(base: &Preset, grid: &Grid) -> Result<(), SweepError> {
+    for axis in &grid.axes {
+        let mut reason = None;
+        let acts_somewhere = (0..grid.len()).any(|index| match grid.preset(base, index) {
+            Ok(preset) => match axis.param.acts_in(&preset.settings) {
+                Ok(()) => true,
+                Err(why) => {
+                    reason.get_or_insert(why);
+                    false
+                }
+            },
+            // A point the presets refuse is reported when it is run.
+            Err(_) => true,
+        });
+        if !acts_somewhere {
+            return Err(SweepError::Inactive {
+                key: axis.param.name(),
+                reason: reason.unwrap_or_default(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The CSV's header: `point`, `points`, the varied keys, then every metric key.
@@ -399,6 +434,7 @@ fn csv_value(v: MetricValue) -> String {
         MetricValue::Real(x) => format!("{x}"),
         MetricValue::Count(n) => n.to_string(),
         MetricValue::Flag(b) => b.to_string(),
+        MetricValue::NotApplicable => String::new(),
     }
 }
 
@@ -427,17 +463,10 @@ pub fn csv(grid: &Grid, results: &[PointResult]) -> String {
 }
 
 /// The number of the best point of `results` by metric `key`: the smallest value, or the
-/// largest with `maximise`; diverged runs and NaN values are never best; the lower number wins
-/// a tie. `Ok(None)` when no point qualifies.
-pub fn best(
-    results: &[PointResult],
-    key: &str,
-    maximise: bool,
-) -> Result<Option<usize>, SweepError> {
-    let info = METRICS
-        .iter()
-        .find(|m| m.key == key)
-        .ok_or_else(|| SweepError::Objective(key.to_owned()))?;
+/// largest with `maximise`; diverged runs and values that are NaN or do not apply are never
+/// best; the lower number wins a tie. `None` when no point qualifies.
+pub fn best(results: &[PointResult], key: MetricKey, maximise: bool) -> Option<usize> {
+    let info = key.info();
     let mut best: Option<(usize, f64)> = None;
     for r in results {
         if r.metrics.diverged {
@@ -461,7 +490,7 @@ pub fn best(
             best = Some((r.index, v));
         }
     }
-    Ok(best.map(|(i, _)| i))
+    best.map(|(i, _)| i)
 }
 
 /// Joins the CSVs of a sweep's shards (`(file name, text)`) into the CSV the unsharded sweep
@@ -605,6 +634,37 @@ mod tests {
     }
 
     #[test]
+    fn a_key_that_acts_at_no_point_is_refused_and_one_that_acts_at_some_is_not() {
+        let base = Preset::default();
+        // On a differential drive the lateral loop never reaches the command.
+        let grid = Grid::new(vec![axis("controller.Kp_lat=1:8:3")]).unwrap();
+        let err = check_acts(&base, &grid).unwrap_err().to_string();
+        assert!(
+            err.starts_with("--vary controller.Kp_lat: controller.Kp_lat has no effect here")
+                && err.contains("holonomic_robot = true"),
+            "{err}"
+        );
+        // run refuses it before any run.
+        assert!(matches!(
+            run(&base, None, &grid, Shard::ALL, &|_, _| {}),
+            Err(SweepError::Inactive { .. })
+        ));
+        let mut holonomic = base.clone();
+        holonomic
+            .set_from_str("controller.holonomic_robot=true")
+            .unwrap();
+        assert!(check_acts(&holonomic, &grid).is_ok());
+        // The conditions come from the base (the varied keys are numbers): Kp_long acts with
+        // tracking_pid, not with a path tracker.
+        let grid = Grid::new(vec![axis("controller.Kp_long=1:2:2")]).unwrap();
+        assert!(check_acts(&base, &grid).is_ok());
+        let mut rpp = base;
+        rpp.set_from_str("controller.kind=regulated_pure_pursuit")
+            .unwrap();
+        assert!(check_acts(&rpp, &grid).is_err());
+    }
+
+    #[test]
     fn points_are_numbered_row_major_with_the_last_axis_fastest() {
         let grid = Grid::new(vec![
             axis("controller.Kp_long=1:2:2"),
@@ -625,8 +685,8 @@ mod tests {
             ]
         );
         let preset = grid.preset(&Preset::default(), 5).unwrap();
-        assert_eq!(preset.settings.pid.long.kp, 2.0);
-        assert_eq!(preset.settings.pid.lat.kp, 9.0);
+        assert_eq!(preset.settings.run.controller.pid.long.kp, 2.0);
+        assert_eq!(preset.settings.run.controller.pid.lat.kp, 9.0);
         assert!(
             Grid::new(vec![
                 axis("controller.Kp_long=1:2:2"),
@@ -703,19 +763,10 @@ mod tests {
             result(3, f64::NAN, false),
             result(4, 0.2, false),
         ];
-        assert_eq!(
-            best(&results, "path_deviation_rms_m", false).unwrap(),
-            Some(2)
-        );
-        assert_eq!(
-            best(&results, "path_deviation_rms_m", true).unwrap(),
-            Some(0)
-        );
-        assert!(best(&results, "nope", false).is_err());
-        assert_eq!(
-            best(&results[1..2], "path_deviation_rms_m", false).unwrap(),
-            None
-        );
+        let key = MetricKey::path_deviation_rms_m;
+        assert_eq!(best(&results, key, false), Some(2));
+        assert_eq!(best(&results, key, true), Some(0));
+        assert_eq!(best(&results[1..2], key, false), None);
     }
 
     #[test]

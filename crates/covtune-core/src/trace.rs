@@ -93,45 +93,10 @@ impl PartialEq for TickRecord {
 }
 
 impl TickRecord {
-    /// The record's numbers in the CSV's column order (all but `mode`; the points and
-    /// `saturated` are not columns).
-    pub fn numbers(&self) -> [f64; 33] {
-        let t = self;
-        [
-            t.t_s,
-            t.dt_s,
-            t.world_from_robot_feedback.x,
-            t.world_from_robot_feedback.y,
-            t.world_from_robot_feedback.yaw,
-            t.world_from_robot_true.x,
-            t.world_from_robot_true.y,
-            t.world_from_robot_true.yaw,
-            t.world_from_goal.x,
-            t.world_from_goal.y,
-            t.world_from_goal.yaw,
-            t.goal_v,
-            t.goal_w,
-            t.e_long,
-            t.e_lat,
-            t.e_ang,
-            t.p_long,
-            t.i_long,
-            t.d_long,
-            t.p_lat,
-            t.i_lat,
-            t.d_lat,
-            t.p_ang,
-            t.i_ang,
-            t.d_ang,
-            t.scale_long,
-            t.v_cmd,
-            t.vy_cmd,
-            t.w_cmd,
-            t.v,
-            t.w,
-            t.curvature,
-            t.regulated_v,
-        ]
+    /// The record's numbers in the CSV's column order ([`CSV_COLUMNS`]: all but `mode`; the
+    /// points and `saturated` are not columns).
+    pub fn numbers(&self) -> [f64; CSV_COLUMNS.len()] {
+        CSV_COLUMNS.map(|(_, value)| value(self))
     }
 
     /// A path tracker's tick at `t_s` \[s\] before its command: the PID's errors and terms
@@ -261,15 +226,60 @@ pub struct Divergence {
     pub reason: String,
 }
 
-/// Header of the per-controller-tick CSV.
-pub const CSV_HEADER: &str = "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,e_lat,e_ang,p_long,i_long,d_long,p_lat,i_lat,d_lat,p_ang,i_ang,d_ang,scale_long,v_cmd,vy_cmd,w_cmd,v,w,curvature,regulated_v,mode";
+/// A numeric column of the per-controller-tick CSV: its name and its value in a tick.
+pub type CsvColumn = (&'static str, fn(&TickRecord) -> f64);
+
+/// The per-controller-tick CSV's numeric columns, in order (the header and every row are made
+/// from this one list; `mode` follows them).
+pub const CSV_COLUMNS: [CsvColumn; 33] = [
+    ("t_s", |t| t.t_s),
+    ("dt_s", |t| t.dt_s),
+    ("x", |t| t.world_from_robot_feedback.x),
+    ("y", |t| t.world_from_robot_feedback.y),
+    ("yaw", |t| t.world_from_robot_feedback.yaw),
+    ("true_x", |t| t.world_from_robot_true.x),
+    ("true_y", |t| t.world_from_robot_true.y),
+    ("true_yaw", |t| t.world_from_robot_true.yaw),
+    ("goal_x", |t| t.world_from_goal.x),
+    ("goal_y", |t| t.world_from_goal.y),
+    ("goal_yaw", |t| t.world_from_goal.yaw),
+    ("goal_v", |t| t.goal_v),
+    ("goal_w", |t| t.goal_w),
+    ("e_long", |t| t.e_long),
+    ("e_lat", |t| t.e_lat),
+    ("e_ang", |t| t.e_ang),
+    ("p_long", |t| t.p_long),
+    ("i_long", |t| t.i_long),
+    ("d_long", |t| t.d_long),
+    ("p_lat", |t| t.p_lat),
+    ("i_lat", |t| t.i_lat),
+    ("d_lat", |t| t.d_lat),
+    ("p_ang", |t| t.p_ang),
+    ("i_ang", |t| t.i_ang),
+    ("d_ang", |t| t.d_ang),
+    ("scale_long", |t| t.scale_long),
+    ("v_cmd", |t| t.v_cmd),
+    ("vy_cmd", |t| t.vy_cmd),
+    ("w_cmd", |t| t.w_cmd),
+    ("v", |t| t.v),
+    ("w", |t| t.w),
+    ("curvature", |t| t.curvature),
+    ("regulated_v", |t| t.regulated_v),
+];
+
+/// The per-controller-tick CSV's header: the columns of [`CSV_COLUMNS`], then `mode`.
+pub fn csv_header() -> String {
+    let mut names: Vec<&str> = CSV_COLUMNS.iter().map(|(name, _)| *name).collect();
+    names.push("mode");
+    names.join(",")
+}
 
 impl Trace {
     /// Write one row per controller tick, values printed to round-trip (`{}` of f64); a value
     /// that does not apply to the run's controller (NaN: the PID's on a path tracker's tick,
     /// the tracker's on a PID tick) is an empty cell.
     pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
-        writeln!(out, "{CSV_HEADER}")?;
+        writeln!(out, "{}", csv_header())?;
         for t in &self.ticks {
             // A number that does not apply to the run's controller is an empty cell.
             let mut row: Vec<String> = t
@@ -287,5 +297,70 @@ impl Trace {
             writeln!(out, "{}", row.join(","))?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_csv_header_and_rows_come_from_one_column_list() {
+        // The header as the README documents it.
+        assert_eq!(
+            csv_header(),
+            "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,\
+             e_lat,e_ang,p_long,i_long,d_long,p_lat,i_lat,d_lat,p_ang,i_ang,d_ang,scale_long,\
+             v_cmd,vy_cmd,w_cmd,v,w,curvature,regulated_v,mode"
+        );
+        // Each column reads its own field: a tick whose fields are all different numbers
+        // comes out as those numbers, in the header's order.
+        let tick = TickRecord {
+            t_s: 1.0,
+            dt_s: 2.0,
+            world_from_robot_feedback: Pose2::new(3.0, 4.0, 5.0),
+            world_from_robot_true: Pose2::new(6.0, 7.0, 8.0),
+            world_from_goal: Pose2::new(9.0, 10.0, 11.0),
+            goal_v: 12.0,
+            goal_w: 13.0,
+            e_long: 14.0,
+            e_lat: 15.0,
+            e_ang: 16.0,
+            p_long: 17.0,
+            i_long: 18.0,
+            d_long: 19.0,
+            p_lat: 20.0,
+            i_lat: 21.0,
+            d_lat: 22.0,
+            p_ang: 23.0,
+            i_ang: 24.0,
+            d_ang: 25.0,
+            scale_long: 26.0,
+            v_cmd: 27.0,
+            vy_cmd: 28.0,
+            w_cmd: 29.0,
+            v: 30.0,
+            w: 31.0,
+            curvature: 32.0,
+            regulated_v: 33.0,
+            mode: Some(Mode::Track),
+            ..TickRecord::path_tracker(
+                0.0,
+                0.0,
+                Pose2::default(),
+                Pose2::default(),
+                Pose2::default(),
+            )
+        };
+        let trace = Trace {
+            ticks: vec![tick],
+            ..Trace::default()
+        };
+        let mut out = Vec::new();
+        trace.write_csv(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let row = text.lines().nth(1).unwrap();
+        let expected: Vec<String> = (1..=33).map(|k| k.to_string()).collect();
+        assert_eq!(row, format!("{},track", expected.join(",")));
     }
 }

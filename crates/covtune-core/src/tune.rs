@@ -23,7 +23,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::metrics::{METRICS, MetricInfo, Metrics};
+use crate::metrics::{MetricInfo, MetricKey, Metrics};
 use crate::preset::{Kind, Param, Preset, Value, find};
 use crate::setup::Setup;
 
@@ -75,16 +75,15 @@ impl Default for CostSpec {
     /// the turns' settle time and the completion time, equally weighted; divergence 100, each
     /// point of lost coverage 1.
     fn default() -> Self {
-        let metric = |key: &str| METRICS.iter().find(|m| m.key == key);
         let weights = [
-            "lane_deviation_rms_m",
-            "lane_speed_over_set_pct",
-            "reversing_events",
-            "turn_settle_excess_mean_s",
-            "completion_time_s",
+            MetricKey::lane_deviation_rms_m,
+            MetricKey::lane_speed_over_set_pct,
+            MetricKey::reversing_events,
+            MetricKey::turn_settle_excess_mean_s,
+            MetricKey::completion_time_s,
         ]
         .iter()
-        .filter_map(|k| metric(k).map(|m| (m, 1.0)))
+        .map(|k| (k.info(), 1.0))
         .collect();
         Self {
             weights,
@@ -131,12 +130,10 @@ impl CostSpec {
             match section.as_str() {
                 "weights" => {
                     for (key, v) in table {
-                        let info = METRICS.iter().find(|m| m.key == key).ok_or_else(|| {
-                            bad(format!(
-                                "weights.{key}: not a metric key (see the README's metrics table)"
-                            ))
-                        })?;
-                        spec.weights.push((info, number(section, key, v)?));
+                        let metric = key
+                            .parse::<MetricKey>()
+                            .map_err(|e| bad(format!("weights.{key}: {e}")))?;
+                        spec.weights.push((metric.info(), number(section, key, v)?));
                     }
                 }
                 "penalties" => {
@@ -422,6 +419,23 @@ pub fn tune(
     } else {
         scenarios
     };
+    // A key that acts in none of the scenarios would leave every run as it is.
+    for key in keys {
+        let inert: Vec<String> = scenarios
+            .iter()
+            .filter_map(|s| key.param.acts_in(&s.preset.settings).err())
+            .collect();
+        if inert.len() == scenarios.len() {
+            return Err(TuneError::Param {
+                key: key.param.name(),
+                reason: format!(
+                    "{}; tuning it cannot change a run (set what it needs with --set, or tune a \
+                     key that acts)",
+                    inert[0]
+                ),
+            });
+        }
+    }
     let start: Vec<f64> = keys
         .iter()
         .map(|k| match base.value(k.param) {
@@ -511,7 +525,7 @@ mod tests {
     use super::*;
 
     fn metric(key: &str) -> &'static MetricInfo {
-        METRICS.iter().find(|m| m.key == key).unwrap()
+        key.parse::<MetricKey>().unwrap().info()
     }
 
     #[test]
@@ -565,7 +579,10 @@ mod tests {
         assert_eq!(CostSpec::default().weights.len(), 5);
         assert_eq!(ok.diverged, 50.0);
         for (text, needle) in [
-            ("[weights]\nend_s = 1\n", "weights.end_s: not a metric key"),
+            (
+                "[weights]\nend_s = 1\n",
+                "weights.end_s: \"end_s\" is not a metric (the metrics: path_deviation_rms_m, ",
+            ),
             (
                 "[weights]\nreversing_events = -1\n",
                 "weights.reversing_events = -1: expected a number >= 0",
@@ -586,6 +603,20 @@ mod tests {
                 "{text:?}: {e}"
             );
         }
+    }
+
+    #[test]
+    fn a_key_that_acts_in_no_scenario_is_refused_before_any_run() {
+        let base = Preset::default();
+        let keys = [TunedKey::parse("controller.Kp_lat").unwrap()];
+        let err = tune(&base, &keys, &[], &CostSpec::default(), 5, 0, &|_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("--params \"controller.Kp_lat\": controller.Kp_lat has no effect")
+                && err.contains("tuning it cannot change a run"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -124,6 +124,9 @@ pub struct PlotScales {
     /// The sharpest curvature a path tracker steers along \[1/m\]: two over its look-ahead (a
     /// pure-pursuit arc to a carrot 90 degrees off), or over the robot's radius.
     pub curvature_per_m: f64,
+    /// Whether tracking_pid's lateral loop reaches the command (`holonomic_robot`); on a
+    /// differential drive its plot is labelled as not in the command.
+    pub lateral_in_command: bool,
 }
 
 impl PlotScales {
@@ -132,11 +135,12 @@ impl PlotScales {
     /// desired_linear_vel and rotate_to_heading_angular_vel; pure pursuit: linear_vel and
     /// goal_rotation_vel; Graceful: v_linear_max and v_angular_max).
     pub fn of(scenario: &Scenario, robot_radius: f64) -> Self {
-        let t = &scenario.trackers;
-        let (linear_mps, angular_radps) = match scenario.controller {
-            ControllerKind::TrackingPid => {
-                (scenario.interp.target_x_vel, scenario.interp.target_yaw_vel)
-            }
+        let t = &scenario.run.trackers;
+        let (linear_mps, angular_radps) = match scenario.run.controller.kind {
+            ControllerKind::TrackingPid => (
+                scenario.run.interp.target_x_vel,
+                scenario.run.interp.target_yaw_vel,
+            ),
             ControllerKind::RegulatedPurePursuit => (
                 t.rpp.desired_linear_vel,
                 t.rpp.rotate_to_heading_angular_vel,
@@ -149,7 +153,7 @@ impl PlotScales {
             }
             ControllerKind::Graceful => (t.graceful.v_linear_max, t.graceful.v_angular_max),
         };
-        let lookahead = t.lookahead_m(scenario.controller);
+        let lookahead = t.lookahead_m(scenario.run.controller.kind);
         let reach = if lookahead > 0.0 {
             lookahead
         } else {
@@ -159,6 +163,7 @@ impl PlotScales {
             linear_mps: linear_mps.abs(),
             angular_radps: angular_radps.abs(),
             curvature_per_m: 2.0 / reach.max(1e-3),
+            lateral_in_command: scenario.run.controller.pid.holonomic_robot,
         }
     }
 }
@@ -170,6 +175,7 @@ impl Default for PlotScales {
             linear_mps: 0.5,
             angular_radps: 0.5,
             curvature_per_m: 2.0 / 0.3,
+            lateral_in_command: false,
         }
     }
 }
@@ -279,7 +285,17 @@ impl Layout {
                     Span { min: 0.0, max: 1.0 },
                 ),
                 plot("Longitudinal PID [m/s]", "plots/pid/long", v),
-                plot("Lateral PID [m/s]", "plots/pid/lat", v),
+                plot(
+                    if scales.lateral_in_command {
+                        "Lateral PID [m/s]"
+                    } else {
+                        // Upstream computes (and publishes) the lateral loop on a
+                        // differential drive too; only a holonomic base is commanded by it.
+                        "Lateral PID [m/s] (not in the command: differential drive)"
+                    },
+                    "plots/pid/lat",
+                    v,
+                ),
                 plot("Angular PID [rad/s]", "plots/pid/ang", w),
             ]);
         }
@@ -591,11 +607,38 @@ mod tests {
     }
 
     #[test]
+    fn the_lateral_plot_says_when_its_loop_does_not_reach_the_command() {
+        let name = |lateral_in_command| {
+            let scales = PlotScales {
+                lateral_in_command,
+                ..PlotScales::default()
+            };
+            let layout = Layout::new(
+                ControllerKind::TrackingPid,
+                None,
+                scales,
+                PlotWindow::Last2min,
+            );
+            layout
+                .plots
+                .iter()
+                .find(|p| p.origin == "plots/pid/lat")
+                .map(|p| p.name)
+        };
+        assert_eq!(name(true), Some("Lateral PID [m/s]"));
+        assert_eq!(
+            name(false),
+            Some("Lateral PID [m/s] (not in the command: differential drive)")
+        );
+    }
+
+    #[test]
     fn plot_spans_follow_the_set_speeds() {
         let scales = PlotScales {
             linear_mps: 0.8,
             angular_radps: 0.4,
             curvature_per_m: 5.0,
+            lateral_in_command: false,
         };
         let pid = Layout::new(
             ControllerKind::TrackingPid,

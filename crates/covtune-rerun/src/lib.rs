@@ -125,9 +125,9 @@ impl<'a> SceneInfo<'a> {
             plan: &setup.path,
             robot_radius: planner.robot_radius,
             tool_radius: planner.tool_radius,
-            l: setup.scenario.pid.l,
+            l: setup.scenario.run.controller.pid.l,
             preset_toml: Some(setup.preset.to_toml()),
-            controller: setup.scenario.controller,
+            controller: setup.scenario.run.controller.kind,
             scales: PlotScales::of(&setup.scenario, planner.robot_radius),
             window: PlotWindow::default(),
         }

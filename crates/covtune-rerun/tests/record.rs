@@ -134,6 +134,7 @@ fn scene<'a>(map: &'a OccupancyGrid, plan: &'a [Pose2]) -> SceneInfo<'a> {
             linear_mps: SPEED,
             angular_radps: 0.5,
             curvature_per_m: 4.0,
+            lateral_in_command: false,
         },
         window: PlotWindow::default(),
     }

@@ -48,8 +48,8 @@ pub struct Coverage {
     pub floor_pct: f64,
     /// Share of the reachable floor passed over more than once.
     pub floor_overlap_pct: f64,
-    /// Share of the plan's area passed over.
-    pub plan_pct: f64,
+    /// Share of the plan's area passed over; `None` without a plan.
+    pub plan_pct: Option<f64>,
 }
 
 /// Whether a map cell value is free floor: not blocking, by the planner's own rule.
@@ -430,7 +430,7 @@ pub fn coverage(input: &CoverageInput) -> Coverage {
     Coverage {
         floor_pct: share(&floor, 1),
         floor_overlap_pct: share(&floor, 2),
-        plan_pct: plan.map_or(0.0, |area| share(&area, 1)),
+        plan_pct: plan.map(|area| share(&area, 1)),
     }
 }
 

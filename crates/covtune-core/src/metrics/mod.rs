@@ -104,15 +104,21 @@ pub enum MetricValue {
     Count(u64),
     /// A yes/no outcome.
     Flag(bool),
+    /// No value: the metric does not apply to the run (plan coverage of a path file whose
+    /// start the planner cannot plan from). Shown as `n/a`, null in the JSON, an empty cell
+    /// in a CSV.
+    NotApplicable,
 }
 
 impl MetricValue {
-    /// The value as a number (a flag as 0 or 1), for plots and differences.
+    /// The value as a number (a flag as 0 or 1; NaN where it does not apply), for plots and
+    /// differences.
     pub fn as_f64(self) -> f64 {
         match self {
             MetricValue::Real(v) => v,
             MetricValue::Count(n) => n as f64,
             MetricValue::Flag(b) => f64::from(u8::from(b)),
+            MetricValue::NotApplicable => f64::NAN,
         }
     }
 
@@ -122,6 +128,7 @@ impl MetricValue {
             MetricValue::Real(v) => format!("{v:.4}"),
             MetricValue::Count(n) => n.to_string(),
             MetricValue::Flag(b) => b.to_string(),
+            MetricValue::NotApplicable => "n/a".to_owned(),
         }
     }
 }
@@ -129,6 +136,12 @@ impl MetricValue {
 impl From<f64> for MetricValue {
     fn from(v: f64) -> Self {
         MetricValue::Real(v)
+    }
+}
+
+impl From<Option<f64>> for MetricValue {
+    fn from(v: Option<f64>) -> Self {
+        v.map_or(MetricValue::NotApplicable, MetricValue::Real)
     }
 }
 
@@ -148,6 +161,8 @@ impl From<bool> for MetricValue {
 /// group, definition and direction.
 #[derive(Clone, Copy, Debug)]
 pub struct MetricInfo {
+    /// The metric as a type, for code that names it.
+    pub id: MetricKey,
     /// Key, with the unit in its suffix where it has one.
     pub key: &'static str,
     /// Unit, for tables ("" for counts and flags).
@@ -193,9 +208,21 @@ macro_rules! metrics {
             $( $(#[doc = $xdoc])+ pub $xkey: $xty, )+
         }
 
-        /// Every metric, in table and JSON order.
+        /// Every metric, named in code: a variant per metric, in table order, so that a
+        /// metric renamed or removed is a compile error wherever code names it (`tune`'s default
+        /// cost, `compare`'s table, the study, the tests). Text names it with
+        /// [`MetricKey::from_str`](std::str::FromStr), which lists the valid keys when the name
+        /// is not one.
+        #[allow(non_camel_case_types, missing_docs)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum MetricKey {
+            $( $key, )+
+        }
+
+        /// Every metric, in table and JSON order (the order of [`MetricKey`]).
         pub static METRICS: &[MetricInfo] = &[
             $( MetricInfo {
+                id: MetricKey::$key,
                 key: stringify!($key),
                 unit: $unit,
                 group: MetricGroup::$group,
@@ -341,8 +368,9 @@ metrics! {
     floor_overlap_pct: f64, "%", Coverage, Lower;
     /// Share of the plan's area passed over: free cells whose centres lie in a planner tile that
     /// is not blocked and is 4-connected to the start tile (how well the plan was followed, not
-    /// how much floor was cleaned).
-    plan_coverage_pct: f64, "%", Coverage, Higher;
+    /// how much floor was cleaned). Not applicable to a path file whose start the planner
+    /// cannot plan from.
+    plan_coverage_pct: Option<f64>, "%", Coverage, Higher;
     /// Length of the planned path (sum of its segments).
     path_length_m: f64, "m", Run, Neither;
     /// Length of the true driven path (sum of the distances between plant samples).
@@ -372,6 +400,46 @@ metrics! {
     version: String;
 }
 
+impl MetricKey {
+    /// The metric's entry in [`METRICS`].
+    pub fn info(self) -> &'static MetricInfo {
+        &METRICS[self as usize]
+    }
+
+    /// The key, as the JSON, the tables and the files write it.
+    pub fn name(self) -> &'static str {
+        self.info().key
+    }
+}
+
+impl std::fmt::Display for MetricKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not a metric's key.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{name:?} is not a metric (the metrics: {})", METRICS.iter().map(|m| m.key).collect::<Vec<_>>().join(", "))]
+pub struct UnknownMetric {
+    /// The name as given.
+    pub name: String,
+}
+
+impl std::str::FromStr for MetricKey {
+    type Err = UnknownMetric;
+
+    fn from_str(name: &str) -> Result<Self, UnknownMetric> {
+        METRICS
+            .iter()
+            .find(|m| m.key == name)
+            .map(|m| m.id)
+            .ok_or_else(|| UnknownMetric {
+                name: name.to_owned(),
+            })
+    }
+}
+
 impl serde::Serialize for Metrics {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap as _;
@@ -381,6 +449,7 @@ impl serde::Serialize for Metrics {
                 MetricValue::Real(v) => map.serialize_entry(info.key, &v)?,
                 MetricValue::Count(n) => map.serialize_entry(info.key, &n)?,
                 MetricValue::Flag(b) => map.serialize_entry(info.key, &b)?,
+                MetricValue::NotApplicable => map.serialize_entry(info.key, &None::<f64>)?,
             }
         }
         map.serialize_entry("diverged_reason", &self.diverged_reason)?;
@@ -411,7 +480,7 @@ pub struct MetricsInput<'a> {
     pub path: &'a [Pose2],
     /// The map, for floor coverage; `None` skips coverage (0 %).
     pub map: Option<&'a OccupancyGrid>,
-    /// The planner's tile grid, for plan coverage; `None` gives 0 %.
+    /// The planner's tile grid, for plan coverage; `None`: plan coverage does not apply.
     pub grid: Option<&'a TileGrid>,
     /// Robot radius: the clearance the robot's centre keeps from obstacles \[m\].
     pub robot_radius: f64,

@@ -690,12 +690,12 @@ fn floor_coverage_does_not_depend_on_the_planners_tiles() {
     // Cells 0..3 of row 1 covered, of 18.
     assert!(close(open.floor_pct, 100.0 / 6.0, 1e-12), "{open:?}");
     assert_eq!(open.floor_pct, half.floor_pct);
-    assert!(close(open.plan_pct, 100.0 / 6.0, 1e-12));
+    assert!(close(open.plan_pct.unwrap(), 100.0 / 6.0, 1e-12));
     // The plan's area is the left 9 cells, 3 of them covered.
-    assert!(close(half.plan_pct, 100.0 / 3.0, 1e-12));
+    assert!(close(half.plan_pct.unwrap(), 100.0 / 3.0, 1e-12));
     let right_only = run(&grid(vec![true, false]));
     // The start's tile is blocked: no plan area.
-    assert_eq!(right_only.plan_pct, 0.0);
+    assert_eq!(right_only.plan_pct, Some(0.0));
 }
 
 #[test]
@@ -857,4 +857,54 @@ fn path_length_sums_the_segments_and_driven_length_the_samples() {
     let m = metrics(&trace, &path);
     assert_eq!(m.path_length_m, 7.0);
     assert_eq!(m.driven_length_m, 10.0);
+}
+
+#[test]
+fn metric_keys_name_their_entries_and_an_unknown_name_lists_the_valid_ones() {
+    for (i, info) in METRICS.iter().enumerate() {
+        assert_eq!(info.id as usize, i, "{}", info.key);
+        assert_eq!(info.id.info().key, info.key);
+        assert_eq!(info.key.parse::<MetricKey>(), Ok(info.id));
+    }
+    let err = "floor_coverage"
+        .parse::<MetricKey>()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("\"floor_coverage\" is not a metric (the metrics: path_deviation_rms_m, ")
+            && err.contains("floor_coverage_pct")
+            && err.ends_with("diverged_at_s)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn plan_coverage_without_a_plan_is_not_applicable_rather_than_zero() {
+    let metrics = Metrics {
+        plan_coverage_pct: None,
+        ..Metrics::default()
+    };
+    let value = MetricKey::plan_coverage_pct.info().of(&metrics);
+    assert_eq!(value, MetricValue::NotApplicable);
+    assert_eq!(value.text(), "n/a");
+    assert!(value.as_f64().is_nan());
+    let json = serde_json::to_value(&metrics).unwrap();
+    assert!(json["plan_coverage_pct"].is_null(), "{json}");
+    assert!(
+        metrics
+            .table()
+            .lines()
+            .any(|l| l.starts_with("plan_coverage_pct") && l.contains(" n/a ")),
+        "{}",
+        metrics.table()
+    );
+    // With a plan, a number as before.
+    let planned = Metrics {
+        plan_coverage_pct: Some(97.5),
+        ..Metrics::default()
+    };
+    assert_eq!(
+        serde_json::to_value(&planned).unwrap()["plan_coverage_pct"],
+        97.5
+    );
 }

@@ -1,11 +1,14 @@
 //! Configuration of the pipeline: TOML presets under `presets/`, checked against one schema.
 //!
-//! A [`Preset`] holds every setting typed, in [`Settings`]: the stages' own configs
-//! ([`PlannerConfig`], [`InterpConfig`], [`PidConfig`], [`PlantConfig`], [`Timing`]), whose
-//! `Default`s are upstream's defaults. The schema ([`SCHEMA`], in `schema.rs`) is the table of
-//! every key: its section and name (upstream's where upstream has the parameter), type, range,
-//! unit, default, whether it applies live or restarts the run, the group the app shows it in,
-//! and which typed field holds it. Preset files, `--set` overrides and the app's widgets all go
+//! A [`Preset`] holds every setting typed, in [`Settings`]: one typed config per preset
+//! section ([`MapConfig`], [`PlannerConfig`], and the stages' [`RunConfig`]: [`InterpConfig`],
+//! [`ControllerConfig`] with tracking_pid's [`PidConfig`], the path trackers'
+//! [`TrackerConfig`], [`PlantConfig`], [`SimConfig`]), whose `Default`s are upstream's defaults
+//! and the only place a default is written. The schema ([`SCHEMA`], in `schema.rs`) is the
+//! table of every key: its section and name (upstream's where upstream has the parameter),
+//! type, range, unit, whether it applies live or restarts the run, when it acts at all, the
+//! group the app shows it in, and which typed field holds it (its default is that field's in
+//! `Settings::default()`). Preset files, `--set` overrides and the app's widgets all go
 //! through it; code reads the typed fields.
 
 mod schema;
@@ -13,57 +16,48 @@ mod schema;
 use std::path::{Path, PathBuf};
 
 pub use schema::{
-    Apply, CUTOFF_UNSET, Group, Kind, Literal, Origin, Param, SCHEMA, Section, Value, find,
+    Acts, Apply, CUTOFF_UNSET, Group, Kind, Origin, Param, SCHEMA, Section, Value, find,
 };
 
-use crate::control::PidConfig;
-use crate::interp::InterpConfig;
 use crate::plan::PlannerConfig;
-use crate::robot::PlantConfig;
-use crate::sim::Timing;
-use crate::track::{ControllerKind, TrackerConfig};
+use crate::sim::RunConfig;
+#[cfg(doc)]
+use crate::{
+    control::PidConfig,
+    interp::InterpConfig,
+    robot::PlantConfig,
+    sim::{ControllerConfig, SimConfig},
+    track::TrackerConfig,
+};
 
 /// The map of a preset that names none: covtune's hall.
 pub const DEFAULT_MAP_FILE: &str = "assets/maps/hall.yaml";
 
-/// Every setting, typed.
+/// `[map]`: the occupancy map.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Settings {
+pub struct MapConfig {
     /// `map.file`: the ROS map_server YAML file as the preset names it (see
     /// [`Preset::map_path`] for how it is found).
-    pub map_file: String,
-    /// `[planner]`: the coverage planner and the start pose.
-    pub planner: PlannerConfig,
-    /// `[interpolator]` but its rate: the target's speeds and accelerations.
-    pub interp: InterpConfig,
-    /// `controller.kind`: which controller drives the robot.
-    pub controller: ControllerKind,
-    /// `[controller]` but its kind, rate and timeout: tracking_pid's controller.
-    pub pid: PidConfig,
-    /// `[regulated_pure_pursuit]`, `[pure_pursuit]`, `[graceful]` and `[goal_checker]`.
-    pub trackers: TrackerConfig,
-    /// `[robot]` but the pose feedback: the plant model and its parameters.
-    pub plant: PlantConfig,
-    /// The scheduler's rates, latencies and limits: `interpolator.rate`,
-    /// `controller.loop_rate`, `controller.controller_timeout`, `robot.feedback_rate`,
-    /// `robot.feedback_latency`, `sim.max_time`, `sim.plant_rate`.
-    pub timing: Timing,
+    pub file: String,
 }
 
-impl Default for Settings {
-    /// Upstream's defaults: each stage's own `Default`, on covtune's default map.
+impl Default for MapConfig {
     fn default() -> Self {
         Self {
-            map_file: DEFAULT_MAP_FILE.to_owned(),
-            planner: PlannerConfig::default(),
-            interp: InterpConfig::default(),
-            controller: ControllerKind::default(),
-            pid: PidConfig::default(),
-            trackers: TrackerConfig::default(),
-            plant: PlantConfig::default(),
-            timing: Timing::default(),
+            file: DEFAULT_MAP_FILE.to_owned(),
         }
     }
+}
+
+/// Every setting, typed: one config per preset section.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Settings {
+    /// `[map]`.
+    pub map: MapConfig,
+    /// `[planner]`: the coverage planner and the start pose.
+    pub planner: PlannerConfig,
+    /// Every other section: the stages a run wires.
+    pub run: RunConfig,
 }
 
 /// What can be wrong with a preset, an override or a setting's new value. Every variant names
@@ -228,7 +222,7 @@ fn write(
 
 /// Rules that involve more than one key.
 fn check_consistency(settings: &Settings, file: &str) -> Result<(), PresetError> {
-    let loop_rate = settings.timing.loop_rate;
+    let loop_rate = settings.run.controller.node.loop_rate;
     for param in SCHEMA
         .iter()
         .filter(|p| matches!(p.kind, Kind::Cutoff { .. }))
@@ -363,7 +357,7 @@ impl Preset {
     /// `assets/` ships). The first that exists wins; if none does, the path as given (whose
     /// loading then fails naming it).
     pub fn map_path(&self) -> PathBuf {
-        let file = PathBuf::from(&self.settings.map_file);
+        let file = PathBuf::from(&self.settings.map.file);
         if file.is_absolute() {
             return file;
         }
@@ -398,7 +392,7 @@ impl Preset {
         SCHEMA
             .iter()
             .map(|p| (p, self.value(p)))
-            .filter(|(p, v)| p.default.value() != *v)
+            .filter(|(p, v)| p.default_value() != *v)
             .collect()
     }
 }
@@ -418,23 +412,13 @@ mod tests {
     use crate::robot::PlantModel;
 
     #[test]
-    fn typed_defaults_equal_schema_defaults() {
-        // Each stage's own Default, assembled field by field, against every row's default.
-        let typed = Settings {
-            map_file: DEFAULT_MAP_FILE.to_owned(),
-            planner: PlannerConfig::default(),
-            interp: InterpConfig::default(),
-            controller: ControllerKind::default(),
-            pid: PidConfig::default(),
-            trackers: TrackerConfig::default(),
-            plant: PlantConfig::default(),
-            timing: Timing::default(),
-        };
-        for p in SCHEMA {
-            assert_eq!(p.get(&typed), p.default.value(), "{}", p.name());
-        }
-        assert_eq!(Settings::default(), typed);
+    fn the_defaults_differ_from_nothing_and_round_trip() {
         assert!(Preset::default().differences_from_defaults().is_empty());
+        let text = Preset::default().to_toml();
+        assert_eq!(
+            Preset::parse(&text, "d").unwrap().settings,
+            Settings::default()
+        );
     }
 
     #[test]
@@ -507,22 +491,25 @@ mod tests {
     fn set_overrides_reach_the_typed_fields() {
         let mut p = Preset::default();
         p.set_from_str("controller.Kp_long=2").unwrap();
-        assert_eq!(p.settings.pid.long.kp, 2.0);
+        assert_eq!(p.settings.run.controller.pid.long.kp, 2.0);
         p.set_from_str("controller.track_base_link=true").unwrap();
-        assert!(p.settings.pid.track_base_link);
+        assert!(p.settings.run.controller.pid.track_base_link);
         p.set_from_str("planner.algorithm=lanes").unwrap();
         assert_eq!(p.settings.planner.algorithm, Algorithm::Lanes);
         p.set_from_str("planner.lane_axis=\"y\"").unwrap();
         assert_eq!(p.settings.planner.lane_axis, LaneAxis::Y);
         p.set_from_str("robot.model=realistic").unwrap();
-        assert_eq!(p.settings.plant.model, PlantModel::Realistic);
+        assert_eq!(p.settings.run.plant.model, PlantModel::Realistic);
         p.set_from_str("controller.cutoff_frequency_ang=2.5")
             .unwrap();
-        assert_eq!(p.settings.pid.cutoff_frequency, [None, None, Some(2.5)]);
+        assert_eq!(
+            p.settings.run.controller.pid.cutoff_frequency,
+            [None, None, Some(2.5)]
+        );
         p.set_from_str("controller.controller_timeout=0.4").unwrap();
-        assert_eq!(p.settings.timing.controller_timeout, 0.4);
+        assert_eq!(p.settings.run.controller.node.controller_timeout, 0.4);
         p.set_from_str("robot.seed=42").unwrap();
-        assert_eq!(p.settings.plant.realistic.seed, 42);
+        assert_eq!(p.settings.run.plant.realistic.seed, 42);
         p.set_from_str("planner.start_y=7.5").unwrap();
         assert_eq!(p.settings.planner.start.y, 7.5);
     }
@@ -552,7 +539,7 @@ mod tests {
         let mut p = Preset::parse("", "mine.toml").unwrap();
         let kp = find("controller", "Kp_long").unwrap();
         p.set(kp, Value::Float(3.0)).unwrap();
-        assert_eq!(p.settings.pid.long.kp, 3.0);
+        assert_eq!(p.settings.run.controller.pid.long.kp, 3.0);
         let err = p.set(kp, Value::Float(9.0)).unwrap_err();
         assert_eq!(
             err.to_string(),
@@ -561,8 +548,8 @@ mod tests {
         let cutoff = find("controller", "cutoff_frequency_long").unwrap();
         let err = p.set(cutoff, Value::Float(100.0)).unwrap_err();
         assert!(err.to_string().contains("below half"), "{err}");
-        assert_eq!(p.settings.pid.cutoff_frequency[0], None);
-        assert_eq!(p.settings.pid.long.kp, 3.0);
+        assert_eq!(p.settings.run.controller.pid.cutoff_frequency[0], None);
+        assert_eq!(p.settings.run.controller.pid.long.kp, 3.0);
     }
 
     #[test]

@@ -46,7 +46,8 @@ pub enum PlantModel {
     DiffDrive,
 }
 
-/// The plant a run simulates: the model, and the realistic model's parameters.
+/// The plant a run simulates (`[robot]`): the model, its parameters, and the pose feedback
+/// the controller reads.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PlantConfig {
     /// Which model.
@@ -56,6 +57,26 @@ pub struct PlantConfig {
     pub realistic: RealisticParams,
     /// The wheels of [`PlantModel::DiffDrive`].
     pub wheels: WheelParams,
+    /// The pose feedback: how often the base's pose reaches the controller, how late.
+    pub feedback: FeedbackConfig,
+}
+
+/// The pose feedback: the odometry pose sampled at `rate` and delivered `latency` later.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeedbackConfig {
+    /// Pose feedback rate \[Hz\]. mobile_robot_simulator publishes TF at 10 Hz.
+    pub rate: f64,
+    /// Delay of the pose feedback \[s\]. Typical localisation delays 0.05..0.2.
+    pub latency: f64,
+}
+
+impl Default for FeedbackConfig {
+    fn default() -> Self {
+        Self {
+            rate: 10.0,
+            latency: 0.0,
+        }
+    }
 }
 
 impl PlantConfig {

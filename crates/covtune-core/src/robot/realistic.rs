@@ -5,7 +5,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::stepper::{EXACT_HEADING_EVERY, Heading};
+use super::stepper::Heading;
 use super::{LagFactor, Plant, Samples, Twist, standard_normal};
 use crate::geom::{Bounds, Pose2};
 
@@ -181,14 +181,17 @@ impl Plant for RealisticPlant {
     }
 
     fn velocity(&self) -> Twist {
+        self.velocity
+    }
+
+    fn at_limit(&self) -> bool {
+        self.limited
+    }
+}
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn forward(v: f64) -> Twist {
-        Twist { v, vy: 0.0, w: 0.0 }
-    }
 
     #[test]
     fn realistic_plant_respects_latency_and_acceleration_limit() {

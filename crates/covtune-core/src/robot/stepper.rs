@@ -430,10 +430,7 @@ impl Motion {
 mod tests {
     use super::super::Plant;
     use super::*;
-
-    fn forward(v: f64) -> Twist {
-        Twist { v, vy: 0.0, w: 0.0 }
-    }
+    use crate::trace::PlantSample;
 
     #[test]
     fn small_angle_sine_and_cosine_agree_with_sin_cos_to_rounding() {

@@ -55,8 +55,8 @@ impl ControllerKind {
 
     /// The kind's name in a preset.
     pub fn name(self) -> &'static str {
-        let i = Self::ALL.iter().position(|k| *k == self).unwrap_or(0);
-        Self::NAMES[i]
+        // ALL and NAMES are in the enum's order (a test checks it).
+        Self::NAMES[self as usize]
     }
 
     /// Whether the kind follows the plan itself (everything but tracking_pid).

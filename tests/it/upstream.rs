@@ -28,7 +28,7 @@ fn zigzag_system_test_keeps_every_error_below_one_metre() {
     p.set_from_str("interpolator.target_x_vel=0.7").unwrap();
     p.set_from_str("interpolator.target_x_acc=100").unwrap();
     let setup = Setup::build(p, Some(&path)).unwrap();
-    assert_eq!(setup.scenario.pid, PidConfig::default());
+    assert_eq!(setup.scenario.run.controller.pid, PidConfig::default());
     let trace = run(&setup);
     assert!(!trace.ticks.is_empty());
     // The carrot moves within 0.5 s, and so does the robot.
@@ -68,11 +68,8 @@ fn full_coverage_system_test_covers_the_office() {
     let trace = run(&setup);
     let m = setup.metrics(&trace);
     assert!(m.completed);
-    assert!(
-        m.plan_coverage_pct >= 95.0,
-        "coverage {}",
-        m.plan_coverage_pct
-    );
+    let coverage = m.plan_coverage_pct.unwrap();
+    assert!(coverage >= 95.0, "coverage {coverage}");
     for t in &trace.ticks {
         let norm = (t.e_long.powi(2) + t.e_lat.powi(2)).sqrt();
         assert!(norm < 0.5, "t = {} s: error norm {norm}", t.t_s);

@@ -3,8 +3,7 @@
 // A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-use common::{covtune, ok, p};
+use crate::common::{covtune, ok, p};
 
 /// The parameter lines of an export (its comment header left out).
 fn body(export: &str) -> Vec<&str> {

@@ -74,7 +74,6 @@ impl Setup {
                 (Some(plan), path)
             }
         };
-        let s = &preset.settings;
         let extent = Bounds {
             min_x: map.origin_x,
             min_y: map.origin_y,
@@ -85,12 +84,7 @@ impl Setup {
         let on_map = path.iter().all(|p| extent.contains(p.x, p.y));
         let scenario = Scenario {
             path: path.clone(),
-            interp: s.interp,
-            controller: s.controller,
-            pid: s.pid,
-            trackers: s.trackers,
-            plant: s.plant,
-            timing: s.timing,
+            run: preset.settings.run,
             bounds: on_map.then_some(extent),
         };
         Ok(Self {
@@ -112,8 +106,16 @@ impl Setup {
 
     /// The metrics of a run (finished or not) of this setup.
     pub fn metrics(&self, trace: &Trace) -> Metrics {
+        crate::metrics::compute(&self.metrics_input(trace))
+    }
+
+    /// What the metrics of a run of this setup are computed from: the run, and the settings
+    /// they read (the metrics are a function of these alone).
+    pub fn metrics_input<'a>(&'a self, trace: &'a Trace) -> MetricsInput<'a> {
         let planner = &self.preset.settings.planner;
-        crate::metrics::compute(&MetricsInput {
+        let run = &self.scenario.run;
+        let controller = &run.controller;
+        MetricsInput {
             trace,
             path: &self.path,
             map: Some(&self.map),
@@ -123,25 +125,27 @@ impl Setup {
             unknown_is_free: planner.unknown_is_free,
             // A path tracker steers base_link itself, to a point up to its look-ahead away:
             // the metrics match the path within that much (see `metrics::path`).
-            l: if self.scenario.controller.is_path_tracker() {
-                self.scenario.trackers.lookahead_m(self.scenario.controller)
+            l: if controller.kind.is_path_tracker() {
+                run.trackers.lookahead_m(controller.kind)
             } else {
-                self.scenario.pid.l
+                controller.pid.l
             },
-            track_base_link: self.scenario.pid.track_base_link
-                || self.scenario.controller.is_path_tracker(),
+            track_base_link: controller.pid.track_base_link || controller.kind.is_path_tracker(),
             preset: self.preset.name(),
-        })
+        }
     }
 
     /// Total planned duration of the path: the sum of the section durations plus one
     /// interpolator tick per section (each section starts on the tick after the previous
     /// one ends) \[s\].
     pub fn planned_duration_s(&self) -> f64 {
-        let tick = 1.0 / self.scenario.timing.interp_rate;
-        schedule(&self.path, &self.scenario.interp)
+        let tick = 1.0 / self.scenario.run.interp.rate;
+        schedule(&self.path, &self.scenario.run.interp)
             .iter()
             .map(|s| s.duration_s() + tick)
             .sum()
     }
 }
+
+#[cfg(test)]
+mod effects;

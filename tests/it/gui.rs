@@ -6,7 +6,7 @@
 
 use covtune::app::panel::Panel;
 use covtune::app::session::{Action, RunStreams, Session, Sink, Speed};
-use covtune_core::preset::{Group, Kind, Preset, SCHEMA, find};
+use covtune_core::preset::{Apply, Group, Kind, Preset, SCHEMA, Value, find};
 use covtune_core::track::ControllerKind;
 use egui::accesskit::Role;
 use egui_kittest::Harness;
@@ -86,9 +86,21 @@ fn a_live_gain_reaches_the_controller_at_the_next_tick() {
     h.run();
     h.key_press(egui::Key::ArrowRight);
     h.run();
-    let kp = h.state().session.sim().scenario().pid.long.kp;
+    let kp = h
+        .state()
+        .session
+        .sim()
+        .scenario()
+        .run
+        .controller
+        .pid
+        .long
+        .kp;
     assert!(kp > 1.0, "Kp_long moved up: {kp}");
-    assert_eq!(h.state().panel.edited.settings.pid.long.kp, kp);
+    assert_eq!(
+        h.state().panel.edited.settings.run.controller.pid.long.kp,
+        kp
+    );
     assert_eq!(
         h.state().session.status().run_id,
         run_before,
@@ -119,10 +131,19 @@ fn a_live_controller_timeout_change_resets_the_filters() {
     session.apply(Action::Settings(Box::new(preset)));
     session.apply(Action::Step);
     let tick = *session.sim().trace().ticks.last().unwrap();
-    let kp = session.sim().scenario().pid.long.kp;
+    let kp = session.sim().scenario().run.controller.pid.long.kp;
     assert!(tick.e_long.abs() > 0.05, "{}", tick.e_long);
     assert!((tick.p_long - kp * tick.e_long / 3.414).abs() < 1e-12);
-    assert_eq!(session.sim().scenario().timing.controller_timeout, 0.3);
+    assert_eq!(
+        session
+            .sim()
+            .scenario()
+            .run
+            .controller
+            .node
+            .controller_timeout,
+        0.3
+    );
 }
 
 #[test]
@@ -141,7 +162,102 @@ fn a_restart_setting_restarts_the_run() {
     let s = h.state().session.status();
     assert_eq!(s.run_id, run_before + 1);
     assert_eq!(h.state().session.sim().now_us(), 0);
-    assert!(h.state().session.sim().scenario().pid.track_base_link);
+    assert!(
+        h.state()
+            .session
+            .sim()
+            .scenario()
+            .run
+            .controller
+            .pid
+            .track_base_link
+    );
+}
+
+/// A value of `p` other than `preset`'s that the preset accepts.
+fn another_value(p: &'static covtune_core::preset::Param, preset: &Preset) -> Option<Value> {
+    let now = preset.value(p);
+    let candidates = match (p.kind, &now) {
+        (Kind::Float { min, max, .. }, _) => vec![
+            Value::Float(0.5 * (min + max)),
+            Value::Float(max),
+            Value::Float(min),
+        ],
+        (Kind::Cutoff { .. }, _) => vec![Value::Float(2.0), Value::Float(-1.0)],
+        (Kind::Int { min, .. }, _) => vec![Value::Int(min + 1)],
+        (Kind::Bool, Value::Bool(b)) => vec![Value::Bool(!b)],
+        (Kind::Choice(options), _) => options
+            .iter()
+            .map(|o| Value::Text((*o).to_owned()))
+            .collect(),
+        (Kind::File, _) => vec![Value::Text("assets/maps/room.yaml".to_owned())],
+        _ => vec![],
+    };
+    candidates
+        .into_iter()
+        .filter(|v| *v != now)
+        .find(|v| preset.clone().set(p, v.clone()).is_ok())
+}
+
+#[test]
+fn every_restart_setting_restarts_the_run_and_every_live_one_does_not() {
+    // The session decides from the schema: a change of any restart row is a new run (t = 0,
+    // a new recording); a live row's goes to the running simulation (`Sim::reconfigure`,
+    // whose reach the core's tests check row by row).
+    let base = default_preset();
+    let mut wrong = Vec::new();
+    for p in SCHEMA {
+        let Some(value) = another_value(p, &base) else {
+            wrong.push(format!("{}: no other value to try", p.name()));
+            continue;
+        };
+        let mut session = Session::new(base.clone(), Sink::None).unwrap();
+        for _ in 0..5 {
+            session.apply(Action::Step);
+        }
+        let (run_before, t_before) = (session.status().run_id, session.sim().now_us());
+        let mut changed = base.clone();
+        changed.set(p, value).unwrap();
+        session.apply(Action::Settings(Box::new(changed.clone())));
+        let restarted = session.status().run_id == run_before + 1 && session.sim().now_us() == 0;
+        let kept = session.status().run_id == run_before && session.sim().now_us() == t_before;
+        let ok = match p.apply {
+            Apply::Restart => restarted || session.status().error.is_some(),
+            Apply::Live => kept && session.sim().scenario().run == changed.settings.run,
+        };
+        if !ok {
+            wrong.push(format!(
+                "{} ({}): restarted {restarted}, kept {kept}, error {:?}",
+                p.name(),
+                p.apply.label(),
+                session.status().error
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn a_setting_without_effect_is_greyed_out_with_its_reason() {
+    // On the default differential drive the lateral loop never reaches the command.
+    let mut h = harness(6000.0);
+    h.run();
+    let kp_lat = h.get_by_label("Kp_lat");
+    assert!(
+        kp_lat.accesskit_node().is_disabled(),
+        "Kp_lat is greyed out"
+    );
+    assert!(!h.get_by_label("Kp_long").accesskit_node().is_disabled());
+    let reason = find("controller", "Kp_lat")
+        .unwrap()
+        .acts_in(&h.state().panel.edited.settings)
+        .unwrap_err();
+    assert!(reason.contains("holonomic_robot = true"), "{reason}");
+    // Turning on the holonomic base makes it act.
+    h.get_by_label("holonomic_robot").click();
+    h.run();
+    h.run();
+    assert!(!h.get_by_label("Kp_lat").accesskit_node().is_disabled());
 }
 
 #[test]
@@ -164,7 +280,7 @@ fn choosing_a_path_tracker_restarts_the_run_and_shows_only_its_settings() {
     let s = h.state().session.status();
     assert_eq!(s.run_id, run_before + 1, "the kind is a restart setting");
     assert_eq!(
-        h.state().session.sim().scenario().controller,
+        h.state().session.sim().scenario().run.controller.kind,
         ControllerKind::RegulatedPurePursuit
     );
     // Its own sliders and the goal checker's; none of tracking_pid's or the other trackers'.
@@ -187,6 +303,7 @@ fn choosing_a_path_tracker_restarts_the_run_and_shows_only_its_settings() {
         .session
         .sim()
         .scenario()
+        .run
         .trackers
         .rpp
         .desired_linear_vel;
@@ -263,7 +380,7 @@ fn saving_and_loading_a_preset_round_trips() {
     h.get_by_label("Save").click();
     h.run();
     let saved = Preset::load(&path).unwrap();
-    assert!(saved.settings.pid.coupling_ang_long);
+    assert!(saved.settings.run.controller.pid.coupling_ang_long);
     assert_eq!(saved.settings, h.state().panel.edited.settings);
 
     // A fresh panel loads it back and the session runs it.
@@ -272,8 +389,26 @@ fn saving_and_loading_a_preset_round_trips() {
     h.state_mut().panel.preset_path = path.display().to_string();
     h.get_by_label("Load").click();
     h.run();
-    assert!(h.state().panel.edited.settings.pid.coupling_ang_long);
-    assert!(h.state().session.sim().scenario().pid.coupling_ang_long);
+    assert!(
+        h.state()
+            .panel
+            .edited
+            .settings
+            .run
+            .controller
+            .pid
+            .coupling_ang_long
+    );
+    assert!(
+        h.state()
+            .session
+            .sim()
+            .scenario()
+            .run
+            .controller
+            .pid
+            .coupling_ang_long
+    );
     assert_eq!(h.state().panel.edited, {
         let mut p = saved.clone();
         p.source = h.state().panel.edited.source.clone();
@@ -287,7 +422,16 @@ fn reset_button_of_a_widget_restores_the_preset_value() {
     h.run();
     h.get_by_label("coupling_ang_long").click();
     h.run();
-    assert!(h.state().panel.edited.settings.pid.coupling_ang_long);
+    assert!(
+        h.state()
+            .panel
+            .edited
+            .settings
+            .run
+            .controller
+            .pid
+            .coupling_ang_long
+    );
     let coupling = find("controller", "coupling_ang_long").unwrap();
     let resets: Vec<_> = h.query_all_by_label("⟲").collect();
     let pid = |p: &&covtune_core::preset::Param| p.applies_to(ControllerKind::TrackingPid);
@@ -301,8 +445,26 @@ fn reset_button_of_a_widget_restores_the_preset_value() {
     let row = order.iter().position(|n| *n == coupling.name()).unwrap();
     resets[row].click();
     h.run();
-    assert!(!h.state().panel.edited.settings.pid.coupling_ang_long);
-    assert!(!h.state().session.sim().scenario().pid.coupling_ang_long);
+    assert!(
+        !h.state()
+            .panel
+            .edited
+            .settings
+            .run
+            .controller
+            .pid
+            .coupling_ang_long
+    );
+    assert!(
+        !h.state()
+            .session
+            .sim()
+            .scenario()
+            .run
+            .controller
+            .pid
+            .coupling_ang_long
+    );
 }
 
 #[test]
@@ -313,8 +475,16 @@ fn a_refused_setting_is_shown_and_changes_nothing() {
     let set = h.query_all_by_label("set").next().unwrap();
     set.click();
     h.run();
-    let cutoff =
-        |h: &Harness<'static, Rig>| h.state().panel.edited.settings.pid.cutoff_frequency[0];
+    let cutoff = |h: &Harness<'static, Rig>| {
+        h.state()
+            .panel
+            .edited
+            .settings
+            .run
+            .controller
+            .pid
+            .cutoff_frequency[0]
+    };
     assert_eq!(cutoff(&h), Some(2.0));
     assert!(h.state().panel.setting_error.is_none());
     // ... then step it up past half the 20 Hz loop rate: the panel refuses the step and says why.
@@ -341,7 +511,14 @@ fn a_refused_setting_is_shown_and_changes_nothing() {
     assert!(h.query_by_label(&error).is_some(), "the error is on screen");
     // The simulation runs what the panel shows.
     assert_eq!(
-        h.state().session.sim().scenario().pid.cutoff_frequency[0],
+        h.state()
+            .session
+            .sim()
+            .scenario()
+            .run
+            .controller
+            .pid
+            .cutoff_frequency[0],
         Some(kept)
     );
 }
@@ -576,7 +753,7 @@ fn a_sweep_runs_in_the_background_and_names_its_best_point() {
         panel.sweep.two = true;
         panel.sweep.first.count = 2;
         panel.sweep.second.count = 2;
-        panel.sweep.objective = "tracking_lag_mean_m";
+        panel.sweep.objective = covtune_core::metrics::MetricKey::tracking_lag_mean_m;
     }
     h.get_by_label("Sweep").click();
     h.run();
@@ -680,11 +857,11 @@ fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
     let recorded = &runs[0];
     let kp_of = |toml: &str| {
         let preset = Preset::parse(toml, "recorded").unwrap();
-        preset.settings.pid.long.kp
+        preset.settings.run.controller.pid.long.kp
     };
     assert_eq!(
         kp_of(&recorded.initial),
-        default_preset().settings.pid.long.kp
+        default_preset().settings.run.controller.pid.long.kp
     );
     let at: Vec<f64> = recorded.changes.iter().map(|c| c.0).collect();
     assert_eq!(at, times);
@@ -694,7 +871,7 @@ fn live_changes_are_in_the_recording_at_their_times_and_come_back_as_presets() {
     assert_eq!(kp_of(recorded.at(None)), 4.0);
     assert_eq!(
         kp_of(recorded.at(Some(0.0))),
-        default_preset().settings.pid.long.kp
+        default_preset().settings.run.controller.pid.long.kp
     );
 }
 
@@ -744,7 +921,7 @@ fn a_shift_drag_on_a_slider_moves_its_value_by_the_fine_share_from_where_it_was(
             pressed,
             modifiers,
         };
-        let before = h.state().panel.edited.settings.pid.ang.kp;
+        let before = h.state().panel.edited.settings.run.controller.pid.ang.kp;
         h.input_mut()
             .events
             .push(egui::Event::ModifiersChanged(modifiers));
@@ -760,7 +937,10 @@ fn a_shift_drag_on_a_slider_moves_its_value_by_the_fine_share_from_where_it_was(
         }
         h.input_mut().events.push(button(x0 + 44.0, false));
         h.run();
-        (before, h.state().panel.edited.settings.pid.ang.kp)
+        (
+            before,
+            h.state().panel.edited.settings.run.controller.pid.ang.kp,
+        )
     };
     let (before, fine) = drag(true);
     // 44 points with Shift: a factor 10^(4 decades * 0.1 * 44 / width), wherever the press
@@ -797,7 +977,7 @@ fn the_settings_columns_line_up_across_groups() {
         let resets: Vec<f32> = h.query_all_by_label("⟲").map(|n| n.rect().min.x).collect();
         let shown = SCHEMA
             .iter()
-            .filter(|p| p.applies_to(h.state().panel.edited.settings.controller))
+            .filter(|p| p.applies_to(h.state().panel.edited.settings.run.controller.kind))
             .count();
         assert_eq!(resets.len(), shown, "{kind}");
         let (lo, hi) = resets
@@ -809,7 +989,7 @@ fn the_settings_columns_line_up_across_groups() {
         // The sliders start at one x too.
         let sliders: Vec<f32> = SCHEMA
             .iter()
-            .filter(|p| p.applies_to(h.state().panel.edited.settings.controller))
+            .filter(|p| p.applies_to(h.state().panel.edited.settings.run.controller.kind))
             .filter(|p| matches!(p.kind, Kind::Float { .. }))
             .map(|p| h.get_by_label(p.key).rect().min.x)
             .collect();

@@ -7,8 +7,7 @@
 use std::path::Path;
 use std::process::Output;
 
-mod common;
-use common::{covtune, covtune_env, ok, p};
+use crate::common::{covtune, covtune_env, ok, p};
 
 /// A sweep of the first 40 s of the default preset over `vary`, with `extra` arguments.
 fn sweep(out: &Path, vary: &[&str], extra: &[&str], env: &[(&str, &str)]) -> Output {
@@ -29,7 +28,7 @@ fn sweep(out: &Path, vary: &[&str], extra: &[&str], env: &[(&str, &str)]) -> Out
 }
 
 const KP_LONG: &str = "controller.Kp_long=0.5:2:3";
-const KP_LAT: &str = "controller.Kp_lat=0.5:4:2:log";
+const KP_ANG: &str = "controller.Kp_ang=0.5:4:2:log";
 
 #[test]
 fn a_two_dimensional_sweep_writes_a_row_per_point_the_best_point_and_a_heatmap() {
@@ -37,7 +36,7 @@ fn a_two_dimensional_sweep_writes_a_row_per_point_the_best_point_and_a_heatmap()
     let (csv, png) = (dir.path().join("s.csv"), dir.path().join("s.png"));
     let stdout = ok(&sweep(
         &csv,
-        &[KP_LONG, KP_LAT],
+        &[KP_LONG, KP_ANG],
         &["--objective", "tracking_lag_mean_m", "--plot", p(&png)],
         &[],
     ));
@@ -47,13 +46,13 @@ fn a_two_dimensional_sweep_writes_a_row_per_point_the_best_point_and_a_heatmap()
     let header: Vec<&str> = lines[0].split(',').collect();
     assert_eq!(
         &header[..4],
-        &["point", "points", "controller.Kp_long", "controller.Kp_lat"]
+        &["point", "points", "controller.Kp_long", "controller.Kp_ang"]
     );
     let lag = header
         .iter()
         .position(|k| *k == "tracking_lag_mean_m")
         .unwrap();
-    // Rows in point order: Kp_long 0.5, 1.25, 2 (slow), Kp_lat 0.5, 4 (fast).
+    // Rows in point order: Kp_long 0.5, 1.25, 2 (slow), Kp_ang 0.5, 4 (fast).
     let rows: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
     let values: Vec<(&str, &str)> = rows.iter().map(|r| (r[2], r[3])).collect();
     assert_eq!(
@@ -79,7 +78,7 @@ fn a_two_dimensional_sweep_writes_a_row_per_point_the_best_point_and_a_heatmap()
         .unwrap();
     assert!(
         stdout.contains(&format!(
-            "point {}: controller.Kp_long={}, controller.Kp_lat={}",
+            "point {}: controller.Kp_long={}, controller.Kp_ang={}",
             best[0], best[2], best[3]
         )),
         "{stdout}"
@@ -92,13 +91,13 @@ fn a_two_dimensional_sweep_writes_a_row_per_point_the_best_point_and_a_heatmap()
 fn merged_shards_are_the_unsharded_sweep_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole.csv");
-    ok(&sweep(&whole, &[KP_LONG, KP_LAT], &[], &[]));
+    ok(&sweep(&whole, &[KP_LONG, KP_ANG], &[], &[]));
     let mut shards = Vec::new();
     for k in 0..4 {
         let file = dir.path().join(format!("shard{k}.csv"));
         ok(&sweep(
             &file,
-            &[KP_LONG, KP_LAT],
+            &[KP_LONG, KP_ANG],
             &["--shard", &format!("{k}/4")],
             &[],
         ));
@@ -175,7 +174,14 @@ fn bad_sweeps_name_what_is_wrong_and_write_nothing() {
         (
             KP_LONG,
             &["--objective", "nope"][..],
-            "\"nope\": not a metric key",
+            "--objective nope: \"nope\" is not a metric (the metrics: path_deviation_rms_m, ",
+        ),
+        // On a differential drive the lateral loop never reaches the command.
+        (
+            "controller.Kp_lat=1:8:3",
+            &[],
+            "--vary controller.Kp_lat: controller.Kp_lat has no effect here: it acts only when \
+             controller.kind = tracking_pid and controller.holonomic_robot = true",
         ),
         (KP_LONG, &["--shard", "2/2"], "0 <= K < N"),
     ] {

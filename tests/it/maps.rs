@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid};
 
-#[path = "../examples/make_maps.rs"]
+#[path = "../../examples/make_maps.rs"]
 #[allow(dead_code)] // the example's `main` is not called from here
 mod make_maps;
 

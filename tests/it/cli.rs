@@ -75,7 +75,7 @@ fn run_writes_metrics_csv_and_recording() {
 
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), covtune_core::trace::CSV_HEADER);
+    assert_eq!(lines.next().unwrap(), covtune_core::trace::csv_header());
     let cells: Vec<&str> = lines.next().unwrap().split(',').collect();
     // 31 numbers, then the path trackers' curvature, regulated speed and mode: empty on a
     // tracking_pid run.
@@ -466,7 +466,7 @@ fn check_refuses_a_bad_expectation_file_naming_file_and_key() {
     for (text, needle) in [
         (
             "cross_track_p95_m = \"<= 0.05\"\n",
-            "`cross_track_p95_m` is not a metric",
+            "\"cross_track_p95_m\" is not a metric (the metrics: path_deviation_rms_m, ",
         ),
         ("floor_coverage_pct = \"at least 97\"\n", "expected a bound"),
         ("floor_coverage_pct = \n", "line 1"),

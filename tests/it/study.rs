@@ -6,8 +6,7 @@
 
 use std::path::Path;
 
-mod common;
-use common::{covtune, p};
+use crate::common::{covtune, p};
 
 /// The plots a report links to, in order: `![...](seed-study/NAME.png)`.
 fn linked_plots(report: &str) -> Vec<String> {

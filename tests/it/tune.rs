@@ -6,8 +6,7 @@
 use std::path::Path;
 use std::process::Output;
 
-mod common;
-use common::{covtune, p};
+use crate::common::{covtune, p};
 
 /// `cost A -> B` from the last line of a tune's output.
 fn costs(out: &Output) -> (f64, f64) {
@@ -35,7 +34,7 @@ fn tune(out: &Path, seed: &str) -> Output {
         "--set",
         "sim.max_time=60",
         "--params",
-        "controller.Kp_long,controller.Kp_lat",
+        "controller.Kp_long,controller.Kp_ang",
         "--evals",
         "14",
         "--seed",
@@ -103,6 +102,11 @@ fn bad_tunes_name_what_is_wrong_and_write_nothing() {
         (
             &["--params", "controller.Kp_long", "--scenarios", "nope.toml"],
             "nope.toml",
+        ),
+        // A key that acts in no scenario (the lateral loop on a differential drive).
+        (
+            &["--params", "controller.Kp_long,controller.Kp_lat"],
+            "--params \"controller.Kp_lat\": controller.Kp_lat has no effect here",
         ),
     ] {
         let mut args = vec!["tune", "--preset", "presets/default.toml", "--out", p(&out)];

@@ -7,8 +7,7 @@
 
 use std::path::Path;
 
-mod common;
-use common::{covtune, p};
+use crate::common::{covtune, p};
 
 /// A lane, a 0.5 m hop to the next and a lane back, with the in-place turns a coverage
 /// planner writes, on the hall (x -25..5 m, y 3.75..15.75 m).

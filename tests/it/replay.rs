@@ -3,8 +3,7 @@
 // A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-use common::{covtune, ok, p};
+use crate::common::{covtune, ok, p};
 
 use covtune_core::preset::{Preset, SCHEMA};
 
@@ -119,7 +118,7 @@ fn preset_from_bad_recordings_names_the_file_and_writes_nothing() {
         String::from_utf8_lossy(&run.stderr)
     );
     let back = Preset::load(&out).unwrap();
-    assert_eq!(back.settings.interp.target_x_vel, 0.85);
+    assert_eq!(back.settings.run.interp.target_x_vel, 0.85);
 }
 
 #[test]
@@ -130,7 +129,7 @@ fn view_refuses_what_is_not_a_covtune_recording_before_any_window_opens() {
     let missing = dir.path().join("missing.rrd");
     for (file, says) in [(&text, "not a Rerun recording"), (&missing, "cannot read")] {
         // No DISPLAY: had it tried to open a window, the error would be the window's.
-        let out = common::covtune_env(&["view", p(file)], &[("DISPLAY", "")]);
+        let out = crate::common::covtune_env(&["view", p(file)], &[("DISPLAY", "")]);
         assert!(!out.status.success(), "{}", file.display());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(

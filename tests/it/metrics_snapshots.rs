@@ -1,5 +1,5 @@
 //! Text snapshots of the metrics of every shipped preset: any change in behaviour shows up in
-//! review. Update with `INSTA_UPDATE=always cargo test --test metrics_snapshots` (or
+//! review. Update with `INSTA_UPDATE=always cargo test --test it metrics_snapshots::` (or
 //! `cargo insta review`) after checking that the change is intended.
 // A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
