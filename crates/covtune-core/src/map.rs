@@ -1,5 +1,5 @@
-//! First stage of the pipeline: ROS map_server occupancy maps (a YAML file naming a PGM or PNG
-//! image), read exactly as map_server reads them.
+//! First stage of the pipeline: ROS map_server occupancy maps (a YAML file naming a PNG or a
+//! PNM image: PBM, PGM or PPM), read exactly as map_server reads them.
 
 use std::path::{Path, PathBuf};
 
@@ -159,6 +159,24 @@ pub enum MapError {
         /// The decoder's error.
         source: image::ImageError,
     },
+    /// The image is a PNM file (P1 to P6) that map_server cannot load: SDL_image 1.2 refuses it.
+    #[error(
+        "{}: image {}: {found}: expected {expected} (map_server's SDL_image 1.2 fails: \"{reason}\")",
+        yaml.display(),
+        image.display()
+    )]
+    Pnm {
+        /// The YAML file naming the image.
+        yaml: PathBuf,
+        /// The image file.
+        image: PathBuf,
+        /// What the file holds where SDL_image stops, e.g. `maxval 65535`.
+        found: String,
+        /// What SDL_image needs there.
+        expected: String,
+        /// SDL_image's own message, which map_server reports.
+        reason: &'static str,
+    },
 }
 
 /// A decoded image as map_server (SDL_image) lays it out: `channels` bytes per pixel,
@@ -229,7 +247,195 @@ fn sdl_keeps_indices(trns: Option<&[u8]>) -> bool {
     true
 }
 
+/// Why SDL_image 1.2 refuses a PNM file: its message (`reason`) and what covtune can say more.
+struct PnmError {
+    found: String,
+    expected: String,
+    reason: &'static str,
+}
+
+/// Why SDL_image 1.2's `ReadNumber` returns -1.
+enum BadNumber {
+    /// The file ends before the number, or right after its last digit.
+    End,
+    /// The byte at this offset, after whitespace and comments, is no digit.
+    NotDigit(u8, usize),
+    /// Too many digits: SDL stops once the number reaches `INT_MAX / 10`.
+    TooLarge,
+}
+
+impl std::fmt::Display for BadNumber {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::End => write!(f, "the end of the file"),
+            Self::NotDigit(b, at) => write!(f, "'{}' at byte {at}", b.escape_ascii()),
+            Self::TooLarge => write!(f, "a number too large for a C int"),
+        }
+    }
+}
+
+/// A header number as the error messages show it.
+fn shown(n: &Result<u32, BadNumber>) -> String {
+    match n {
+        Ok(n) => n.to_string(),
+        Err(e) => format!("none ({e})"),
+    }
+}
+
+/// A PNM file read byte by byte, as `IMG_LoadPNM_RW` reads its `SDL_RWops`.
+struct PnmReader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl PnmReader<'_> {
+    fn byte(&mut self) -> Option<u8> {
+        let b = *self.bytes.get(self.pos)?;
+        self.pos += 1;
+        Some(b)
+    }
+
+    /// SDL_image 1.2's `ReadNumber`: skips C `isspace` bytes (space, \t, \n, \v, \f, \r) and
+    /// `#` comments up to a \r or \n, reads decimal digits, and consumes the byte after the last
+    /// one, whatever it is: a comment cannot start right after a number, and the file must not
+    /// end there.
+    fn number(&mut self) -> Result<u32, BadNumber> {
+        let mut b = loop {
+            let mut b = self.byte().ok_or(BadNumber::End)?;
+            if b == b'#' {
+                while !matches!(b, b'\r' | b'\n') {
+                    b = self.byte().ok_or(BadNumber::End)?;
+                }
+            }
+            if !matches!(b, b' ' | b'\t'..=b'\r') {
+                break b;
+            }
+        };
+        if !b.is_ascii_digit() {
+            return Err(BadNumber::NotDigit(b, self.pos - 1));
+        }
+        let mut n = 0u32;
+        while b.is_ascii_digit() {
+            // `if (number >= INT_MAX / 10) return -1;` before every digit.
+            if n >= (i32::MAX / 10).unsigned_abs() {
+                return Err(BadNumber::TooLarge);
+            }
+            n = 10 * n + u32::from(b - b'0');
+            b = self.byte().ok_or(BadNumber::End)?;
+        }
+        Ok(n)
+    }
+}
+
 impl SdlPixels {
+    /// Decodes a PNM file exactly as SDL_image 1.2 hands it to map_server, or `None` if SDL
+    /// would not take it for one (`IMG_isPNM`: "P1" to "P6"; a P7 PAM is no PNM to it). A PGM
+    /// or PBM is one byte a pixel (an 8-bit palettised surface, whose palette map_server never
+    /// reads), a PPM three (R, G, B). Below a maxval of 255 every sample is scaled by
+    /// `v * 255 / maxval` in integers and kept modulo 256, as SDL's `Uint8` keeps it; a PBM
+    /// gives its bits, 0 (white) or 1 (black), unscaled.
+    fn from_pnm(bytes: &[u8]) -> Option<Result<Self, PnmError>> {
+        let [b'P', magic @ b'1'..=b'6', ..] = *bytes else {
+            return None;
+        };
+        Some(Self::read_pnm(bytes, magic))
+    }
+
+    /// The body of [`SdlPixels::from_pnm`], `IMG_LoadPNM_RW` line by line.
+    fn read_pnm(bytes: &[u8], magic: u8) -> Result<Self, PnmError> {
+        // `kind = magic[1] - '1'; if(kind >= 3) { ascii = 0; kind -= 3; }`: PBM, PGM, PPM.
+        let ascii = magic <= b'3';
+        let kind = (magic - b'1') % 3;
+        let (pbm, ppm) = (kind == 0, kind == 2);
+        let mut r = PnmReader { bytes, pos: 2 };
+        let (w, h) = (r.number(), r.number());
+        let (width, height) = match (&w, &h) {
+            (Ok(w @ 1..), Ok(h @ 1..)) => (*w as usize, *h as usize),
+            _ => {
+                return Err(PnmError {
+                    found: format!("width {}, height {}", shown(&w), shown(&h)),
+                    expected: "a width and a height > 0 after the magic number".into(),
+                    reason: "Unable to read image width and height",
+                });
+            }
+        };
+        // `if(maxval <= 0 || maxval > 255)`; a PBM has none and is never scaled.
+        let maxval = match if pbm { Ok(255) } else { r.number() } {
+            Ok(m @ 1..=255) => m,
+            m => {
+                return Err(PnmError {
+                    found: format!("maxval {}", shown(&m)),
+                    expected: "a maxval in 1..=255".into(),
+                    reason: "unsupported PNM format",
+                });
+            }
+        };
+        // The single byte after the last header number went with it: binary data starts here.
+        let channels = if ppm { 3 } else { 1 };
+        let samples = width.saturating_mul(channels);
+        // A binary bitmap packs each row into whole bytes: `bpl = (width + 7) >> 3`.
+        let row_bytes = if pbm { width.div_ceil(8) } else { samples };
+        let expected = match (ascii, pbm) {
+            (true, true) => format!("{width} digits 0 or 1 a row"),
+            (true, false) => format!("{samples} numbers a row, each followed by a byte"),
+            (false, _) => format!("{row_bytes} bytes a row after the header"),
+        };
+        let mut px = Vec::with_capacity(samples.saturating_mul(height).min(8 * bytes.len()));
+        for y in 0..height {
+            let truncated = |found: String| PnmError {
+                found: format!("{found} in row {} of {height}", y + 1),
+                expected: expected.clone(),
+                reason: "file truncated",
+            };
+            let start = px.len();
+            if ascii && pbm {
+                for _ in 0..width {
+                    // `do { ...; ch -= '0'; } while(ch > 1);`: every other byte is skipped.
+                    let bit = loop {
+                        let b = r
+                            .byte()
+                            .ok_or_else(|| truncated(BadNumber::End.to_string()))?;
+                        if let v @ 0..=1 = b.wrapping_sub(b'0') {
+                            break v;
+                        }
+                    };
+                    px.push(bit);
+                }
+            } else if ascii {
+                for _ in 0..samples {
+                    // `row[i] = c;`: an int into a Uint8, so 300 reads 44.
+                    let n = r.number().map_err(|e| truncated(e.to_string()))?;
+                    px.push(n as u8);
+                }
+            } else {
+                let left = bytes.len() - r.pos;
+                let Some(row) = bytes.get(r.pos..r.pos.saturating_add(row_bytes)) else {
+                    return Err(truncated(format!("{left} of its {row_bytes} bytes")));
+                };
+                r.pos += row_bytes;
+                if pbm {
+                    // `row[i] = (buf[i >> 3] >> bit) & 1;`, `bit = 7 - (i & 7)`.
+                    px.extend((0..width).map(|i| (row[i / 8] >> (7 - i % 8)) & 1));
+                } else {
+                    px.extend_from_slice(row);
+                }
+            }
+            if maxval < 255 {
+                // `row[i] = row[i] * 255 / maxval;`: int arithmetic, stored back in a Uint8.
+                for v in &mut px[start..] {
+                    *v = (u32::from(*v) * 255 / maxval) as u8;
+                }
+            }
+        }
+        Ok(Self {
+            width,
+            height,
+            channels,
+            has_alpha: false,
+            bytes: px,
+        })
+    }
+
     /// Decodes a PNG as SDL_image 1.2's `IMG_LoadPNG_RW` hands it to map_server: libpng with
     /// `png_set_strip_16` and `png_set_packing` always; grey expanded to 8 bits with
     /// `png_set_expand`, which also turns a tRNS chunk into a second, alpha byte (a 2-byte
@@ -350,9 +556,11 @@ fn grey_alpha_to_rgba(la: Vec<u8>) -> Vec<u8> {
 }
 
 impl OccupancyGrid {
-    /// Loads a ROS map_server map: the YAML file at `yaml_path` and the PGM or PNG image it
-    /// names, exactly as ROS1 map_server's `loadMapFromFile` reads them (see [`MapMetadata`] for
-    /// the keys and [`OccupancyGrid::from_image`] for the pixel rules).
+    /// Loads a ROS map_server map: the YAML file at `yaml_path` and the PNG or PNM (PBM, PGM,
+    /// PPM) image it names, exactly as ROS1 map_server's `loadMapFromFile` reads them with
+    /// SDL_image 1.2 (see [`MapMetadata`] for the keys and [`OccupancyGrid::from_image`] for the
+    /// pixel rules). A PNM that SDL_image refuses (a maxval above 255, truncated data, ...) is
+    /// refused with SDL_image's reason, [`MapError::Pnm`].
     ///
     /// Departure: a non-zero origin yaw is rejected, because covtune's planner needs an
     /// axis-aligned map (map_server stores it in the origin quaternion and most users ignore it).
@@ -371,6 +579,14 @@ impl OccupancyGrid {
                     image::error::DecodingError::new(image::ImageFormat::Png.into(), e),
                 ))
             })?
+        } else if let Some(pnm) = SdlPixels::from_pnm(&bytes) {
+            pnm.map_err(|e| MapError::Pnm {
+                yaml: yaml_path.to_path_buf(),
+                image: meta.image.clone(),
+                found: e.found,
+                expected: e.expected,
+                reason: e.reason,
+            })?
         } else {
             SdlPixels::from_image(image::load_from_memory(&bytes).map_err(image_error)?)
         };
@@ -381,15 +597,15 @@ impl OccupancyGrid {
     ///
     /// Channels are laid out as SDL_image does for a decoded image (grey 1, grey+alpha 4 as
     /// g, g, g, a, RGB 3, RGBA 4; 16-bit samples keep their high byte); [`OccupancyGrid::load`]
-    /// reads a PNG file itself, as SDL_image does, palette indices and tRNS rules included. For
-    /// each pixel the channels are averaged: all of them in trinary mode or when there is no
-    /// alpha (so in trinary mode an RGBA image averages its alpha in, a quirk of map_server
-    /// reproduced on purpose), otherwise all but alpha. Then `negate` flips the average,
-    /// `occ = (255 - avg) / 255`, and `occ > occupied_thresh` is occupied, `occ < free_thresh`
-    /// free, otherwise unknown in trinary mode or where alpha is below 1 (the last channel of a
-    /// pixel of two or more), else `1 + 98 * (occ - free) / (occupied - free)` truncated (scale
-    /// mode, as Noetic's map_server computes it). Image row 0 (top) becomes grid row
-    /// `height - 1`. `meta.image` is not read.
+    /// reads PNG and PNM files itself, as SDL_image 1.2 does (palette indices and tRNS rules
+    /// included; a PBM as its bits, 0 and 1). For each pixel the channels are averaged: all of
+    /// them in trinary mode or when there is no alpha (so in trinary mode an RGBA image averages
+    /// its alpha in, a quirk of map_server reproduced on purpose), otherwise all but alpha. Then
+    /// `negate` flips the average, `occ = (255 - avg) / 255`, and `occ > occupied_thresh` is
+    /// occupied, `occ < free_thresh` free, otherwise unknown in trinary mode or where alpha is
+    /// below 1 (the last channel of a pixel of two or more), else
+    /// `1 + 98 * (occ - free) / (occupied - free)` truncated (scale mode, as Noetic's map_server
+    /// computes it). Image row 0 (top) becomes grid row `height - 1`. `meta.image` is not read.
     pub fn from_image(img: DynamicImage, meta: &MapMetadata) -> OccupancyGrid {
         Self::from_pixels(SdlPixels::from_image(img), meta)
     }
@@ -683,15 +899,162 @@ mod tests {
         assert_eq!(OccupancyGrid::load(&p).unwrap().data, vec![FREE, OCCUPIED]);
     }
 
+    /// Like [`yaml`], with `(from, to)` replacements made in the standard keys.
+    fn yaml_edited(dir: &Path, image: &str, edits: &[(&str, &str)], extra: &str) -> PathBuf {
+        let p = dir.join("map.yaml");
+        let text = edits
+            .iter()
+            .fold(STANDARD.to_string(), |t, (from, to)| t.replace(from, to));
+        std::fs::write(&p, format!("image: {image}\n{text}{extra}")).unwrap();
+        p
+    }
+
+    /// Thresholds 0.64 and 0.19: grey 91 (occ 0.6431) is occupied and 92 (0.6392) unknown;
+    /// 206 (0.1922) is unknown and 207 (0.1882) free.
+    const TIGHT: [(&str, &str); 2] = [("0.65", "0.64"), ("0.196", "0.19")];
+
     #[test]
-    fn sixteen_bit_pgm_keeps_its_high_byte() {
+    fn pgm_below_maxval_255_is_scaled_by_integer_division() {
+        // SDL_image 1.2: `row[i] = row[i] * 255 / maxval;` in ints. Maxval 100:
+        // 81 -> 20655 / 100 = 206 (rounding 206.55 gives 207): occ 0.1922, not < 0.19: unknown.
+        // 36 -> 9180 / 100 = 91 (rounding 91.8 gives 92): occ 0.6431 > 0.64: occupied.
+        // 100 -> 255: free. 0 -> 0: occupied.
         let dir = tempfile::tempdir().unwrap();
-        let mut bytes = b"P5\n2 1\n65535\n".to_vec();
-        // 0x00ff keeps 0 (rounding to 8 bits would give 1); 0xfff0 keeps 255.
-        bytes.extend_from_slice(&[0x00, 0xff, 0xff, 0xf0]);
-        std::fs::write(dir.path().join("m.pgm"), bytes).unwrap();
+        std::fs::write(dir.path().join("m.pgm"), b"P5\n4 1\n100\n\x51\x24\x64\x00").unwrap();
+        let g = OccupancyGrid::load(&yaml_edited(dir.path(), "m.pgm", &TIGHT, "")).unwrap();
+        assert_eq!(g.data, vec![UNKNOWN, OCCUPIED, FREE, OCCUPIED]);
+    }
+
+    #[test]
+    fn pgm_sample_above_maxval_wraps_into_a_byte() {
+        // Maxval 100: 81 -> 206 (-50 as i8); 200 -> 51000 / 100 = 510, kept as SDL's Uint8
+        // keeps it: 510 - 256 = 254 (-2 as i8).
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("m.pgm"), b"P5\n2 1\n100\n\x51\xc8").unwrap();
         let g = OccupancyGrid::load(&yaml(dir.path(), "m.pgm", "mode: raw\n")).unwrap();
-        assert_eq!(g.data, vec![0, -1]);
+        assert_eq!(g.data, vec![-50, -2]);
+    }
+
+    #[test]
+    fn ascii_pgm_takes_comments_wherever_a_number_may_start() {
+        // SDL's ReadNumber skips C whitespace (\v included) and `#` comments before every
+        // number, pixel values included. Maxval 100: 81 -> 206 unknown, 36 -> 91 occupied.
+        let dir = tempfile::tempdir().unwrap();
+        let text =
+            "P2\n# by hand\n2 # width\n1\n100 # maxval\n81 # first pixel\n# own line\n\t\x0b36\n";
+        std::fs::write(dir.path().join("m.pgm"), text).unwrap();
+        let g = OccupancyGrid::load(&yaml_edited(dir.path(), "m.pgm", &TIGHT, "")).unwrap();
+        assert_eq!(g.data, vec![UNKNOWN, OCCUPIED]);
+    }
+
+    #[test]
+    fn ppm_channels_are_scaled_then_averaged() {
+        // Maxval 100, each channel `v * 255 / 100` in ints, then the three averaged:
+        // (100, 81, 62) -> (255, 206, 158): 619 / 3 = 206.33, occ 0.1908, not < 0.19: unknown
+        // (rounding each channel gives (255, 207, 158): 206.67, occ 0.1895: free).
+        // (36, 36, 36) -> 91: occupied. (0, 100, 100) -> (0, 255, 255): 170, occ 0.333: unknown.
+        let dir = tempfile::tempdir().unwrap();
+        let mut p6 = b"P6\n3 1\n100\n".to_vec();
+        p6.extend_from_slice(&[100, 81, 62, 36, 36, 36, 0, 100, 100]);
+        let p3 = b"P3 3 1 100\n100 81 62  36 36 36\n0 100 100\n".to_vec();
+        for (name, bytes) in [("m6.ppm", p6), ("m3.ppm", p3)] {
+            std::fs::write(dir.path().join(name), bytes).unwrap();
+            let g = OccupancyGrid::load(&yaml_edited(dir.path(), name, &TIGHT, "")).unwrap();
+            assert_eq!(g.data, vec![UNKNOWN, OCCUPIED, UNKNOWN], "{name}");
+        }
+    }
+
+    #[test]
+    fn pbm_reaches_map_server_as_raw_zeros_and_ones() {
+        // SDL_image 1.2 loads a bitmap as an 8-bit palettised surface whose pixels are the bits
+        // (`row[i] = (buf[i >> 3] >> bit) & 1;`), and map_server reads the pixels, not the
+        // palette: grey 0 and 1. Trinary: occ 255/255 and 254/255, both > 0.65: every cell
+        // occupied. Negated: 255 and 254, occ 0 and 0.0039, both < 0.196: every cell free.
+        // P1 skips every byte but '0' and '1' (`while(ch > 1)`), so "1 0 1 0 0" and "00001"
+        // read alike; P4 pads each row to whole bytes, most significant bit first.
+        let dir = tempfile::tempdir().unwrap();
+        let p1 = b"P1\n# by hand\n10 1\n1 0 1 0 0\n00001\n".to_vec();
+        let mut p4 = b"P4\n10 1\n".to_vec();
+        p4.extend_from_slice(&[0b1010_0000, 0b0100_0000]);
+        let bits = vec![1, 0, 1, 0, 0, 0, 0, 0, 0, 1];
+        for (name, bytes) in [("m1.pbm", p1), ("m4.pbm", p4)] {
+            std::fs::write(dir.path().join(name), bytes).unwrap();
+            let raw = OccupancyGrid::load(&yaml(dir.path(), name, "mode: raw\n")).unwrap();
+            assert_eq!(raw.data, bits, "{name}");
+            let g = OccupancyGrid::load(&yaml(dir.path(), name, "")).unwrap();
+            assert_eq!(g.data, vec![OCCUPIED; 10], "{name}");
+            let negate = [("negate: 0", "negate: 1")];
+            let g = OccupancyGrid::load(&yaml_edited(dir.path(), name, &negate, "")).unwrap();
+            assert_eq!(g.data, vec![FREE; 10], "{name} negated");
+        }
+    }
+
+    #[test]
+    fn maxval_outside_1_to_255_is_rejected_as_map_server_does() {
+        // SDL_image 1.2: `if(maxval <= 0 || maxval > 255) ERROR("unsupported PNM format");`
+        let dir = tempfile::tempdir().unwrap();
+        for maxval in ["65535", "256", "0"] {
+            let mut bytes = format!("P5\n2 1\n{maxval}\n").into_bytes();
+            bytes.extend_from_slice(&[0x00, 0xff, 0xff, 0xf0]);
+            std::fs::write(dir.path().join("m.pgm"), bytes).unwrap();
+            let msg = load_err(&yaml(dir.path(), "m.pgm", ""));
+            assert!(
+                msg.contains("map.yaml: image ")
+                    && msg.contains(&format!(
+                        "m.pgm: maxval {maxval}: expected a maxval in 1..=255"
+                    ))
+                    && msg.contains("\"unsupported PNM format\""),
+                "{msg}"
+            );
+        }
+    }
+
+    #[test]
+    fn truncated_pixel_data_is_rejected_as_map_server_does() {
+        // SDL_image 1.2 fails with "file truncated" when a row's bytes, numbers or bits run
+        // out; its ReadNumber also reads the byte after a number's last digit, so an ASCII file
+        // must not end right after its last number.
+        let dir = tempfile::tempdir().unwrap();
+        let cases: [(&str, &[u8], &str); 6] = [
+            ("m.pgm", b"P5\n2 2\n255\n\x00\x01\x02", "row 2 of 2"),
+            ("m.ppm", b"P6\n1 1\n255\n\x00\x01", "row 1 of 1"),
+            ("m.pbm", b"P4\n9 2\n\xff\x80\xff", "row 2 of 2"),
+            ("a.pgm", b"P2\n2 1\n255\n7\n", "row 1 of 1"),
+            ("b.pgm", b"P2\n2 1\n255\n7 8", "row 1 of 1"),
+            ("a.pbm", b"P1\n3 1\n1 0\n", "row 1 of 1"),
+        ];
+        for (name, bytes, row) in cases {
+            std::fs::write(dir.path().join(name), bytes).unwrap();
+            let msg = load_err(&yaml(dir.path(), name, ""));
+            assert!(
+                msg.contains("map.yaml: image ")
+                    && msg.contains(name)
+                    && msg.contains(row)
+                    && msg.contains("\"file truncated\""),
+                "{name}: {msg}"
+            );
+        }
+    }
+
+    #[test]
+    fn unreadable_width_or_height_is_rejected_as_map_server_does() {
+        // `if(width <= 0 || height <= 0) ERROR("Unable to read image width and height");`
+        // ReadNumber takes a comment only where a number may start: the `#` right after "3"
+        // ends that number, and "c" is then no number.
+        let dir = tempfile::tempdir().unwrap();
+        for text in [
+            "P5\n0 1\n255\n\x00",
+            "P2\n3#c\n1\n255\n0 0 0\n",
+            "P5 -1 1 255 \x00",
+        ] {
+            std::fs::write(dir.path().join("m.pgm"), text).unwrap();
+            let msg = load_err(&yaml(dir.path(), "m.pgm", ""));
+            assert!(
+                msg.contains("m.pgm: width ")
+                    && msg.contains("\"Unable to read image width and height\""),
+                "{text:?}: {msg}"
+            );
+        }
     }
 
     #[test]
