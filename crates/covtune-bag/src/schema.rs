@@ -245,12 +245,12 @@ struct RawSection {
     source: DefinitionSource,
 }
 
+/// Lines of a definition text with their 1-based numbers.
+type Lines<'t> = Vec<(usize, &'t str)>;
+
 /// Splits a definition text into `(type name, section text lines with their numbers)`.
-fn sections<'t>(
-    root: &str,
-    text: &'t str,
-) -> Result<Vec<(String, Vec<(usize, &'t str)>)>, SchemaError> {
-    let mut out: Vec<(String, Vec<(usize, &str)>)> = vec![(root.to_string(), Vec::new())];
+fn sections<'t>(root: &str, text: &'t str) -> Result<Vec<(String, Lines<'t>)>, SchemaError> {
+    let mut out: Vec<(String, Lines<'t>)> = vec![(root.to_string(), Vec::new())];
     let mut expect_header = false;
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;

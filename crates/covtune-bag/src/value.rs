@@ -231,14 +231,28 @@ impl Value {
 
     /// Follows a path from this value: `None` where a step does not exist.
     pub fn get(&self, path: &[PathSeg]) -> Option<Value> {
-        let mut cur = self.clone();
-        for seg in path {
-            cur = match seg {
-                PathSeg::Field(n) => cur.field(n)?,
-                PathSeg::Index(i) => cur.index(*i)?,
+        let mut cur = self;
+        for (k, seg) in path.iter().enumerate() {
+            cur = match (seg, cur) {
+                (PathSeg::Field(n), Value::Struct(s)) => s.get(n)?,
+                (PathSeg::Index(i), Value::Array(a)) => a.get(*i)?,
+                // Into a ROS 1 time or a uint8[]: the value is made, not borrowed.
+                _ => {
+                    let mut owned = match seg {
+                        PathSeg::Field(n) => cur.field(n)?,
+                        PathSeg::Index(i) => cur.index(*i)?,
+                    };
+                    for seg in &path[k + 1..] {
+                        owned = match seg {
+                            PathSeg::Field(n) => owned.field(n)?,
+                            PathSeg::Index(i) => owned.index(*i)?,
+                        };
+                    }
+                    return Some(owned);
+                }
             };
         }
-        Some(cur)
+        Some(cur.clone())
     }
 
     /// Follows a path by reference where each step is a message field or an array element
