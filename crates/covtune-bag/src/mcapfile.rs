@@ -390,7 +390,10 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
     } else {
         format!("profile {profile}, ")
     };
-    detail.push_str(&format!("{n_chunks} chunks"));
+    detail.push_str(&format!(
+        "{n_chunks} chunk{}",
+        if n_chunks == 1 { "" } else { "s" }
+    ));
     if !kinds.is_empty() {
         detail.push_str(&format!(": {}", kinds.join(", ")));
     }

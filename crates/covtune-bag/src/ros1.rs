@@ -296,9 +296,10 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
         .iter()
         .map(|(c, n)| format!("{} x{n}", c.name()))
         .collect();
+    let n = scan.blocks.len();
     Ok(format!(
-        "format 2.0, {} chunks{}{}",
-        scan.blocks.len(),
+        "format 2.0, {n} chunk{}{}{}",
+        if n == 1 { "" } else { "s" },
         if kinds.is_empty() { "" } else { ": " },
         kinds.join(", ")
     ))

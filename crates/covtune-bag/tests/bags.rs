@@ -195,3 +195,384 @@ fn real_bag_errors_list_what_the_bag_has() {
         .to_string();
     assert!(msg.contains("header"), "{msg}");
 }
+
+// ---- Bags written by an independent writer (tests/write_bags.py) ----
+
+use std::sync::OnceLock;
+
+use covtune_bag::{PathSelect, Value};
+
+/// `COVTUNE_ROSBAGS_PYTHON`, else the venv `~/.cache/covtune-rosbags` (README, Set-up).
+fn rosbags_python() -> Option<PathBuf> {
+    let path = std::env::var_os("COVTUNE_ROSBAGS_PYTHON")
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME")
+                .map(|h| Path::new(&h).join(".cache/covtune-rosbags/bin/python"))
+        })?;
+    require(
+        path,
+        "Python with rosbags and mcap (python3 -m venv ~/.cache/covtune-rosbags; \
+         pip install rosbags==0.11.9 mcap==1.6.0; or set COVTUNE_ROSBAGS_PYTHON)",
+    )
+}
+
+/// The folder of bags `write_bags.py` writes, once per test run (in cargo's temporary folder
+/// for integration tests, emptied first).
+fn written() -> Option<&'static Path> {
+    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let python = rosbags_python()?;
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("covtune-bag-written");
+        let _ = std::fs::remove_dir_all(&dir);
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/write_bags.py");
+        let out = std::process::Command::new(&python)
+            .arg(&script)
+            .arg(&dir)
+            .output()
+            .unwrap_or_else(|e| panic!("running {} {}: {e}", python.display(), script.display()));
+        assert!(
+            out.status.success(),
+            "write_bags.py failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        Some(dir)
+    })
+    .as_deref()
+}
+
+// The script's constants and formulas (see write_bags.py).
+const T0: u64 = 1_700_000_000_000_000_000;
+const MS: u64 = 1_000_000;
+
+fn secs(ns: u64) -> f64 {
+    // As RosTime::as_secs_f64 and Message::time_s compute it.
+    (ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9
+}
+
+fn record_s(ns: u64) -> f64 {
+    ns as f64 * 1e-9
+}
+
+/// What kind of file each written bag is: (name, format, encoding, a piece of its detail).
+const WRITTEN: &[(&str, Format, &str, &str)] = &[
+    ("ros1_none.bag", Format::Ros1, "ros1", "chunks: none x"),
+    ("ros1_bz2.bag", Format::Ros1, "ros1", "chunks: bz2 x"),
+    ("ros1_lz4.bag", Format::Ros1, "ros1", "chunks: lz4 x"),
+    (
+        "ros2_sqlite",
+        Format::Ros2Sqlite,
+        "cdr",
+        "with message definitions",
+    ),
+    (
+        "ros2_sqlite_zstd_messages",
+        Format::Ros2Sqlite,
+        "cdr",
+        "messages compressed with zstd",
+    ),
+    (
+        "ros2_sqlite_humble",
+        Format::Ros2Sqlite,
+        "cdr",
+        "no message definitions",
+    ),
+    (
+        "ros2_sqlite/ros2_sqlite.db3",
+        Format::Ros2Sqlite,
+        "cdr",
+        "1 database",
+    ),
+    (
+        "ros2_mcap",
+        Format::Ros2Mcap,
+        "cdr",
+        "1 chunk: none x1, summary",
+    ),
+    (
+        "ros2_mcap_zstd",
+        Format::Ros2Mcap,
+        "cdr",
+        "1 chunk: zstd x1, summary",
+    ),
+    ("lz4.mcap", Format::Mcap, "cdr", ": lz4 x"),
+    ("zstd.mcap", Format::Mcap, "cdr", ": zstd x"),
+    ("none.mcap", Format::Mcap, "cdr", ": none x"),
+    (
+        "unchunked.mcap",
+        Format::Mcap,
+        "cdr",
+        "0 chunks, 40 messages outside chunks",
+    ),
+    ("ros1.mcap", Format::Mcap, "ros1", "profile ros1"),
+    (
+        "no_summary.mcap",
+        Format::Mcap,
+        "cdr",
+        "zstd x1, no summary",
+    ),
+];
+
+fn written_bag(name: &str) -> Option<Bag> {
+    let dir = written()?;
+    Some(Bag::open(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}")))
+}
+
+#[test]
+fn written_bags_open_with_their_format_and_storage() {
+    if written().is_none() {
+        return;
+    }
+    for &(name, format, encoding, detail) in WRITTEN {
+        let bag = written_bag(name).unwrap();
+        let info = bag.info();
+        assert_eq!(info.format, format, "{name}");
+        assert!(info.storage.contains(detail), "{name}: {}", info.storage);
+        assert!(info.truncated.is_none(), "{name}: {:?}", info.truncated);
+        assert_eq!(info.message_count, 40, "{name}");
+        let names: Vec<&str> = bag.topics().iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "/cmd_vel",
+                "/cmd_vel_stamped",
+                "/joint_states",
+                "/mixed",
+                "/odom",
+                "/plan",
+                "/tf",
+                "/tf_static"
+            ],
+            "{name}"
+        );
+        for t in bag.topics() {
+            assert_eq!(t.encoding, encoding, "{name} {}", t.name);
+            let expected = match (name, t.name.as_str()) {
+                ("ros2_sqlite_humble", "/mixed") => None,
+                ("ros2_sqlite_humble", _) => Some(Definition::BuiltIn),
+                _ => Some(Definition::Bag),
+            };
+            match expected {
+                Some(d) => assert_eq!(t.definition, d, "{name} {}", t.name),
+                None => assert!(
+                    matches!(&t.definition, Definition::Unavailable(why) if why.contains("covtune_test/Mixed")),
+                    "{name}: {:?}",
+                    t.definition
+                ),
+            }
+        }
+        assert_eq!(bag.topic("/odom").unwrap().type_name, "nav_msgs/Odometry");
+        assert_eq!(info.start_ns, Some(T0), "{name}");
+        assert_eq!(info.end_ns, Some(T0 + 2007 * MS), "{name}");
+        let text = info.to_string();
+        assert!(
+            text.contains("start:       1700000000.000000 s (2023-11-14 22:13:20.000 UTC)"),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn written_bags_hold_exactly_the_values_written() {
+    if written().is_none() {
+        return;
+    }
+    for &(name, _, encoding, _) in WRITTEN {
+        let bag = written_bag(name).unwrap();
+        check_written_values(name, &bag, encoding == "ros1");
+    }
+}
+
+fn check_written_values(name: &str, bag: &Bag, ros1: bool) {
+    // /cmd_vel: Twist i at T0 + i * 100 ms.
+    let vx = bag.series("/cmd_vel.linear.x", Stamp::Record).unwrap();
+    let wz = bag.series("/cmd_vel.angular.z", Stamp::Record).unwrap();
+    assert_eq!(vx.t.len(), 10, "{name}");
+    for i in 0..10u64 {
+        let f = i as f64;
+        assert_eq!(vx.t[i as usize], record_s(T0 + i * 100 * MS), "{name}");
+        assert_eq!(vx.v[i as usize], 0.1 * f, "{name}");
+        assert_eq!(wz.v[i as usize], -0.05 * f, "{name}");
+    }
+    // /cmd_vel_stamped: header stamps 270 ms before the record times.
+    let st = bag
+        .series("/cmd_vel_stamped.twist.linear.x", Stamp::Header)
+        .unwrap();
+    for (i, m) in bag.messages("/cmd_vel_stamped").unwrap().enumerate() {
+        let m = m.unwrap();
+        let i = i as u64;
+        assert_eq!(m.time_ns, T0 + i * 100 * MS + 20 * MS, "{name}");
+        let stamp_ns = T0 + i * 100 * MS - 250 * MS;
+        let s = m.header_stamp().unwrap();
+        assert_eq!(s.as_nanos(), i128::from(stamp_ns), "{name}");
+        assert_eq!(st.t[i as usize], secs(stamp_ns), "{name}");
+        assert_eq!(st.v[i as usize], 0.1 * i as f64, "{name}");
+    }
+    // /odom: pose (1.5 i, -0.25 i), yaw 0.3 i - 0.5, covariance k at k.
+    let odom = bag.poses("/odom", Stamp::Header).unwrap();
+    let qz = bag
+        .series("/odom.pose.pose.orientation.z", Stamp::Record)
+        .unwrap();
+    let cov = bag
+        .series("/odom.pose.covariance[35]", Stamp::Record)
+        .unwrap();
+    let tw = bag
+        .series("/odom.twist.twist.linear.x", Stamp::Record)
+        .unwrap();
+    assert_eq!(odom.poses.len(), 5, "{name}");
+    for i in 0..5u64 {
+        let f = i as f64;
+        let k = i as usize;
+        let yaw = 0.3 * f - 0.5;
+        assert_eq!(odom.t[k], secs(T0 + i * 200 * MS), "{name}");
+        assert_eq!(odom.poses[k].x, f * 1.5, "{name}");
+        assert_eq!(odom.poses[k].y, -f * 0.25, "{name}");
+        assert!(
+            (odom.poses[k].yaw - yaw).abs() < 1e-12,
+            "{name}: {}",
+            odom.poses[k].yaw
+        );
+        assert_eq!(qz.v[k], (yaw / 2.0).sin(), "{name}");
+        assert_eq!(cov.v[k], 35.0, "{name}");
+        assert_eq!(tw.v[k], 0.1 * f, "{name}");
+    }
+    if ros1 {
+        let seq = bag.series("/odom.header.seq", Stamp::Record).unwrap();
+        assert!(seq.v.iter().all(|&s| s == 7.0), "{name}");
+    } else {
+        let e = bag.series("/odom.header.seq", Stamp::Record).unwrap_err();
+        assert!(
+            e.to_string().contains("stamp (builtin_interfaces/Time)"),
+            "{name}: {e}"
+        );
+    }
+    // /joint_states: written newest first, read in time order.
+    let p0 = bag
+        .series("/joint_states.position[0]", Stamp::Record)
+        .unwrap();
+    let p1 = bag
+        .series("/joint_states.position[1]", Stamp::Record)
+        .unwrap();
+    let v0 = bag
+        .series("/joint_states.velocity[0]", Stamp::Record)
+        .unwrap();
+    let v1 = bag
+        .series("/joint_states.velocity[1]", Stamp::Record)
+        .unwrap();
+    for i in 0..3u64 {
+        let (f, k) = (i as f64, i as usize);
+        assert_eq!(p0.t[k], record_s(T0 + i * 300 * MS), "{name}");
+        assert_eq!((p0.v[k], p1.v[k]), (f, -f), "{name}");
+        assert_eq!((v0.v[k], v1.v[k]), (0.5 * f, 0.25), "{name}");
+    }
+    let e = bag
+        .series("/joint_states.effort[0]", Stamp::Record)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("message 0") && e.contains("`effort` has 0 elements"),
+        "{name}: {e}"
+    );
+    let names = bag
+        .messages("/joint_states")
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    assert_eq!(
+        names
+            .value
+            .get(&covtune_bag::value::parse_path("name[1]").unwrap()),
+        Some(Value::String("wheel_right_joint".into())),
+        "{name}"
+    );
+    // TF: map->odom static (1, 2) turned 0.5; odom->base_link (0.1 i, 0) turned 0.1 i.
+    let tf = bag.poses("tf:map->base_link", Stamp::Record).unwrap();
+    let tf_h = bag.poses("tf:/map->/base_link", Stamp::Header).unwrap();
+    assert_eq!(tf.poses.len(), 6, "{name}");
+    for i in 0..6u64 {
+        let (f, k) = (i as f64, i as usize);
+        assert_eq!(tf.t[k], record_s(T0 + i * 100 * MS + 50 * MS), "{name}");
+        assert_eq!(tf_h.t[k], secs(T0 + i * 100 * MS + 40 * MS), "{name}");
+        let p = tf.poses[k];
+        assert!(
+            (p.x - (1.0 + 0.5f64.cos() * 0.1 * f)).abs() < 1e-12,
+            "{name}: {p:?}"
+        );
+        assert!(
+            (p.y - (2.0 + 0.5f64.sin() * 0.1 * f)).abs() < 1e-12,
+            "{name}: {p:?}"
+        );
+        assert!((p.yaw - (0.5 + 0.1 * f)).abs() < 1e-12, "{name}: {p:?}");
+    }
+    let e = bag
+        .poses("tf:map->laser", Stamp::Record)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("map->odom") && e.contains("odom->base_link"),
+        "{name}: {e}"
+    );
+    let tx = bag
+        .series("/tf.transforms[0].transform.translation.x", Stamp::Record)
+        .unwrap();
+    assert_eq!(tx.v[3], 0.1 * 3.0, "{name}");
+    // /plan: the last path has 4 poses (j + 0.5, 2 j), yaw 0.25 j.
+    let last = bag.path_poses("/plan", PathSelect::Last).unwrap();
+    assert_eq!(last.len(), 1, "{name}");
+    assert_eq!(last[0].frame_id, "map", "{name}");
+    assert_eq!(last[0].time_s, record_s(T0 + 501 * MS), "{name}");
+    assert_eq!(last[0].stamp_s, secs(T0 + 500 * MS), "{name}");
+    assert_eq!(last[0].poses.len(), 4, "{name}");
+    for (j, p) in last[0].poses.iter().enumerate() {
+        let f = j as f64;
+        assert_eq!((p.x, p.y), (f + 0.5 * 1.0, 2.0 * f), "{name}");
+        assert!((p.yaw - 0.25 * f).abs() < 1e-12, "{name}");
+    }
+    let all = bag.path_poses("/plan", PathSelect::All).unwrap();
+    assert_eq!(
+        all.iter().map(|p| p.poses.len()).collect::<Vec<_>>(),
+        [3, 4],
+        "{name}"
+    );
+    // /mixed: every kind of field (no definition in a pre-Jazzy SQLite bag).
+    if name == "ros2_sqlite_humble" {
+        let e = bag.messages("/mixed").unwrap().next().unwrap().unwrap_err();
+        assert!(e.to_string().contains("covtune_test/Mixed"), "{e}");
+        return;
+    }
+    for (i, m) in bag.messages("/mixed").unwrap().enumerate() {
+        let m = m.unwrap();
+        let v = &m.value;
+        let f = i as f64;
+        let get = |p: &str| v.get(&covtune_bag::value::parse_path(p).unwrap()).unwrap();
+        assert_eq!(get("label"), Value::String(format!("sample {i}")), "{name}");
+        assert_eq!(get("triple[0]"), Value::Float(f + 0.5), "{name}");
+        assert_eq!(get("triple[1]"), Value::Float(-1.0), "{name}");
+        assert_eq!(get("triple[2]"), Value::Float(1e300), "{name}");
+        assert_eq!(get("flag"), Value::Bool(i % 2 == 1), "{name}");
+        assert_eq!(get("small"), Value::Int(-100 + i as i64), "{name}");
+        assert_eq!(get("medium"), Value::UInt(65535 - i as u64), "{name}");
+        assert_eq!(get("big"), Value::Int(-(1i64 << 62) + i as i64), "{name}");
+        assert_eq!(
+            get("ratio"),
+            Value::Float(f64::from((0.1 * f) as f32)),
+            "{name}"
+        );
+        assert_eq!(get("blob"), Value::Bytes(vec![i as u8, 255, 0]), "{name}");
+        assert_eq!(get("points").array_len(), Some(i), "{name}");
+        for j in 0..i {
+            assert_eq!(
+                get(&format!("points[{j}].x")),
+                Value::Float(j as f64),
+                "{name}"
+            );
+            assert_eq!(get(&format!("points[{j}].y")), Value::Float(f), "{name}");
+            assert_eq!(get(&format!("points[{j}].z")), Value::Float(-1.0), "{name}");
+        }
+    }
+    let flag = bag.series("/mixed.flag", Stamp::Record).unwrap();
+    assert_eq!(flag.v, [0.0, 1.0, 0.0], "{name}");
+    let blob = bag.series("/mixed.blob[1]", Stamp::Record).unwrap();
+    assert_eq!(blob.v, [255.0; 3], "{name}");
+}
