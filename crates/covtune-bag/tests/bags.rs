@@ -10,6 +10,9 @@
 //! Missing inputs (the real bag, the Python venv) skip a test with a visible message, unless
 //! the environment variable `CI` is set: then they fail it.
 
+// Helpers of tests: a panic there is the failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
