@@ -5,8 +5,8 @@
 //! compression `""`, `zstd` or `lz4`, holding schema, channel and message records), and
 //! skips the rest (indexes, statistics, attachments, metadata). Reading front to back needs
 //! no summary section or index, so a file without one reads the same, and a file cut short
-//! keeps its intact chunks (the scan says where it stopped). Schemas and channels that the
-//! summary repeats are taken once.
+//! keeps its intact chunks (the scan says where it stopped). The summary section, which only
+//! repeats and indexes the data section, is skipped.
 //!
 //! The records are parsed here rather than by the `mcap` crate: six record layouts, with every
 //! length checked against its record before anything is allocated (the crate reserves a
@@ -338,10 +338,11 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
                     .map_err(|e| corrupt(at(), e))?;
                 scan.push_block(keep, records);
             }
+            // The summary repeats what the data section declared (channels and schemas must
+            // come before their messages there): a linear read needs none of it, and a
+            // damaged summary does not stop the messages from being read.
+            _ if after_data_end => summary = true,
             OP_SCHEMA | OP_CHANNEL | OP_MESSAGE => {
-                if after_data_end {
-                    summary = true;
-                }
                 if op == OP_MESSAGE {
                     direct += 1;
                 }
@@ -357,11 +358,7 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
                     )
                     .map_err(|e| corrupt(at(), e))?;
             }
-            _ => {
-                if after_data_end {
-                    summary = true;
-                }
-            }
+            _ => {}
         }
         pos = body_at + len;
     }
@@ -373,6 +370,13 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
     }
     let n_chunks = scan.blocks.iter().filter(|b| b.file == file).count();
     if let Some(why) = stop {
+        if scan.locs.len() == first_loc {
+            // Nothing intact before the break: not a file cut short but a broken one.
+            return Err(corrupt(
+                format!("byte {pos}"),
+                format!("{why}; no message before it"),
+            ));
+        }
         scan.truncated = Some(format!(
             "{why}: read {} messages in {n_chunks} intact chunks before it",
             scan.locs.len() - first_loc

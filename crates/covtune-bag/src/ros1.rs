@@ -284,6 +284,13 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
         pos = data_at + dlen;
     }
     if let Some(why) = stop {
+        if scan.locs.is_empty() {
+            // Nothing intact before the break: not a bag cut short but a broken one.
+            return Err(corrupt(
+                format!("byte {pos}"),
+                format!("{why}; no message before it"),
+            ));
+        }
         scan.truncated = Some(format!(
             "{why}: read {} messages in {} intact chunks before it",
             scan.locs.len(),

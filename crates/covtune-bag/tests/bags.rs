@@ -579,3 +579,210 @@ fn check_written_values(name: &str, bag: &Bag, ros1: bool) {
     let blob = bag.series("/mixed.blob[1]", Stamp::Record).unwrap();
     assert_eq!(blob.v, [255.0; 3], "{name}");
 }
+
+// ---- Files cut short and bytes flipped: an error or a result, never a panic or a hang ----
+
+/// Opens `path` and decodes every message of `topics` (all topics if empty), inside
+/// `catch_unwind`; returns how many messages decoded, or the error text. Panics (failing the
+/// test) with `case` if the reader panicked or took longer than `limit`.
+fn read_all(path: &Path, topics: &[&str], case: &str, limit: Duration) -> Result<usize, String> {
+    let t0 = Instant::now();
+    let result = std::panic::catch_unwind(|| -> Result<usize, String> {
+        let bag = Bag::open(path).map_err(|e| e.to_string())?;
+        let _ = bag.info().to_string();
+        let names: Vec<String> = if topics.is_empty() {
+            bag.topics().iter().map(|t| t.name.clone()).collect()
+        } else {
+            topics.iter().map(|t| t.to_string()).collect()
+        };
+        let mut n = 0;
+        for t in &names {
+            let Ok(msgs) = bag.messages(t) else { continue };
+            for m in msgs {
+                if m.is_ok() {
+                    n += 1;
+                }
+            }
+        }
+        let _ = bag.poses("tf:map->base_link", Stamp::Record);
+        Ok(n)
+    });
+    let took = t0.elapsed();
+    assert!(took < limit, "{case}: took {took:?}");
+    match result {
+        Ok(r) => r,
+        Err(_) => panic!("{case}: the reader panicked"),
+    }
+}
+
+/// Writes `bytes` as `name` into a fresh folder (a copy of `folder` when the file is part of a
+/// ROS 2 bag folder) and returns what to open.
+fn damaged(dir: &Path, name: &str, folder: Option<&Path>, bytes: &[u8]) -> PathBuf {
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    match folder {
+        Some(src) => {
+            for e in std::fs::read_dir(src).unwrap() {
+                let p = e.unwrap().path();
+                std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+            }
+            std::fs::write(dir.join(name), bytes).unwrap();
+            dir.to_path_buf()
+        }
+        None => {
+            std::fs::write(dir.join(name), bytes).unwrap();
+            dir.join(name)
+        }
+    }
+}
+
+/// Cuts `file` at several lengths and flips bytes at spread positions, reading each.
+fn cut_and_flip(label: &str, file: &Path, folder: Option<&Path>, topics: &[&str], flips: usize) {
+    let bytes = std::fs::read(file).unwrap();
+    let name = file.file_name().unwrap().to_str().unwrap();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("damaged-{label}"));
+    let n = bytes.len();
+    let limit = Duration::from_secs(20);
+    let mut cuts = vec![0, 1, 8, 13, 20, 100, n / 4, n / 2, 3 * n / 4, n - 9, n - 1];
+    cuts.retain(|&c| c < n);
+    for cut in cuts {
+        let p = damaged(&dir, name, folder, &bytes[..cut]);
+        let _ = read_all(&p, topics, &format!("{label} cut at {cut} of {n}"), limit);
+    }
+    for k in 0..flips {
+        // Spread over the file, and more densely over the first kilobyte (headers).
+        let at = if k % 2 == 0 {
+            (k * 7919 + 13) % n
+        } else {
+            (k * 37) % n.min(1024)
+        };
+        let mut b = bytes.clone();
+        b[at] ^= 0xff;
+        let p = damaged(&dir, name, folder, &b);
+        let _ = read_all(&p, topics, &format!("{label} byte {at} flipped"), limit);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn written_bags_cut_short_or_flipped_give_errors_or_results_never_panics() {
+    let Some(dir) = written() else { return };
+    for (label, file, folder) in [
+        ("ros1_none", dir.join("ros1_none.bag"), None),
+        ("ros1_bz2", dir.join("ros1_bz2.bag"), None),
+        ("ros1_lz4", dir.join("ros1_lz4.bag"), None),
+        ("lz4_mcap", dir.join("lz4.mcap"), None),
+        ("zstd_mcap", dir.join("zstd.mcap"), None),
+        ("unchunked_mcap", dir.join("unchunked.mcap"), None),
+        ("no_summary_mcap", dir.join("no_summary.mcap"), None),
+        (
+            "ros2_sqlite",
+            dir.join("ros2_sqlite/ros2_sqlite.db3"),
+            Some(dir.join("ros2_sqlite")),
+        ),
+        (
+            "ros2_mcap_zstd",
+            dir.join("ros2_mcap_zstd/ros2_mcap_zstd.mcap"),
+            Some(dir.join("ros2_mcap_zstd")),
+        ),
+    ] {
+        cut_and_flip(label, &file, folder.as_deref(), &[], 48);
+    }
+}
+
+#[test]
+fn real_bag_cut_short_or_flipped_gives_errors_or_results_never_panics() {
+    let Some(path) = real_bag() else { return };
+    cut_and_flip("real", &path, None, &["/cmd_vel", "/odom"], 16);
+}
+
+#[test]
+fn a_ros1_bag_cut_short_keeps_its_intact_chunks_and_says_how_far_it_got() {
+    let Some(path) = real_bag() else { return };
+    let full = Bag::open(&path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cut-real");
+    let cut = damaged(&dir, "cut.bag", None, &bytes[..bytes.len() * 6 / 10]);
+    let bag = Bag::open(&cut).unwrap();
+    let why = bag.truncated().unwrap();
+    assert!(why.contains("intact chunks before it"), "{why}");
+    assert!(bag.info().to_string().contains("truncated:"));
+    let n: u64 = bag.topics().iter().map(|t| t.count).sum();
+    assert!(n > 3000 && n < 10_527, "{n}: {why}");
+    let a = full
+        .series("/odom.pose.pose.position.x", Stamp::Record)
+        .unwrap();
+    let b = bag
+        .series("/odom.pose.pose.position.x", Stamp::Record)
+        .unwrap();
+    assert!(!b.v.is_empty() && b.v.len() < a.v.len());
+    assert_eq!(b.v[..], a.v[..b.v.len()]);
+    assert_eq!(b.t[..], a.t[..b.t.len()]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_mcap_cut_short_keeps_its_intact_chunks_and_says_how_far_it_got() {
+    let Some(dir) = written() else { return };
+    let path = dir.join("lz4.mcap");
+    let full = Bag::open(&path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cut-mcap");
+    // A quarter in: inside the data section (the summary repeats every schema: it is long).
+    let cut = damaged(&tmp, "cut.mcap", None, &bytes[..bytes.len() / 4]);
+    let bag = Bag::open(&cut).unwrap();
+    let why = bag.truncated().unwrap();
+    assert!(why.contains("intact chunks before it"), "{why}");
+    // The file holds its topics one after the other: some are whole, the rest missing.
+    let n: u64 = bag.topics().iter().map(|t| t.count).sum();
+    assert!(n > 0 && n < 40, "{n}: {why}");
+    let a = full.series("/cmd_vel.linear.x", Stamp::Record).unwrap();
+    let b = bag.series("/cmd_vel.linear.x", Stamp::Record).unwrap();
+    assert!(!b.v.is_empty());
+    assert_eq!(b.v[..], a.v[..b.v.len()]);
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn a_length_claiming_4_gib_in_a_small_file_is_an_error_naming_the_file_and_offset() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("huge-length");
+    // A ROS 1 bag whose first record claims a 4 GiB header.
+    let mut ros1 = b"#ROSBAG V2.0\n".to_vec();
+    ros1.extend(u32::MAX.to_le_bytes());
+    ros1.extend([0u8; 64]);
+    let p = damaged(&dir, "huge.bag", None, &ros1);
+    let e = Bag::open(&p).err().unwrap().to_string();
+    assert!(
+        e.contains("huge.bag") && e.contains("byte 13") && e.contains("4294967295"),
+        "{e}"
+    );
+    // An MCAP whose first record claims 2^64 - 1 bytes.
+    let mut mcap = vec![0x89, b'M', b'C', b'A', b'P', 0x30, b'\r', b'\n', 0x01];
+    mcap.extend(u64::MAX.to_le_bytes());
+    mcap.extend([0u8; 64]);
+    let p = damaged(&dir, "huge.mcap", None, &mcap);
+    let e = Bag::open(&p).err().unwrap().to_string();
+    assert!(e.contains("huge.mcap") && e.contains("byte 8"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_file_of_no_known_format_is_an_error_saying_what_was_expected() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("not-a-bag");
+    let p = damaged(&dir, "notes.bag", None, b"hello, I am text");
+    let e = Bag::open(&p).err().unwrap().to_string();
+    assert!(
+        e.contains("notes.bag") && e.contains("expected a ROS 1 bag"),
+        "{e}"
+    );
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let e = Bag::open(&empty).err().unwrap().to_string();
+    assert!(e.contains("without .db3 or .mcap files"), "{e}");
+    let e = Bag::open(dir.join("missing.bag"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("missing.bag"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
