@@ -7,7 +7,7 @@
 
 use std::io::Read;
 
-/// The largest decompressed chunk accepted [bytes]: rosbag writes 768 KiB chunks, MCAP writers
+/// The largest decompressed chunk accepted \[bytes\]: rosbag writes 768 KiB chunks, MCAP writers
 /// a few MiB; a size above this is taken as corrupt.
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
 

@@ -45,7 +45,7 @@ pub enum DecodeError {
     Truncated {
         /// Path of the field being read.
         field: String,
-        /// Offset in the message data [bytes].
+        /// Offset in the message data \[bytes\].
         offset: usize,
         /// Bytes needed.
         need: usize,
@@ -60,7 +60,7 @@ pub enum DecodeError {
     BadLength {
         /// Path of the field.
         field: String,
-        /// Offset of the length [bytes].
+        /// Offset of the length \[bytes\].
         offset: usize,
         /// The length or count read.
         len: u64,
@@ -77,7 +77,7 @@ pub enum DecodeError {
         ty: String,
         /// Bytes not consumed.
         extra: usize,
-        /// Message size [bytes].
+        /// Message size \[bytes\].
         total: usize,
     },
     /// A CDR encapsulation other than plain little/big-endian CDR.
@@ -121,7 +121,7 @@ const MAX_ZERO_SIZE_ELEMENTS: u64 = 1 << 16;
 pub struct Decoder {
     schema: Arc<Schema>,
     encoding: Encoding,
-    /// Least wire size of each type [bytes]: the guard against lengths that cannot fit.
+    /// Least wire size of each type \[bytes\]: the guard against lengths that cannot fit.
     min_size: Vec<usize>,
 }
 

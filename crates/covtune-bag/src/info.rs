@@ -38,9 +38,9 @@ pub struct BagInfo {
     pub format: Format,
     /// Storage details: chunks and their compression, files, summary.
     pub storage: String,
-    /// Record time of the first message [ns], `None` without messages.
+    /// Record time of the first message \[ns\], `None` without messages.
     pub start_ns: Option<u64>,
-    /// Record time of the last message [ns], `None` without messages.
+    /// Record time of the last message \[ns\], `None` without messages.
     pub end_ns: Option<u64>,
     /// Number of messages on all topics.
     pub message_count: u64,
@@ -65,7 +65,7 @@ impl BagInfo {
         }
     }
 
-    /// From the first to the last message [s]; 0 without messages.
+    /// From the first to the last message \[s\]; 0 without messages.
     pub fn duration_s(&self) -> f64 {
         match (self.start_ns, self.end_ns) {
             (Some(a), Some(b)) => (b - a) as f64 * 1e-9,

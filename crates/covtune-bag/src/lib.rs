@@ -17,7 +17,7 @@
 //! # Ok::<(), covtune_bag::BagError>(())
 //! ```
 //!
-//! Layers: the containers ([`ros1`], `mcapfile`, `sqlite`) find the connections and where each
+//! Layers: the containers (`ros1`, `mcapfile`, `sqlite`) find the connections and where each
 //! message is; [`schema`] parses the `.msg` definitions (the bag's, else [`builtin`] ones);
 //! [`decode`] turns bytes into a [`Value`] tree; [`series`] and [`pose`] read numbers out of it.
 
@@ -29,7 +29,7 @@ pub mod decode;
 mod info;
 mod mcapfile;
 pub mod pose;
-pub mod ros1;
+mod ros1;
 pub mod schema;
 pub mod series;
 mod sqlite;
@@ -119,7 +119,7 @@ pub enum BagError {
         topic: String,
         /// 0-based number of the message on its topic, in time order.
         index: usize,
-        /// Its record time [ns].
+        /// Its record time \[ns\].
         time_ns: u64,
         /// What is wrong.
         source: DecodeError,
@@ -153,7 +153,7 @@ pub enum BagError {
         topic: String,
         /// 0-based number of the message on its topic, in time order.
         index: usize,
-        /// Its record time [ns].
+        /// Its record time \[ns\].
         time_ns: u64,
         /// What is missing.
         what: String,
@@ -169,9 +169,9 @@ pub struct TopicInfo {
     pub type_name: String,
     /// Number of messages.
     pub count: u64,
-    /// Record time of the first message [ns], `None` without messages.
+    /// Record time of the first message \[ns\], `None` without messages.
     pub first_ns: Option<u64>,
-    /// Record time of the last message [ns], `None` without messages.
+    /// Record time of the last message \[ns\], `None` without messages.
     pub last_ns: Option<u64>,
     /// Message encoding as the bag names it (`ros1`, `cdr`, ...).
     pub encoding: String,
@@ -180,7 +180,7 @@ pub struct TopicInfo {
 }
 
 impl TopicInfo {
-    /// Mean rate over the topic's own span [Hz]: (count - 1) / (last - first). `None` with
+    /// Mean rate over the topic's own span \[Hz\]: (count - 1) / (last - first). `None` with
     /// fewer than two messages or a zero span.
     pub fn mean_rate_hz(&self) -> Option<f64> {
         let (first, last) = (self.first_ns?, self.last_ns?);
@@ -218,14 +218,14 @@ impl std::fmt::Display for Definition {
 pub struct Message {
     /// 0-based number of the message on its topic, in time order.
     pub index: usize,
-    /// Record (receive) time [ns]: when the recorder got it.
+    /// Record (receive) time \[ns\]: when the recorder got it.
     pub time_ns: u64,
     /// The decoded message.
     pub value: Value,
 }
 
 impl Message {
-    /// Record time [s].
+    /// Record time \[s\].
     pub fn time_s(&self) -> f64 {
         self.time_ns as f64 * 1e-9
     }

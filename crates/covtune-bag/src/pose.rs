@@ -1,6 +1,6 @@
 //! 2-D poses out of a bag: from odometry, pose topics, the TF tree, and `nav_msgs/Path`.
 //!
-//! Poses are `x`, `y` [m] and `yaw` [rad] in the message's frame, yaw taken from the
+//! Poses are `x`, `y` \[m\] and `yaw` \[rad\] in the message's frame, yaw taken from the
 //! quaternion as tf's `getYaw` does: `atan2(2 (w z + x y), 1 - 2 (y² + z²))`. TF chains are
 //! composed in 3-D (a tilted link still moves the child correctly) and projected at the end.
 
@@ -13,18 +13,18 @@ use crate::{Bag, BagError, Message, Stamp};
 /// A pose in the plane.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Pose2 {
-    /// Position along the frame's x axis [m].
+    /// Position along the frame's x axis \[m\].
     pub x: f64,
-    /// Position along the frame's y axis [m].
+    /// Position along the frame's y axis \[m\].
     pub y: f64,
-    /// Heading about z [rad], in (-pi, pi].
+    /// Heading about z \[rad\], in (-pi, pi].
     pub yaw: f64,
 }
 
 /// Poses over time.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PoseSeries {
-    /// Sample times [s] (record times or header stamps), in record-time order.
+    /// Sample times \[s\] (record times or header stamps), in record-time order.
     pub t: Vec<f64>,
     /// The poses.
     pub poses: Vec<Pose2>,
@@ -42,9 +42,9 @@ pub enum PathSelect {
 /// One `nav_msgs/Path` message.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathMessage {
-    /// Record time [s].
+    /// Record time \[s\].
     pub time_s: f64,
-    /// `header.stamp` [s].
+    /// `header.stamp` \[s\].
     pub stamp_s: f64,
     /// `header.frame_id`.
     pub frame_id: String,
@@ -52,7 +52,7 @@ pub struct PathMessage {
     pub poses: Vec<Pose2>,
 }
 
-/// Yaw of a quaternion (x, y, z, w) [rad], as tf's `getYaw`.
+/// Yaw of a quaternion (x, y, z, w) \[rad\], as tf's `getYaw`.
 pub fn yaw_from_quaternion(x: f64, y: f64, z: f64, w: f64) -> f64 {
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }

@@ -89,7 +89,7 @@ impl<'a> Header<'a> {
         Ok(u32::from_le_bytes([v[0], v[1], v[2], v[3]]))
     }
 
-    /// A ROS time field: `uint32` seconds then `uint32` nanoseconds, as [ns].
+    /// A ROS time field: `uint32` seconds then `uint32` nanoseconds, as \[ns\].
     fn time_ns(&self, name: &str) -> Result<u64, String> {
         let v = self.require(name, 8)?;
         let sec = u64::from(u32::from_le_bytes([v[0], v[1], v[2], v[3]]));

@@ -21,9 +21,9 @@ pub enum Stamp {
 /// One numeric field over time.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
-    /// Sample times [s] (record times or header stamps), in record-time order.
+    /// Sample times \[s\] (record times or header stamps), in record-time order.
     pub t: Vec<f64>,
-    /// Sample values, in the field's unit (booleans as 0/1, times in [s]).
+    /// Sample values, in the field's unit (booleans as 0/1, times in \[s\]).
     pub v: Vec<f64>,
 }
 
@@ -220,7 +220,7 @@ impl Bag {
         Ok(out)
     }
 
-    /// The time of a message by `stamp` [s].
+    /// The time of a message by `stamp` \[s\].
     pub(crate) fn stamp_of(&self, topic: &str, m: &Message, stamp: Stamp) -> Result<f64, BagError> {
         match stamp {
             Stamp::Record => Ok(m.time_s()),

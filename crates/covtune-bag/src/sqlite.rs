@@ -3,7 +3,7 @@
 //!
 //! A rosbag2 database has the tables `topics(id, name, type, serialization_format,
 //! offered_qos_profiles[, type_description_hash])` and `messages(id, topic_id, timestamp,
-//! data)`, with `timestamp` the record time [ns]. From Jazzy on a table
+//! data)`, with `timestamp` the record time \[ns\]. From Jazzy on a table
 //! `message_definitions(topic_type, encoding, encoded_message_definition, ...)` holds the
 //! `.msg` texts; older bags have none, and their types come from the built-in definitions.
 

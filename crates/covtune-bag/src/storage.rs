@@ -40,11 +40,11 @@ pub(crate) enum Place {
 /// One message: its record time, connection and place.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Loc {
-    /// Record (receive) time [ns since the epoch, or since the simulation start].
+    /// Record (receive) time \[ns since the epoch, or since the simulation start\].
     pub time: u64,
     /// Index into [`Scan::conns`].
     pub conn: u32,
-    /// Length of the serialised message [bytes].
+    /// Length of the serialised message \[bytes\].
     pub len: u32,
     /// Where it is.
     pub place: Place,
@@ -57,18 +57,18 @@ pub(crate) struct Block {
     pub file: u32,
     /// Byte offset of the compressed data in the file.
     pub offset: u64,
-    /// Compressed length [bytes].
+    /// Compressed length \[bytes\].
     pub len: u64,
     /// How it is compressed.
     pub compression: Compression,
-    /// Decompressed length [bytes].
+    /// Decompressed length \[bytes\].
     pub size: u64,
     /// The decompressed data, kept from the scan while the bag's chunks fit in
     /// [`KEEP_DECOMPRESSED_BYTES`]; else decompressed again when read.
     pub data: Option<Arc<[u8]>>,
 }
 
-/// How many decompressed bytes a bag keeps from its scan [bytes], so that reading its
+/// How many decompressed bytes a bag keeps from its scan \[bytes\], so that reading its
 /// messages does not decompress its chunks again.
 pub(crate) const KEEP_DECOMPRESSED_BYTES: u64 = 256 << 20;
 

@@ -7,19 +7,19 @@ use std::sync::Arc;
 /// A time or duration as two integers, as ROS keeps it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RosTime {
-    /// Whole seconds [s] (ROS 1 `secs`, ROS 2 `sec`).
+    /// Whole seconds \[s\] (ROS 1 `secs`, ROS 2 `sec`).
     pub sec: i64,
-    /// Nanoseconds [ns], 0..1e9 for a time (ROS 1 `nsecs`, ROS 2 `nanosec`).
+    /// Nanoseconds \[ns\], 0..1e9 for a time (ROS 1 `nsecs`, ROS 2 `nanosec`).
     pub nsec: i64,
 }
 
 impl RosTime {
-    /// Seconds as a float [s].
+    /// Seconds as a float \[s\].
     pub fn as_secs_f64(self) -> f64 {
         self.sec as f64 + self.nsec as f64 * 1e-9
     }
 
-    /// Nanoseconds in total [ns] (saturating).
+    /// Nanoseconds in total \[ns\] (saturating).
     pub fn as_nanos(self) -> i128 {
         i128::from(self.sec) * 1_000_000_000 + i128::from(self.nsec)
     }
@@ -157,7 +157,7 @@ pub fn format_path(segs: &[PathSeg]) -> String {
 
 impl Value {
     /// The number this value reads as: integers, floats, booleans (0/1), a time or duration
-    /// in seconds [s] (ROS 1 `time`, or a ROS 2 `builtin_interfaces/Time`/`Duration`
+    /// in seconds \[s\] (ROS 1 `time`, or a ROS 2 `builtin_interfaces/Time`/`Duration`
     /// message). `None` for strings, arrays and other messages.
     pub fn as_f64(&self) -> Option<f64> {
         match self {
