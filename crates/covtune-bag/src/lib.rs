@@ -328,7 +328,7 @@ impl Bag {
                 },
             )
         } else if head.starts_with(SQLITE_MAGIC) {
-            sqlite::open_files(path, &[path.to_path_buf()], None)
+            sqlite::open_db3(path)
         } else {
             let looks = if head.starts_with(b"#ROSBAG V") {
                 format!(

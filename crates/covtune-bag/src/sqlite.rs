@@ -64,6 +64,64 @@ struct BagfileInformation {
     compression_mode: String,
 }
 
+/// The `rosbag2_bagfile_information` of a `metadata.yaml`, `None` if there is no such file.
+fn read_metadata(meta_path: &Path) -> Result<Option<BagfileInformation>, BagError> {
+    if !meta_path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(meta_path).map_err(|source| BagError::Io {
+        path: meta_path.to_path_buf(),
+        source,
+    })?;
+    let m: Metadata = serde_yaml_ng::from_str(&text).map_err(|e| BagError::Format {
+        path: meta_path.to_path_buf(),
+        what: format!("not a rosbag2 metadata.yaml: {e}"),
+    })?;
+    Ok(Some(m.rosbag2_bagfile_information))
+}
+
+/// rosbag2's per-message compression as metadata.yaml states it; an error for whole-file
+/// compression, which would need the files decompressed first.
+fn message_compression(
+    meta: Option<&BagfileInformation>,
+    meta_path: &Path,
+) -> Result<Option<Compression>, BagError> {
+    let Some(m) = meta else { return Ok(None) };
+    let mode = m.compression_mode.to_ascii_lowercase();
+    match (mode.as_str(), m.compression_format.as_str()) {
+        ("" | "none", _) => Ok(None),
+        ("message", "zstd") => Ok(Some(Compression::Zstd)),
+        ("file", format) => Err(BagError::Format {
+            path: meta_path.to_path_buf(),
+            what: format!(
+                "compression_mode FILE ({format}): the storage files are compressed as a \
+                 whole; decompress them first (`zstd -d`) and edit metadata.yaml"
+            ),
+        }),
+        (mode, format) => Err(BagError::Format {
+            path: meta_path.to_path_buf(),
+            what: format!(
+                "compression_mode {mode:?} with format {format:?}: expected none, or message \
+                 with zstd"
+            ),
+        }),
+    }
+}
+
+/// Opens one `.db3` file, with the per-message compression of its folder's metadata.yaml if
+/// it has one.
+pub(crate) fn open_db3(path: &Path) -> Result<Bag, BagError> {
+    let meta_path = path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("metadata.yaml");
+    let meta = read_metadata(&meta_path)?;
+    let compression = message_compression(meta.as_ref(), &meta_path)?;
+    let mut bag = open_files(path, &[path.to_path_buf()], meta.map(|m| m.version))?;
+    bag.set_message_compression(compression);
+    Ok(bag)
+}
+
 /// Opens a ROS 2 bag folder.
 pub(crate) fn open_folder(dir: &Path) -> Result<Bag, BagError> {
     let meta_path = dir.join("metadata.yaml");
@@ -71,17 +129,8 @@ pub(crate) fn open_folder(dir: &Path) -> Result<Bag, BagError> {
         path: path.to_path_buf(),
         source,
     };
-    let meta = if meta_path.exists() {
-        let text = std::fs::read_to_string(&meta_path).map_err(|e| io(&meta_path, e))?;
-        let m: Metadata = serde_yaml_ng::from_str(&text).map_err(|e| BagError::Format {
-            path: meta_path.clone(),
-            what: format!("not a rosbag2 metadata.yaml: {e}"),
-        })?;
-        Some(m.rosbag2_bagfile_information)
-    } else {
-        None
-    };
-    let mut files: Vec<PathBuf> = match &meta {
+    let meta = read_metadata(&meta_path)?;
+    let files: Vec<PathBuf> = match &meta {
         Some(m) if !m.relative_file_paths.is_empty() => {
             m.relative_file_paths.iter().map(|p| dir.join(p)).collect()
         }
@@ -105,37 +154,9 @@ pub(crate) fn open_folder(dir: &Path) -> Result<Bag, BagError> {
                 .into(),
         });
     }
-    let message_compression = match &meta {
-        Some(m) => match (
-            m.compression_mode.to_ascii_lowercase().as_str(),
-            m.compression_format.as_str(),
-        ) {
-            ("" | "none", _) => None,
-            ("message", "zstd") => Some(Compression::Zstd),
-            ("file", _) => {
-                return Err(BagError::Format {
-                    path: meta_path.clone(),
-                    what: format!(
-                        "compression_mode FILE ({}): the storage files are compressed as a \
-                         whole; decompress them first (`zstd -d`) and edit metadata.yaml",
-                        m.compression_format
-                    ),
-                });
-            }
-            (mode, format) => {
-                return Err(BagError::Format {
-                    path: meta_path.clone(),
-                    what: format!(
-                        "compression_mode {mode:?} with format {format:?}: expected none, or \
-                         message with zstd"
-                    ),
-                });
-            }
-        },
-        None => None,
-    };
+    let message_compression = message_compression(meta.as_ref(), &meta_path)?;
     // A file listed but missing is an error naming it.
-    for f in &mut files {
+    for f in &files {
         if !f.exists() {
             return Err(BagError::Io {
                 path: f.clone(),

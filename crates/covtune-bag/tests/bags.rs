@@ -286,6 +286,13 @@ const WRITTEN: &[(&str, Format, &str, &str)] = &[
         "cdr",
         "1 database",
     ),
+    // The .db3 alone still takes the compression its folder's metadata.yaml states.
+    (
+        "ros2_sqlite_zstd_messages/ros2_sqlite_zstd_messages.db3",
+        Format::Ros2Sqlite,
+        "cdr",
+        "messages compressed with zstd",
+    ),
     (
         "ros2_mcap",
         Format::Ros2Mcap,
