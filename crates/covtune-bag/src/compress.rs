@@ -57,18 +57,7 @@ pub fn decompress(kind: Compression, src: &[u8], expected: u64) -> Result<Vec<u8
     }
     // Start with what the data can plausibly hold and let it grow as it really comes out.
     let mut out = Vec::with_capacity(expected.min(src.len().saturating_mul(8) + 4096));
-    let limit = expected as u64 + 1;
-    let res = match kind {
-        Compression::None => Ok(0),
-        Compression::Bz2 => bzip2::read::MultiBzDecoder::new(src)
-            .take(limit)
-            .read_to_end(&mut out),
-        Compression::Lz4 => lz4_flex::frame::FrameDecoder::new(src)
-            .take(limit)
-            .read_to_end(&mut out),
-        Compression::Zstd => zstd_frames(src, limit, &mut out),
-    };
-    res.map_err(|e| format!("{} data does not decompress: {e}", kind.name()))?;
+    inflate(kind, src, expected as u64 + 1, &mut out)?;
     if out.len() > expected {
         return Err(format!(
             "{} data decompresses to more than the {expected} bytes declared",
@@ -89,21 +78,7 @@ pub fn decompress(kind: Compression, src: &[u8], expected: u64) -> Result<Vec<u8
 /// compression), up to [`MAX_CHUNK_BYTES`].
 pub fn decompress_unsized(kind: Compression, src: &[u8]) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
-    let limit = MAX_CHUNK_BYTES + 1;
-    let res = match kind {
-        Compression::None => {
-            out.extend_from_slice(src);
-            Ok(src.len())
-        }
-        Compression::Bz2 => bzip2::read::MultiBzDecoder::new(src)
-            .take(limit)
-            .read_to_end(&mut out),
-        Compression::Lz4 => lz4_flex::frame::FrameDecoder::new(src)
-            .take(limit)
-            .read_to_end(&mut out),
-        Compression::Zstd => zstd_frames(src, limit, &mut out),
-    };
-    res.map_err(|e| format!("{} data does not decompress: {e}", kind.name()))?;
+    inflate(kind, src, MAX_CHUNK_BYTES + 1, &mut out)?;
     if out.len() as u64 > MAX_CHUNK_BYTES {
         return Err(format!(
             "{} data decompresses to more than {MAX_CHUNK_BYTES} bytes",
@@ -111,6 +86,22 @@ pub fn decompress_unsized(kind: Compression, src: &[u8]) -> Result<Vec<u8>, Stri
         ));
     }
     Ok(out)
+}
+
+/// Decompresses `src` into `out`, at most `limit` bytes.
+fn inflate(kind: Compression, src: &[u8], limit: u64, out: &mut Vec<u8>) -> Result<(), String> {
+    let res = match kind {
+        Compression::None => src.take(limit).read_to_end(out),
+        Compression::Bz2 => bzip2::read::MultiBzDecoder::new(src)
+            .take(limit)
+            .read_to_end(out),
+        Compression::Lz4 => lz4_flex::frame::FrameDecoder::new(src)
+            .take(limit)
+            .read_to_end(out),
+        Compression::Zstd => zstd_frames(src, limit, out),
+    };
+    res.map(|_| ())
+        .map_err(|e| format!("{} data does not decompress: {e}", kind.name()))
 }
 
 /// Decodes consecutive zstd frames (writers may emit more than one) up to `limit` bytes.

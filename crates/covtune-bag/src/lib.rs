@@ -301,32 +301,22 @@ impl Bag {
                     source,
                 })?;
         }
-        if head.starts_with(ros1::MAGIC) {
-            let mut scan = Scan::default();
-            let detail = ros1::scan(path, 0, &mut scan)?;
-            Bag::from_scan(
-                path,
-                Format::Ros1,
-                detail,
-                scan,
-                Storage::Files {
-                    paths: vec![path.to_path_buf()],
-                    blocks: Vec::new(),
-                },
-            )
+        type ScanFn = fn(&Path, u32, &mut Scan) -> Result<String, BagError>;
+        let file_format: Option<(Format, ScanFn)> = if head.starts_with(ros1::MAGIC) {
+            Some((Format::Ros1, ros1::scan))
         } else if head.starts_with(mcapfile::MAGIC) {
+            Some((Format::Mcap, mcapfile::scan))
+        } else {
+            None
+        };
+        if let Some((format, scan_file)) = file_format {
             let mut scan = Scan::default();
-            let detail = mcapfile::scan(path, 0, &mut scan)?;
-            Bag::from_scan(
-                path,
-                Format::Mcap,
-                detail,
-                scan,
-                Storage::Files {
-                    paths: vec![path.to_path_buf()],
-                    blocks: Vec::new(),
-                },
-            )
+            let detail = scan_file(path, 0, &mut scan)?;
+            let storage = Storage::Files {
+                paths: vec![path.to_path_buf()],
+                blocks: Vec::new(),
+            };
+            Ok(Bag::from_scan(path, format, detail, scan, storage))
         } else if head.starts_with(SQLITE_MAGIC) {
             sqlite::open_db3(path)
         } else {
@@ -360,7 +350,7 @@ impl Bag {
         detail: String,
         mut scan: Scan,
         mut storage: Storage,
-    ) -> Result<Bag, BagError> {
+    ) -> Bag {
         if let Storage::Files { blocks, .. } = &mut storage {
             *blocks = std::mem::take(&mut scan.blocks);
         }
@@ -404,7 +394,7 @@ impl Bag {
         }
         topics.sort_by(|a, b| a.info.name.cmp(&b.info.name));
         let infos = topics.iter().map(|t| t.info.clone()).collect();
-        Ok(Bag {
+        Bag {
             path: path.to_path_buf(),
             format,
             detail,
@@ -415,7 +405,7 @@ impl Bag {
             decoders,
             topics,
             infos,
-        })
+        }
     }
 
     /// The path the bag was opened from.

@@ -21,7 +21,7 @@ use crate::BagError;
 use crate::compress::{self, Compression};
 use crate::decode::Encoding;
 use crate::schema::Dialect;
-use crate::storage::{Block, Loc, Place, RawConn, Scan};
+use crate::storage::{Block, Loc, Place, RawConn, Scan, chunk_summary};
 
 /// The first (and last) 8 bytes of an MCAP file.
 pub(crate) const MAGIC: &[u8] = &[0x89, b'M', b'C', b'A', b'P', 0x30, b'\r', b'\n'];
@@ -383,24 +383,12 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
         ));
     }
     decls.finish(path, first_loc, scan)?;
-    let mut kinds: Vec<_> = chunks.into_iter().collect();
-    kinds.sort();
-    let kinds: Vec<String> = kinds
-        .iter()
-        .map(|(c, n)| format!("{} x{n}", c.name()))
-        .collect();
     let mut detail = if profile.is_empty() {
         String::new()
     } else {
         format!("profile {profile}, ")
     };
-    detail.push_str(&format!(
-        "{n_chunks} chunk{}",
-        if n_chunks == 1 { "" } else { "s" }
-    ));
-    if !kinds.is_empty() {
-        detail.push_str(&format!(": {}", kinds.join(", ")));
-    }
+    detail.push_str(&chunk_summary(&chunks));
     if direct > 0 {
         detail.push_str(&format!(", {direct} messages outside chunks"));
     }

@@ -17,7 +17,7 @@ use crate::BagError;
 use crate::compress::{self, Compression};
 use crate::decode::Encoding;
 use crate::schema::Dialect;
-use crate::storage::{Block, Loc, Place, RawConn, Scan};
+use crate::storage::{Block, Loc, Place, RawConn, Scan, chunk_summary};
 
 /// The first bytes of a ROS 1 bag of format 2.0.
 pub(crate) const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
@@ -297,19 +297,7 @@ pub(crate) fn scan(path: &Path, file: u32, scan: &mut Scan) -> Result<String, Ba
             scan.blocks.len()
         ));
     }
-    let mut kinds: Vec<_> = chunks.into_iter().collect();
-    kinds.sort();
-    let kinds: Vec<String> = kinds
-        .iter()
-        .map(|(c, n)| format!("{} x{n}", c.name()))
-        .collect();
-    let n = scan.blocks.len();
-    Ok(format!(
-        "format 2.0, {n} chunk{}{}{}",
-        if n == 1 { "" } else { "s" },
-        if kinds.is_empty() { "" } else { ": " },
-        kinds.join(", ")
-    ))
+    Ok(format!("format 2.0, {}", chunk_summary(&chunks)))
 }
 
 fn message_header(header: &Header<'_>, ids: &HashMap<u32, u32>) -> Result<(u32, u64), String> {

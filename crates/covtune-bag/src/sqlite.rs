@@ -198,7 +198,7 @@ pub(crate) fn open_folder(dir: &Path) -> Result<Bag, BagError> {
                 paths: files,
                 blocks: Vec::new(),
             },
-        )?
+        )
     } else {
         open_files(dir, &files, (version > 0).then_some(version))?
     };
@@ -254,13 +254,13 @@ pub(crate) fn open_files(
             "no message definitions (built-in ones used)"
         }
     );
-    Bag::from_scan(
+    Ok(Bag::from_scan(
         path,
         Format::Ros2Sqlite,
         detail,
         scan,
         Storage::Sqlite(Databases { dbs }),
-    )
+    ))
 }
 
 /// Reads the topics and message rows of one database; true if it has message definitions.

@@ -1,6 +1,7 @@
 //! What the container readers ([`crate::ros1`], [`crate::mcapfile`], [`crate::sqlite`]) hand
 //! to [`crate::Bag`]: the connections, where each message is, and how to fetch its bytes again.
 
+use std::collections::HashMap;
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
@@ -94,6 +95,24 @@ impl Scan {
         self.blocks.push(block);
         (self.blocks.len() - 1) as u32
     }
+}
+
+/// `7 chunks: bz2 x7` (or `1 chunk: none x1`, `0 chunks`) from the chunk count per
+/// compression, for a bag's storage description.
+pub(crate) fn chunk_summary(chunks: &HashMap<Compression, usize>) -> String {
+    let n: usize = chunks.values().sum();
+    let mut kinds: Vec<_> = chunks.iter().collect();
+    kinds.sort();
+    let kinds: Vec<String> = kinds
+        .iter()
+        .map(|(c, k)| format!("{} x{k}", c.name()))
+        .collect();
+    format!(
+        "{n} chunk{}{}{}",
+        if n == 1 { "" } else { "s" },
+        if kinds.is_empty() { "" } else { ": " },
+        kinds.join(", ")
+    )
 }
 
 /// How to read message bytes again after the scan.
