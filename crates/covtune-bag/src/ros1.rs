@@ -351,3 +351,126 @@ fn chunk_records(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One record: header fields, then data.
+    fn record(fields: &[(&str, &[u8])], data: &[u8]) -> Vec<u8> {
+        let mut header = Vec::new();
+        for (name, value) in fields {
+            let mut f = name.as_bytes().to_vec();
+            f.push(b'=');
+            f.extend_from_slice(value);
+            header.extend((f.len() as u32).to_le_bytes());
+            header.extend(f);
+        }
+        let mut out = (header.len() as u32).to_le_bytes().to_vec();
+        out.extend(header);
+        out.extend((data.len() as u32).to_le_bytes());
+        out.extend(data);
+        out
+    }
+
+    fn connection_record(id: u32) -> Vec<u8> {
+        let conn_header = record(
+            &[
+                ("topic", b"/x"),
+                ("type", b"std_msgs/Float64"),
+                ("message_definition", b"float64 data\n"),
+            ],
+            &[],
+        );
+        // A connection's data is a header without the data part: drop the trailing length.
+        let inner = &conn_header[4..conn_header.len() - 4];
+        record(
+            &[
+                ("op", &[OP_CONNECTION]),
+                ("conn", &id.to_le_bytes()),
+                ("topic", b"/x"),
+            ],
+            inner,
+        )
+    }
+
+    fn message_record(conn: u32, sec: u32, value: f64) -> Vec<u8> {
+        let mut time = sec.to_le_bytes().to_vec();
+        time.extend(5u32.to_le_bytes());
+        record(
+            &[
+                ("op", &[OP_MSG_DATA]),
+                ("conn", &conn.to_le_bytes()),
+                ("time", &time),
+            ],
+            &value.to_le_bytes(),
+        )
+    }
+
+    fn scan_bytes(bytes: &[u8]) -> Result<(Scan, String), BagError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.bag");
+        std::fs::write(&path, bytes).unwrap();
+        let mut found = Scan::default();
+        let detail = super::scan(&path, 0, &mut found)?;
+        Ok((found, detail))
+    }
+
+    #[test]
+    fn messages_outside_chunks_are_found_with_their_times() {
+        let mut bag = MAGIC.to_vec();
+        bag.extend(connection_record(3));
+        bag.extend(message_record(3, 10, 1.5));
+        bag.extend(message_record(3, 11, 2.5));
+        let (scan, detail) = scan_bytes(&bag).unwrap();
+        assert_eq!(detail, "format 2.0, 0 chunks");
+        assert_eq!(scan.conns.len(), 1);
+        assert_eq!(scan.conns[0].type_name, "std_msgs/Float64");
+        let times: Vec<u64> = scan.locs.iter().map(|l| l.time).collect();
+        assert_eq!(times, [10_000_000_005, 11_000_000_005]);
+        assert!(scan.truncated.is_none());
+    }
+
+    #[test]
+    fn a_message_of_an_undeclared_connection_is_an_error_naming_the_record() {
+        let mut bag = MAGIC.to_vec();
+        bag.extend(message_record(9, 10, 1.5));
+        let e = scan_bytes(&bag).err().unwrap().to_string();
+        assert!(
+            e.contains("record at byte 13") && e.contains("connection 9"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_cut_in_the_last_record_keeps_the_ones_before_and_says_where() {
+        let mut bag = MAGIC.to_vec();
+        bag.extend(connection_record(0));
+        bag.extend(message_record(0, 10, 1.5));
+        let cut_at = bag.len();
+        bag.extend(message_record(0, 11, 2.5));
+        bag.truncate(bag.len() - 3);
+        let (scan, _) = scan_bytes(&bag).unwrap();
+        assert_eq!(scan.locs.len(), 1);
+        let why = scan.truncated.unwrap();
+        assert!(why.contains(&format!("record at byte {cut_at}")), "{why}");
+    }
+
+    #[test]
+    fn an_unknown_chunk_compression_is_an_error() {
+        let mut bag = MAGIC.to_vec();
+        bag.extend(record(
+            &[
+                ("op", &[OP_CHUNK]),
+                ("compression", b"gzip"),
+                ("size", &0u32.to_le_bytes()),
+            ],
+            &[],
+        ));
+        let e = scan_bytes(&bag).err().unwrap().to_string();
+        assert!(
+            e.contains("chunk at byte 13") && e.contains("expected none, bz2 or lz4"),
+            "{e}"
+        );
+    }
+}
