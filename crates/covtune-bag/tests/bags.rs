@@ -64,7 +64,7 @@ const END_NS: u64 = 203_880_780_307;
 #[test]
 fn real_bag_lists_its_topics_with_counts_types_and_times() {
     let Some(path) = real_bag() else { return };
-    let t0 = Instant::now();
+    let (t0, cpu0) = (Instant::now(), thread_cpu());
     let bag = Bag::open(&path).unwrap();
     assert_eq!(bag.format(), Format::Ros1);
     assert!(bag.truncated().is_none());
@@ -113,8 +113,26 @@ fn real_bag_lists_its_topics_with_counts_types_and_times() {
     }
     assert_eq!(n, 10_527);
     let took = t0.elapsed();
-    println!("open + decode all: {took:?}");
-    assert!(took < Duration::from_secs(3), "{took:?}");
+    let cpu = thread_cpu().zip(cpu0).map(|(b, a)| b - a);
+    println!("open + decode all: {took:?} ({cpu:?} of CPU)");
+    // The CPU time where the system gives it: the wall clock of a test sharing the machine's
+    // cores with other builds says little (only that nothing hangs).
+    match cpu {
+        Some(cpu) => assert!(cpu < Duration::from_secs(1), "{cpu:?} of CPU"),
+        None => assert!(took < Duration::from_secs(3), "{took:?}"),
+    }
+    assert!(took < Duration::from_secs(60), "{took:?}");
+}
+
+/// CPU time of the calling thread (user + system), from Linux's /proc; `None` elsewhere.
+fn thread_cpu() -> Option<Duration> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the command name (which is in parentheses): utime and stime are the 12th
+    // and 13th, in clock ticks of 10 ms (USER_HZ, 100 on Linux).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split(' ').collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    Some(Duration::from_millis(ticks * 10))
 }
 
 #[test]
@@ -591,9 +609,9 @@ fn check_written_values(name: &str, bag: &Bag, ros1: bool) {
 
 /// Opens `path` and decodes every message of `topics` (all topics if empty), inside
 /// `catch_unwind`; returns how many messages decoded, or the error text. Panics (failing the
-/// test) with `case` if the reader panicked or took longer than `limit`.
+/// test) with `case` if the reader panicked or took longer than `limit` of CPU time.
 fn read_all(path: &Path, topics: &[&str], case: &str, limit: Duration) -> Result<usize, String> {
-    let t0 = Instant::now();
+    let (t0, cpu0) = (Instant::now(), thread_cpu());
     let result = std::panic::catch_unwind(|| -> Result<usize, String> {
         let bag = Bag::open(path).map_err(|e| e.to_string())?;
         let _ = bag.info().to_string();
@@ -614,8 +632,12 @@ fn read_all(path: &Path, topics: &[&str], case: &str, limit: Duration) -> Result
         let _ = bag.poses("tf:map->base_link", Stamp::Record);
         Ok(n)
     });
+    // CPU time bounds the work; the wall clock (shared cores) only catches a hang.
     let took = t0.elapsed();
-    assert!(took < limit, "{case}: took {took:?}");
+    if let Some(cpu) = thread_cpu().zip(cpu0).map(|(b, a)| b - a) {
+        assert!(cpu < limit, "{case}: took {cpu:?} of CPU");
+    }
+    assert!(took < 6 * limit, "{case}: took {took:?}");
     match result {
         Ok(r) => r,
         Err(_) => panic!("{case}: the reader panicked"),
@@ -649,7 +671,7 @@ fn cut_and_flip(label: &str, file: &Path, folder: Option<&Path>, topics: &[&str]
     let name = file.file_name().unwrap().to_str().unwrap();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("damaged-{label}"));
     let n = bytes.len();
-    let limit = Duration::from_secs(20);
+    let limit = Duration::from_secs(10);
     let mut cuts = vec![0, 1, 8, 13, 20, 100, n / 4, n / 2, 3 * n / 4, n - 9, n - 1];
     cuts.retain(|&c| c < n);
     for cut in cuts {
