@@ -15,6 +15,7 @@ pub mod atomic;
 pub mod check;
 pub mod compare;
 pub mod control;
+pub mod costmap;
 pub mod fit;
 pub mod geom;
 pub mod interp;
