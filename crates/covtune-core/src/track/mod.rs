@@ -18,6 +18,7 @@
 //! tick, as Nav2 does, so the formulas read as in Nav2's code.
 
 pub mod graceful;
+pub mod mppi;
 pub mod pursuit;
 pub mod rpp;
 
@@ -166,6 +167,42 @@ pub enum TrackerError {
         min_m: f64,
         /// `max_lookahead` \[m\].
         max_m: f64,
+    },
+    /// MPPI: the plan's pose closest to the robot lies off the costmap, so the local plan is
+    /// empty.
+    #[error(
+        "the plan's pose closest to the robot at ({x:.3}, {y:.3}) m lies off the costmap \
+         (Nav2 MPPI's InvalidPath: the transformed plan has 0 poses)"
+    )]
+    PlanOffCostmap {
+        /// Robot x \[m\].
+        x: f64,
+        /// Robot y \[m\].
+        y: f64,
+    },
+    /// MPPI: every sampled trajectory collides, and the soft resets did not help.
+    #[error(
+        "every MPPI trajectory collides, after {resets} soft reset(s) (Nav2's NoValidControl: \
+         Optimizer fail to compute path; robot at ({x:.3}, {y:.3}) m)"
+    )]
+    NoValidControl {
+        /// Soft resets made (`retry_attempt_limit` + 1).
+        resets: usize,
+        /// Robot x \[m\].
+        x: f64,
+        /// Robot y \[m\].
+        y: f64,
+    },
+    /// MPPI: the controller period is longer than the trajectories' time step.
+    #[error(
+        "controller period {period_s} s is longer than mppi.model_dt {model_dt_s} s: set \
+         controller.loop_rate to 1 / model_dt (Nav2's ControllerException)"
+    )]
+    ControllerPeriod {
+        /// `1 / loop_rate` \[s\].
+        period_s: f64,
+        /// `model_dt` \[s\].
+        model_dt_s: f64,
     },
 }
 
