@@ -46,8 +46,8 @@
 //! obstacles at once, in bins of increasing cell distance, each cell keeping the obstacle whose
 //! wave reached it first. That is the nearest obstacle except for rare shadowing ties of the
 //! 4-connected wave; here the nearest obstacle is found exactly, by the squared Euclidean
-//! distance transform of [`crate::raster`], and `d` is `sqrt` of the exact squared cell distance
-//! (the same number as Nav2's `hypot(dx, dy)` of that obstacle).
+//! distance transform of the crate's `raster` module, and `d` is `sqrt` of the exact squared
+//! cell distance (the same number as Nav2's `hypot(dx, dy)` of that obstacle).
 //!
 //! The costmap covers the whole map (Nav2's global costmap with a static layer; MPPI's local
 //! costmap is a rolling window over the same layers, which changes only where the window ends).

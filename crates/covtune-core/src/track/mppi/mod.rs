@@ -59,6 +59,18 @@
 //!   checker's tolerance TwirlingCritic reads).
 //! - The shift is decided from the first tick's `dt` (Nav2: `controller_frequency` at
 //!   configure).
+//! - An option of covtune's, off by default: `goal_distance_along_path`
+//!   ([`critics::CriticsConfig`]) makes the critics' near-goal switches also wait for the
+//!   plan left to be shorter than their thresholds. Nav2 measures only the straight distance
+//!   to the plan's end, and a coverage plan runs its lane beside the last one within 1.4 m of
+//!   the end: there GoalCritic takes over from the path critics and pulls the robot across.
+//!
+//! Nav2's behaviours kept as they are, though they surprise: the Savitzky-Golay filter runs
+//! after the sequence is clamped, so the command can pass `vx_max` by a fraction of a percent;
+//! with `iteration_count` > 1 the costs accumulate over the iterations (Nav2 zeroes them once
+//! per cycle); the fallback's retries cannot succeed (the failure flag stays set, so their
+//! critics do not run); a live change of the critics' speed bounds, PathAngleCritic's `mode`
+//! or the sampling deviations does not reach them (read once at construction).
 
 pub mod critics;
 pub mod optimizer;

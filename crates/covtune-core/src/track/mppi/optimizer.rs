@@ -73,11 +73,13 @@ pub struct Start {
 /// Quantities per trajectory row.
 const ROW: usize = 7;
 
-/// The noise: one ChaCha8 stream per generation (`set_stream`), each trajectory's draws at its
-/// own offset in it, so generating them in parallel gives the draws of the serial loop.
+/// The noise: one ChaCha8 stream per generation (`set_stream`), each trajectory's draws in
+/// its own region of it (2^40 words apart), so generating them in parallel gives the draws
+/// of the serial loop.
 #[derive(Clone, Debug)]
 struct Noise {
     base: ChaCha8Rng,
+    zig: Ziggurat,
     /// Nav2 samples with the standard deviations of its construction.
     std_vx: f32,
     std_wz: f32,
@@ -89,10 +91,14 @@ struct Noise {
     zero: bool,
 }
 
+/// Words of the stream set aside for each trajectory's draws.
+const WORDS_PER_TRAJECTORY: u128 = 1 << 40;
+
 impl Noise {
     fn new(seed: u64, std_vx: f32, std_wz: f32) -> Self {
         Self {
             base: ChaCha8Rng::seed_from_u64(seed),
+            zig: Ziggurat::new(),
             std_vx,
             std_wz,
             generation: 0,
@@ -114,7 +120,7 @@ impl Noise {
         if self.zero || t == 0 {
             return;
         }
-        let (base, generation) = (&self.base, self.generation);
+        let (base, zig, generation) = (&self.base, &self.zig, self.generation);
         let (sx, sw) = (self.std_vx, self.std_wz);
         self.rows
             .par_chunks_mut(2 * t)
@@ -123,29 +129,91 @@ impl Noise {
             .for_each(|(k, row)| {
                 let mut rng = base.clone();
                 rng.set_stream(generation);
-                // Two 32-bit words per pair of normals, 2t normals per trajectory.
-                rng.set_word_pos(k as u128 * 2 * t as u128);
-                for pair in row.chunks_exact_mut(2) {
-                    let (z0, z1) = box_muller(rng.next_u32(), rng.next_u32());
-                    pair[0] = z0;
-                    pair[1] = z1;
-                }
+                rng.set_word_pos(k as u128 * WORDS_PER_TRAJECTORY);
                 let (vx, wz) = row.split_at_mut(t);
-                vx.iter_mut().for_each(|v| *v *= sx);
-                wz.iter_mut().for_each(|w| *w *= sw);
+                vx.iter_mut().for_each(|v| *v = sx * zig.sample(&mut rng));
+                wz.iter_mut().for_each(|w| *w = sw * zig.sample(&mut rng));
             });
     }
 }
 
-/// Two standard normal samples from two 32-bit words (Box-Muller in single precision, 24-bit
-/// uniforms, the first in (0, 1] so its logarithm is finite).
-pub fn box_muller(w1: u32, w2: u32) -> (f32, f32) {
-    const SCALE: f32 = 1.0 / (1u32 << 24) as f32;
-    let u1 = ((w1 >> 8) as f32 + 1.0) * SCALE;
-    let u2 = (w2 >> 8) as f32 * SCALE;
-    let r = (-2.0 * u1.ln()).sqrt();
-    let (s, c) = (2.0 * std::f32::consts::PI * u2).sin_cos();
-    (r * c, r * s)
+/// Marsaglia and Tsang's ziggurat for standard normals ("The Ziggurat Method for Generating
+/// Random Variables", J. Stat. Softw. 2000, `RNOR` with 128 boxes), its tables in single
+/// precision: one 32-bit word per sample 98.8 % of the time.
+#[derive(Clone, Debug)]
+pub struct Ziggurat {
+    kn: [u32; 128],
+    wn: [f32; 128],
+    fn_: [f32; 128],
+}
+
+impl Default for Ziggurat {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Ziggurat {
+    /// The start of the tail \[standard deviations\].
+    const R: f64 = 3.442619855899;
+
+    /// The tables (`zigset`).
+    pub fn new() -> Self {
+        let m1 = 2147483648.0f64;
+        let vn = 9.91256303526217e-3f64;
+        let mut dn = Self::R;
+        let mut tn = dn;
+        let q = vn / (-0.5 * dn * dn).exp();
+        let mut kn = [0u32; 128];
+        let mut wn = [0f32; 128];
+        let mut fn_ = [0f32; 128];
+        kn[0] = ((dn / q) * m1) as u32;
+        kn[1] = 0;
+        wn[0] = (q / m1) as f32;
+        wn[127] = (dn / m1) as f32;
+        fn_[0] = 1.0;
+        fn_[127] = (-0.5 * dn * dn).exp() as f32;
+        for i in (1..=126).rev() {
+            dn = (-2.0 * (vn / dn + (-0.5 * dn * dn).exp()).ln()).sqrt();
+            kn[i + 1] = ((dn / tn) * m1) as u32;
+            tn = dn;
+            fn_[i] = (-0.5 * dn * dn).exp() as f32;
+            wn[i] = (dn / m1) as f32;
+        }
+        Self { kn, wn, fn_ }
+    }
+
+    /// A uniform in (0, 1) from one word.
+    fn uni(rng: &mut ChaCha8Rng) -> f32 {
+        ((rng.next_u32() >> 8) as f32 + 0.5) * (1.0 / (1u32 << 24) as f32)
+    }
+
+    /// One standard normal sample.
+    pub fn sample(&self, rng: &mut ChaCha8Rng) -> f32 {
+        loop {
+            let hz = rng.next_u32() as i32;
+            let iz = (hz & 127) as usize;
+            if hz.unsigned_abs() < self.kn[iz] {
+                return hz as f32 * self.wn[iz];
+            }
+            let x = hz as f32 * self.wn[iz];
+            if iz == 0 {
+                // The tail beyond R.
+                loop {
+                    let x = -Self::uni(rng).ln() * (1.0 / Self::R as f32);
+                    let y = -Self::uni(rng).ln();
+                    if y + y >= x * x {
+                        let r = Self::R as f32;
+                        return if hz > 0 { r + x } else { -r - x };
+                    }
+                }
+            }
+            let f = self.fn_[iz] + Self::uni(rng) * (self.fn_[iz - 1] - self.fn_[iz]);
+            if f < (-0.5 * x * x).exp() {
+                return x;
+            }
+        }
+    }
 }
 
 /// The clamp Nav2's motion model applies: `cwiseMax(lo).cwiseMin(hi)`.
@@ -757,23 +825,29 @@ mod tests {
     }
 
     #[test]
-    fn box_muller_gives_standard_normals() {
+    fn the_ziggurat_gives_standard_normals() {
+        let zig = Ziggurat::new();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let (mut sum, mut sum2, mut n) = (0.0f64, 0.0f64, 0.0f64);
-        for _ in 0..20_000 {
-            let (a, b) = box_muller(rng.next_u32(), rng.next_u32());
-            for z in [a, b] {
-                assert!(z.is_finite());
-                sum += f64::from(z);
-                sum2 += f64::from(z) * f64::from(z);
-                n += 1.0;
-            }
+        let n = 200_000;
+        let (mut sum, mut sum2, mut sum4, mut beyond2) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+        for _ in 0..n {
+            let z = f64::from(zig.sample(&mut rng));
+            assert!(z.is_finite());
+            sum += z;
+            sum2 += z * z;
+            sum4 += z.powi(4);
+            beyond2 += usize::from(z.abs() > 2.0);
         }
-        assert!((sum / n).abs() < 0.02, "{}", sum / n);
-        assert!((sum2 / n - 1.0).abs() < 0.03, "{}", sum2 / n);
-        // The extreme words stay finite.
-        assert!(box_muller(0, 0).0.is_finite());
-        assert!(box_muller(u32::MAX, u32::MAX).0.is_finite());
+        let n = n as f64;
+        assert!((sum / n).abs() < 0.01, "mean {}", sum / n);
+        assert!((sum2 / n - 1.0).abs() < 0.015, "variance {}", sum2 / n);
+        // Fourth moment 3; P(|z| > 2) = 0.0455.
+        assert!((sum4 / n - 3.0).abs() < 0.1, "kurtosis {}", sum4 / n);
+        assert!(
+            (beyond2 as f64 / n - 0.0455).abs() < 0.002,
+            "{}",
+            beyond2 as f64 / n
+        );
     }
 
     #[test]
