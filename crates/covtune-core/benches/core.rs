@@ -1,17 +1,23 @@
 //! Speed of the core, on the default preset (the hall, FCPP's spiral, upstream's defaults):
 //! a whole coverage run and its metrics, planning the hall, and one controller tick; and the
-//! seed's 0.25 m/s run on the realistic plant (6266 s simulated at 1 kHz) and its metrics.
+//! seed's 0.25 m/s run on the realistic plant (6266 s simulated at 1 kHz) and its metrics;
+//! one MPPI control cycle at Nav2's default 2000 x 56 trajectories and at smaller batches.
 //! `cargo bench -p covtune-core`; the README states the numbers.
 
 use std::hint::black_box;
 use std::time::Duration;
 
+use std::sync::Arc;
+
 use covtune_core::control::{ControlInput, Controller, PidConfig, TrackingPid};
+use covtune_core::costmap::{Costmap, InflationConfig};
 use covtune_core::geom::{Pose2, Vector2};
 use covtune_core::map::OccupancyGrid;
 use covtune_core::plan::plan;
 use covtune_core::preset::Preset;
 use covtune_core::setup::Setup;
+use covtune_core::track::mppi::{Mppi, MppiConfig};
+use covtune_core::track::{PathTracker, TrackerInput};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn default_setup() -> Setup {
@@ -100,8 +106,73 @@ fn one_controller_tick(c: &mut Criterion) {
     });
 }
 
+/// A hall-like room (20 x 10 m at 0.05 m, walls round it), a lane along y = 2 from x = 1 to
+/// 15, a U-turn of radius 0.5 and the lane back along y = 3; the robot at 0.4 m/s on the
+/// first lane 1 m before the turn, so the local path holds the turn.
+fn mppi_control_cycle(c: &mut Criterion) {
+    let (w, h) = (400, 200);
+    let data = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if x < 2 || y < 2 || x >= w - 2 || y >= h - 2 {
+                100
+            } else {
+                0
+            }
+        })
+        .collect();
+    let grid = OccupancyGrid {
+        width: w,
+        height: h,
+        resolution: 0.05,
+        origin_x: 0.0,
+        origin_y: 0.0,
+        data,
+    };
+    let costmap = Arc::new(Costmap::from_grid(
+        &grid,
+        &InflationConfig {
+            robot_radius: 0.2,
+            ..InflationConfig::default()
+        },
+    ));
+    let mut path = vec![Pose2::new(1.0, 2.0, 0.0)];
+    for i in 0..=16 {
+        let a = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * f64::from(i) / 16.0;
+        path.push(Pose2::new(
+            15.0 + 0.5 * a.cos(),
+            2.5 + 0.5 * a.sin(),
+            a + std::f64::consts::FRAC_PI_2,
+        ));
+    }
+    path.push(Pose2::new(1.0, 3.0, std::f64::consts::PI));
+    let input = TrackerInput {
+        world_from_robot: Pose2::new(14.0, 2.0, 0.0),
+        v: 0.4,
+        w: 0.0,
+        dt: 0.05,
+    };
+    let mut group = c.benchmark_group("mppi");
+    group
+        .sample_size(30)
+        .measurement_time(Duration::from_secs(8));
+    for batch_size in [2000, 1000, 500] {
+        let cfg = MppiConfig {
+            batch_size,
+            ..MppiConfig::default()
+        };
+        let mut mppi = Mppi::new(&path, cfg, costmap.clone());
+        group.bench_function(
+            format!("one control cycle, {batch_size} x 56 trajectories"),
+            |b| b.iter(|| black_box(mppi.update(black_box(&input)))),
+        );
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    mppi_control_cycle,
     whole_default_run,
     metrics_against_the_run,
     planning_the_hall,
