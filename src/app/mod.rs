@@ -1,7 +1,7 @@
 //! The desktop tuning app: one window with the control panel on the left and the embedded
 //! Rerun viewer in the rest, fed in-process from the running simulation. A thin front end: the
-//! simulation runs in [`session::Worker`] off the UI thread, the what-if preview in
-//! [`preview::Previewer`]; nothing here computes control or planning.
+//! simulation runs in `session::Worker` off the UI thread, the what-if preview in
+//! `preview::Previewer`; nothing here computes control or planning.
 //!
 //! [`options`] parse in every build; the app itself needs the feature `viewer`.
 

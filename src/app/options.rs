@@ -36,6 +36,10 @@ pub struct GuiOptions {
     /// closes.
     #[arg(long)]
     pub report_fps: bool,
+    /// Start the Sweep panel's sweep (two keys, on the preset) as the window opens: the app
+    /// under its own background load (benchmarks, with `--report-fps`).
+    #[arg(long)]
+    pub start_sweep: bool,
     /// Start from the settings a recording (.rrd) ran with instead of `--preset`.
     #[arg(long, value_name = "FILE.rrd")]
     pub from: Option<PathBuf>,
@@ -73,6 +77,7 @@ impl Default for GuiOptions {
             exit_after: None,
             runs: None,
             report_fps: false,
+            start_sweep: false,
             from: None,
             at: None,
             run: None,

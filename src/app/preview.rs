@@ -22,6 +22,8 @@ impl Previewer {
         std::thread::Builder::new()
             .name("covtune-preview".to_owned())
             .spawn(move || {
+                // Whole runs in the background: the UI and the live run come first.
+                super::background::lower_priority();
                 while let Ok(mut preset) = rx.recv() {
                     // Skip to the newest request.
                     while let Ok(newer) = rx.try_recv() {

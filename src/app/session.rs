@@ -65,6 +65,10 @@ pub enum Action {
     SetPlotWindow(PlotWindow),
     /// Show or hide the centreline trail over the swath (the layout is sent again).
     ShowTrail(bool),
+    /// How far behind the viewer is: its end-to-end latency (log call to its store), the
+    /// median of the last frames \[s\]. Over [`BEHIND_S`] the viewer's feed is thinned more
+    /// (see [`Session::thinning_s`]), under [`CAUGHT_UP_S`] less again.
+    ViewerLatency(f64),
 }
 
 /// How many runs can be pinned at once.
@@ -146,6 +150,27 @@ pub const THIN_ABOVE_SPEED: f64 = 10.0;
 /// keeps two samples a bucket, more than a plot is pixels wide.
 pub const BUCKETS_PER_WINDOW: f64 = 500.0;
 
+/// A viewer this far behind the run (its end-to-end latency) gets a thinner feed \[s\].
+pub const BEHIND_S: f64 = 0.5;
+
+/// A viewer back under this latency gets the feed the speed asks for again, step by step \[s\].
+pub const CAUGHT_UP_S: f64 = 0.2;
+
+/// The most the feed is thinned beyond what the speed asks for.
+pub const MAX_BACKLOG_FACTOR: f64 = 64.0;
+
+/// The feed's extra thinning after the viewer reported `latency_s` \[s\], from `factor`: doubled
+/// while the viewer is behind, halved once it has caught up, 1 (none) at the least.
+pub fn backlog_factor(factor: f64, latency_s: f64) -> f64 {
+    if latency_s > BEHIND_S {
+        (factor * 2.0).min(MAX_BACKLOG_FACTOR)
+    } else if latency_s < CAUGHT_UP_S {
+        (factor / 2.0).max(1.0)
+    } else {
+        factor
+    }
+}
+
 /// One destination of a run's recording.
 struct Feed {
     recorder: Recorder,
@@ -187,6 +212,8 @@ pub struct Session {
     /// Planned duration of the path at the current speeds \[s\]; computed when settings change,
     /// not on every status snapshot.
     planned_s: f64,
+    /// How much more the viewer's feed is thinned because the viewer is behind (1: not).
+    backlog: f64,
 }
 
 impl Session {
@@ -213,6 +240,7 @@ impl Session {
             error: None,
             recording_error: None,
             planned_s: 0.0,
+            backlog: 1.0,
         };
         session.planned_s = session.setup.planned_duration_s();
         session.open_recording();
@@ -269,6 +297,9 @@ impl Session {
                     self.show_trail = shown;
                     self.send_layout();
                 }
+            }
+            Action::ViewerLatency(latency_s) => {
+                self.backlog = backlog_factor(self.backlog, latency_s);
             }
         }
     }
@@ -397,20 +428,23 @@ impl Session {
 
     /// The buckets the viewer's feed is thinned to \[s of simulated time\]: none (0) up to
     /// [`THIN_ABOVE_SPEED`]; above it (and at `max`) the plot window in
-    /// [`BUCKETS_PER_WINDOW`] buckets (the whole run: the planned duration, at least 2 min).
+    /// [`BUCKETS_PER_WINDOW`] buckets (the whole run: the planned duration, at least 2 min);
+    /// times the backlog factor while the viewer is behind ([`backlog_factor`], at any
+    /// speed), so a viewer on a loaded machine catches up instead of falling further behind.
     pub fn thinning_s(&self) -> f64 {
         let fast = match self.speed {
             Speed::Times(factor) => factor > THIN_ABOVE_SPEED,
             Speed::Max => true,
         };
-        if !fast {
+        // A viewer that falls behind (a loaded machine) is thinned at any speed.
+        if !fast && self.backlog <= 1.0 {
             return 0.0;
         }
         let window_s = self
             .plot_window
             .seconds()
             .unwrap_or_else(|| self.planned_s.max(120.0));
-        window_s / BUCKETS_PER_WINDOW
+        self.backlog * window_s / BUCKETS_PER_WINDOW
     }
 
     /// Keeps the first recording failure for the panel. The simulation goes on: a viewer
@@ -689,4 +723,42 @@ impl Drop for Session {
 /// Logs a pinned run into `recorder`.
 fn log_pin(recorder: &Recorder, pin: &Pinned) -> Result<(), RecordError> {
     recorder.log_pin(pin.number, &pin.info.name, pin.colour, &pin.run)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_viewer_behind_the_run_gets_a_thinner_feed_until_it_catches_up() {
+        let mut factor = 1.0;
+        // Behind: doubled at each report, up to the largest factor.
+        for expected in [2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 64.0] {
+            factor = backlog_factor(factor, 2.0);
+            assert_eq!(factor, expected);
+        }
+        // Between the two thresholds: kept.
+        assert_eq!(backlog_factor(factor, 0.3), factor);
+        // Caught up: halved at each report, back to none.
+        for expected in [32.0, 16.0, 8.0, 4.0, 2.0, 1.0, 1.0] {
+            factor = backlog_factor(factor, 0.1);
+            assert_eq!(factor, expected);
+        }
+    }
+
+    #[test]
+    fn the_feed_is_thinned_at_any_speed_while_the_viewer_is_behind() {
+        let preset = Preset::default();
+        let mut session = Session::new(preset, Sink::None).unwrap();
+        session.apply(Action::SetSpeed(Speed::Times(5.0)));
+        assert_eq!(session.thinning_s(), 0.0, "5x: every tick");
+        session.apply(Action::ViewerLatency(1.0));
+        let window = PlotWindow::default().seconds().unwrap();
+        assert_eq!(session.thinning_s(), 2.0 * window / BUCKETS_PER_WINDOW);
+        session.apply(Action::ViewerLatency(0.05));
+        assert_eq!(session.thinning_s(), 0.0, "caught up");
+        session.apply(Action::SetSpeed(Speed::Times(50.0)));
+        session.apply(Action::ViewerLatency(1.0));
+        assert_eq!(session.thinning_s(), 2.0 * window / BUCKETS_PER_WINDOW);
+    }
 }

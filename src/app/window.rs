@@ -170,12 +170,17 @@ pub struct CovtuneApp {
     latencies: Vec<f32>,
     /// When the last `--report-fps` progress line was printed, and the frame count then.
     last_report: (std::time::Instant, u64),
+    /// When the session was last told the viewer's latency, and the samples then.
+    last_latency: (std::time::Instant, usize),
     /// Session runs whose recordings the viewer holds.
     open_runs: Vec<u64>,
 }
 
 /// Interval of `--report-fps`'s progress lines \[s of wall time\].
 const REPORT_EVERY_S: f64 = 10.0;
+
+/// How often the session is told the viewer's latency \[s of wall time\].
+const LATENCY_EVERY_S: f64 = 0.5;
 
 /// The process's resident memory \[MB\], from `/proc/self/statm` (Linux; `None` elsewhere).
 fn resident_mb() -> Option<f64> {
@@ -260,14 +265,30 @@ impl CovtuneApp {
             })
     }
 
-    /// `--report-fps`: samples the viewer's latency each frame and every [`REPORT_EVERY_S`]
-    /// prints simulated time, frame rate, latency, the viewer's store of the shown recording
-    /// and the process's resident memory.
-    fn sample_report(&mut self) {
+    /// Samples the viewer's latency each frame; twice a second tells the session the median of
+    /// the frames since, so that it thins the viewer's feed while the viewer is behind.
+    fn sample_latency(&mut self) {
         let db = self.viewer.as_ref().and_then(|v| v.recording_db());
         if let Some(e2e) = db.and_then(|db| db.ingestion_stats().latency_snapshot().e2e()) {
             self.latencies.push(e2e);
         }
+        let (since, count) = self.last_latency;
+        if since.elapsed().as_secs_f64() >= LATENCY_EVERY_S && self.latencies.len() > count {
+            let median = quantile(&mut self.latencies[count..].to_vec(), 0.5);
+            self.worker.send(Action::ViewerLatency(f64::from(median)));
+            self.last_latency = (std::time::Instant::now(), self.latencies.len());
+        }
+        // Without `--report-fps` no one reads the older samples.
+        if !self.report_fps && self.latencies.len() > 10_000 {
+            self.latencies.clear();
+            self.last_latency.1 = 0;
+        }
+    }
+
+    /// `--report-fps`: every [`REPORT_EVERY_S`]
+    /// prints simulated time, frame rate, latency, the viewer's store of the shown recording
+    /// and the process's resident memory.
+    fn sample_report(&mut self) {
         let (since, frames) = self.last_report;
         let wall_s = since.elapsed().as_secs_f64();
         if wall_s < REPORT_EVERY_S {
@@ -335,6 +356,7 @@ impl eframe::App for CovtuneApp {
             }
         }
         self.viewer_s += viewer_start.elapsed().as_secs_f64();
+        self.sample_latency();
         if self.report_fps {
             self.sample_report();
         }
@@ -444,6 +466,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
         exit_after,
         runs,
         report_fps,
+        start_sweep,
         ..
     } = opts;
     let handle = runtime.handle().clone();
@@ -475,6 +498,11 @@ pub fn run(opts: GuiOptions) -> Result<()> {
             previewer.request(preset.clone());
             let mut panel = Panel::new(preset, &shown_path);
             panel.known_presets = known_presets();
+            if start_sweep {
+                panel.sweep.two = true;
+                let base = panel.edited.clone();
+                panel.sweep.start(&base);
+            }
             Ok(Box::new(CovtuneApp {
                 panel,
                 worker,
@@ -491,6 +519,7 @@ pub fn run(opts: GuiOptions) -> Result<()> {
                 viewer_s: 0.0,
                 latencies: Vec::new(),
                 last_report: (std::time::Instant::now(), 0),
+                last_latency: (std::time::Instant::now(), 0),
                 open_runs: Vec::new(),
             }))
         }),
