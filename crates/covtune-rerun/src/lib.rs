@@ -67,8 +67,11 @@ pub use settings::{
 };
 mod thin;
 pub use thin::{last_per_bucket, min_max_per_bucket};
+mod file;
+use file::write_atomically;
+pub use file::write_rrd;
 
-use covtune_core::atomic::{AtomicError, AtomicFile};
+use covtune_core::atomic::AtomicError;
 use covtune_core::geom::{Pose2, quaternion_from_yaw};
 use covtune_core::map::OccupancyGrid;
 use covtune_core::metrics::{METRICS, Metrics};
@@ -1049,57 +1052,6 @@ impl Recorder {
             .send_columns(path.as_str(), time, columns)
             .map_err(|source| log_error(&path, source))
     }
-}
-
-/// Writes a whole run to an `.rrd` file at `path`, with the scene's [`Layout`], each plot's span
-/// widened to hold the run's values ([`Layout::covering`]).
-///
-/// The recording goes to a temporary file next to `path` that is renamed into place only once
-/// everything has been written and flushed, so `path` never holds a half-written recording; on
-/// failure the temporary file is removed and the error names `path`.
-pub fn write_rrd(
-    path: &Path,
-    scene: &SceneInfo,
-    trace: &Trace,
-    metrics: &Metrics,
-) -> Result<(), RecordError> {
-    write_atomically(path, stream_builder(None), |stream| {
-        let recorder = Recorder::new(stream.clone());
-        recorder.log_layout(&scene.layout().covering(&trace.ticks))?;
-        recorder.log_scene(scene)?;
-        recorder.log_ticks(&trace.ticks, &trace.plant)?;
-        recorder.log_sections(&trace.sections)?;
-        recorder.log_metrics(metrics, trace.end_s)
-    })
-}
-
-/// A recording from `builder` written by `log` into a temporary file next to `path`, flushed,
-/// closed and renamed into place; on failure the temporary file is removed and the error
-/// names `path`.
-fn write_atomically(
-    path: &Path,
-    builder: RecordingStreamBuilder,
-    log: impl FnOnce(&RecordingStream) -> Result<(), RecordError>,
-) -> Result<(), RecordError> {
-    let file = AtomicFile::new(path)?;
-    let stream = builder
-        // An explicitly requested file is written even when RERUN=off is set.
-        .enabled(true)
-        .save(file.tmp_path())
-        .map_err(|source| RecordError::Create {
-            path: path.to_owned(),
-            source,
-        })?;
-    log(&stream)?;
-    stream
-        .flush_blocking()
-        .map_err(|source| RecordError::Flush {
-            path: path.to_owned(),
-            source,
-        })?;
-    // Dropping the last handle closes the file sink, which writes the footer.
-    drop(stream);
-    Ok(file.commit()?)
 }
 
 /// The series [`write_compare_rrd`] overlays across runs: measured velocities and the errors.
