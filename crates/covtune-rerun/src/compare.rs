@@ -15,7 +15,8 @@ use covtune_core::metrics::Metrics;
 use covtune_core::trace::Trace;
 
 use crate::file::write_atomically;
-use crate::{APPLICATION_ID, RecordError, Recorder, SceneInfo, TIMELINE, rgb};
+use crate::style::rgb;
+use crate::{APPLICATION_ID, RecordError, Recorder, SceneInfo, TIMELINE};
 
 /// The series [`write_compare_rrd`] overlays across runs: measured velocities and the errors.
 pub(crate) fn is_compared(path: &str) -> bool {

@@ -34,7 +34,8 @@ use covtune_core::sim::Scenario;
 use covtune_core::trace::TickRecord;
 use covtune_core::track::ControllerKind;
 
-use crate::{APPLICATION_ID, SERIES, TIMELINE};
+use crate::ticks::SERIES;
+use crate::{APPLICATION_ID, TIMELINE};
 
 /// Margin around the map in the framed 2-D view, as a fraction of the map's larger side.
 pub const MAP_MARGIN: f64 = 0.05;
