@@ -160,7 +160,7 @@ enum Command {
         #[arg(long, value_delimiter = ',', value_name = "FILES")]
         scenarios: Vec<PathBuf>,
         /// The cost file ([weights] metric = weight, [penalties]) [default: the seed study's
-        /// cost, see the README].
+        /// cost, see docs/compare-sweep-tune.md].
         #[arg(long, value_name = "FILE")]
         cost: Option<PathBuf>,
         /// The preset to write.

@@ -57,7 +57,7 @@ fn run_writes_metrics_csv_and_recording() {
     for key in keys.chain(["diverged_reason", "turn_list", "preset", "version"]) {
         assert!(m.get(key).is_some(), "missing {key}");
     }
-    // The names the README's check examples use.
+    // The names the check examples of docs/check.md use.
     for key in [
         "tracking_cross_p95_m",
         "reversing_events",
@@ -348,8 +348,8 @@ fn help_lists_the_subcommands() {
     );
 }
 
-/// The README's metrics table, as the code defines the metrics (regenerate from the failure
-/// message after changing a definition).
+/// The metrics table of `docs/metrics.md`, as the code defines the metrics (regenerate from the
+/// failure message after changing a definition).
 fn metrics_table_markdown() -> String {
     use covtune_core::metrics::{Better, METRICS, MetricGroup};
     let mut md = String::from("| key | unit | better | definition |\n|---|---|---|---|\n");
@@ -377,13 +377,39 @@ fn metrics_table_markdown() -> String {
 }
 
 #[test]
-fn readme_lists_every_metric_with_the_codes_unit_direction_and_definition() {
-    let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+fn docs_metrics_lists_every_metric_with_the_codes_unit_direction_and_definition() {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/metrics.md"))
+            .unwrap();
     let table = metrics_table_markdown();
     assert!(
-        readme.contains(&table),
-        "README.md's metrics table differs from the code; it should read:\n{table}"
+        doc.contains(&table),
+        "docs/metrics.md's metrics table differs from the code; it should read:\n{table}"
+    );
+}
+
+/// The key table of `docs/presets.md`, between its two marker comments, is what `covtune keys`
+/// prints (paste that output there after changing the schema).
+#[test]
+fn docs_presets_key_table_is_what_covtune_keys_prints() {
+    let out = covtune(&["keys"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let printed = String::from_utf8(out.stdout).unwrap();
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/presets.md"))
+            .unwrap();
+    let (begin, end) = (
+        "<!-- covtune keys: begin -->\n",
+        "<!-- covtune keys: end -->",
+    );
+    let start = doc.find(begin).expect("docs/presets.md: no begin marker") + begin.len();
+    let stop = start
+        + doc[start..]
+            .find(end)
+            .expect("docs/presets.md: no end marker");
+    assert!(
+        doc[start..stop] == printed,
+        "docs/presets.md's key table differs from `covtune keys`; it should read:\n{printed}"
     );
 }
 

@@ -1,7 +1,7 @@
 //! The controllers side by side as a user runs them: every `controller.kind` from a preset on
 //! the same path, base and metrics; the CSV's not-applicable columns empty; the comparison
-//! table in `docs/controllers.md` and the README exactly what `covtune compare --markdown`
-//! writes from `presets/compare/`.
+//! table in `docs/controllers.md` exactly what `covtune compare --markdown` writes from
+//! `presets/compare/`.
 // A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -151,10 +151,5 @@ fn the_committed_comparison_is_what_covtune_compare_writes_from_presets_compare(
         committed.contains(&table),
         "docs/controllers.md does not hold what `covtune compare --markdown` writes now: \
          regenerate it (see its first lines)"
-    );
-    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-    assert!(
-        readme.contains(&table),
-        "the README's controller table is not what the command writes now"
     );
 }

@@ -1,7 +1,7 @@
 //! Speed of the core, on the default preset (the hall, FCPP's spiral, upstream's defaults):
 //! a whole coverage run and its metrics, planning the hall, and one controller tick; and the
 //! seed's 0.25 m/s run on the realistic plant (6266 s simulated at 1 kHz) and its metrics.
-//! `cargo bench -p covtune-core`; the README states the numbers.
+//! `cargo bench -p covtune-core`; `docs/numbers.md` states the numbers.
 
 use std::hint::black_box;
 use std::time::Duration;

@@ -39,7 +39,7 @@ pub enum SweepError {
         reason: String,
     },
     /// An objective that is not a metric key.
-    #[error("--objective {0:?}: not a metric key (see the README's metrics table)")]
+    #[error("--objective {0:?}: not a metric key (see docs/metrics.md)")]
     Objective(String),
     /// A CSV given to merge that is not a sweep's, or that does not fit the others.
     #[error("{file}: {reason}")]
@@ -312,7 +312,7 @@ impl Shard {
             let count = number("JOB_COMPLETIONS")?.ok_or_else(|| {
                 SweepError::Shard(
                     "JOB_COMPLETION_INDEX is set but JOB_COMPLETIONS is not: set it in the Job's \
-                     manifest to the Job's `completions` (see the README)"
+                     manifest to the Job's `completions` (see docs/compare-sweep-tune.md)"
                         .into(),
                 )
             })?;

@@ -133,7 +133,7 @@ impl CostSpec {
                     for (key, v) in table {
                         let info = METRICS.iter().find(|m| m.key == key).ok_or_else(|| {
                             bad(format!(
-                                "weights.{key}: not a metric key (see the README's metrics table)"
+                                "weights.{key}: not a metric key (see docs/metrics.md)"
                             ))
                         })?;
                         spec.weights.push((info, number(section, key, v)?));
