@@ -57,7 +57,7 @@ fn run_writes_metrics_csv_and_recording() {
     for key in keys.chain(["diverged_reason", "turn_list", "preset", "version"]) {
         assert!(m.get(key).is_some(), "missing {key}");
     }
-    // The names the README's check examples use.
+    // The names the check examples of docs/check.md use.
     for key in [
         "tracking_cross_p95_m",
         "reversing_events",
@@ -348,8 +348,8 @@ fn help_lists_the_subcommands() {
     );
 }
 
-/// The README's metrics table, as the code defines the metrics (regenerate from the failure
-/// message after changing a definition).
+/// The metrics table of `docs/metrics.md`, as the code defines the metrics (regenerate from the
+/// failure message after changing a definition).
 fn metrics_table_markdown() -> String {
     use covtune_core::metrics::{Better, METRICS, MetricGroup};
     let mut md = String::from("| key | unit | better | definition |\n|---|---|---|---|\n");
@@ -377,13 +377,39 @@ fn metrics_table_markdown() -> String {
 }
 
 #[test]
-fn readme_lists_every_metric_with_the_codes_unit_direction_and_definition() {
-    let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+fn docs_metrics_lists_every_metric_with_the_codes_unit_direction_and_definition() {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/metrics.md"))
+            .unwrap();
     let table = metrics_table_markdown();
     assert!(
-        readme.contains(&table),
-        "README.md's metrics table differs from the code; it should read:\n{table}"
+        doc.contains(&table),
+        "docs/metrics.md's metrics table differs from the code; it should read:\n{table}"
+    );
+}
+
+/// The key table of `docs/presets.md`, between its two marker comments, is what `covtune keys`
+/// prints (paste that output there after changing the schema).
+#[test]
+fn docs_presets_key_table_is_what_covtune_keys_prints() {
+    let out = covtune(&["keys"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let printed = String::from_utf8(out.stdout).unwrap();
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/presets.md"))
+            .unwrap();
+    let (begin, end) = (
+        "<!-- covtune keys: begin -->\n",
+        "<!-- covtune keys: end -->",
+    );
+    let start = doc.find(begin).expect("docs/presets.md: no begin marker") + begin.len();
+    let stop = start
+        + doc[start..]
+            .find(end)
+            .expect("docs/presets.md: no end marker");
+    assert!(
+        doc[start..stop] == printed,
+        "docs/presets.md's key table differs from `covtune keys`; it should read:\n{printed}"
     );
 }
 
@@ -551,4 +577,61 @@ fn a_diff_drive_base_runs_the_seed_lanes_and_its_wheel_budget_caps_the_speed() {
     let top = capped["speed_max_mps"].as_f64().unwrap();
     assert!(top <= 0.2 + 1e-9, "{top}");
     assert!(capped["plant_limit_pct"].as_f64().unwrap() > 10.0);
+}
+
+/// The relative links of a markdown text: the targets of `](target)`, without a `#fragment`,
+/// leaving out web addresses and links within the page.
+fn relative_links(markdown: &str) -> Vec<String> {
+    markdown
+        .split("](")
+        .skip(1)
+        .filter_map(|rest| rest.split(')').next())
+        .map(|target| target.split('#').next().unwrap_or("").trim().to_owned())
+        .filter(|target| !target.is_empty() && !target.contains("://"))
+        .collect()
+}
+
+#[test]
+fn relative_links_are_the_link_targets_without_fragments_or_web_addresses() {
+    let md = "see [a](docs/a.md#x), [web](https://rerun.io), [here](#top), ![img](../b.png)";
+    assert_eq!(relative_links(md), ["docs/a.md", "../b.png"]);
+}
+
+#[test]
+fn every_relative_link_of_the_readme_and_the_docs_names_a_file_that_exists() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut pages = vec![root.join("README.md"), root.join("ARCHITECTURE.md")];
+    for entry in std::fs::read_dir(root.join("docs")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "md") {
+            pages.push(path);
+        }
+    }
+    let mut broken = Vec::new();
+    for page in &pages {
+        let text = std::fs::read_to_string(page).unwrap();
+        for target in relative_links(&text) {
+            if !page.parent().unwrap().join(&target).exists() {
+                broken.push(format!("{}: {target}", page.display()));
+            }
+        }
+    }
+    assert!(
+        broken.is_empty(),
+        "links to nothing:\n{}",
+        broken.join("\n")
+    );
+    // The README is the front door: every page of the manual is reachable from it.
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    for page in pages
+        .iter()
+        .filter(|p| p.parent() == Some(&root.join("docs")))
+    {
+        let name = page.file_name().unwrap().to_str().unwrap();
+        let index = std::fs::read_to_string(root.join("docs/README.md")).unwrap();
+        assert!(
+            readme.contains(&format!("docs/{name}")) || index.contains(&format!("({name}")),
+            "docs/{name} is linked neither from the README nor from docs/README.md"
+        );
+    }
 }

@@ -87,7 +87,7 @@ fn run_app(args: &[&std::ffi::OsStr]) -> Option<(std::process::ExitStatus, Strin
     let Some((mut xvfb, display)) = start_xvfb() else {
         assert!(
             may_skip(std::env::var_os(SKIP_VAR)),
-            "the window tests need Xvfb (apt-get install xvfb, see the README's set-up); \
+            "the window tests need Xvfb (apt-get install xvfb, see scripts/setup.sh); \
              set {SKIP_VAR}=1 to skip them on a machine without it"
         );
         return None;
@@ -296,7 +296,7 @@ fn covtune_view_opens_recordings_in_its_own_viewer_and_closes_cleanly() {
 /// `pip install rerun-sdk==0.36.3` into a virtual environment.
 const RERUN_VAR: &str = "COVTUNE_RERUN";
 
-/// Rerun's viewer: `COVTUNE_RERUN`, else the README's virtual environment
+/// Rerun's viewer: `COVTUNE_RERUN`, else the virtual environment of scripts/setup.sh
 /// (`~/.cache/covtune-rerun`), else `rerun` on `PATH`.
 fn rerun_binary() -> std::ffi::OsString {
     if let Some(named) = std::env::var_os(RERUN_VAR) {

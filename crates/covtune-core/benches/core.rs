@@ -2,7 +2,7 @@
 //! a whole coverage run and its metrics, planning the hall, and one controller tick; and the
 //! seed's 0.25 m/s run on the realistic plant (6266 s simulated at 1 kHz) and its metrics;
 //! one MPPI control cycle at Nav2's default 2000 x 56 trajectories and at smaller batches.
-//! `cargo bench -p covtune-core`; the README states the numbers.
+//! `cargo bench -p covtune-core`; `docs/numbers.md` states the numbers.
 
 use std::hint::black_box;
 use std::time::Duration;
