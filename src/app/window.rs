@@ -275,7 +275,7 @@ impl CovtuneApp {
         let (since, count) = self.last_latency;
         if since.elapsed().as_secs_f64() >= LATENCY_EVERY_S && self.latencies.len() > count {
             let median = quantile(&mut self.latencies[count..].to_vec(), 0.5);
-            self.worker.send(Action::ViewerLatency(f64::from(median)));
+            self.worker.send(Action::ViewerLatency(median));
             self.last_latency = (std::time::Instant::now(), self.latencies.len());
         }
         // Without `--report-fps` no one reads the older samples.
