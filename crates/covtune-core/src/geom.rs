@@ -125,6 +125,162 @@ pub fn yaw_through_quaternion(yaw: f64) -> f64 {
     yaw_from_quaternion(quaternion_from_yaw(yaw))
 }
 
+/// ROS tf's C++ arithmetic, as a yardstick: tracking_pid's controller reads every heading
+/// through a `tf::Transform` (a quaternion turned into a matrix and back), which covtune does
+/// not; the tests here measure what that costs (ARCHITECTURE.md, "The last ulp").
+#[cfg(test)]
+mod tf_reference {
+    use super::*;
+
+    /// A rotation as ROS tf's C++ `tf::Transform` holds it: its `Matrix3x3` basis, rows
+    /// `[m_el[0], m_el[1], m_el[2]]`, with tf's arithmetic to the last bit (`LinearMath`,
+    /// geometry noetic-devel). tracking_pid's controller reads every heading through one.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub(super) struct TfBasis(pub [[f64; 3]; 3]);
+
+    impl TfBasis {
+        /// `Matrix3x3::setRotation` of a quaternion (x, y, z, w): `s = 2 / length2`, then
+        /// `1 - (yy + zz)`, `xy - wz`, ... (tf's `tf::Transform(q, origin)`,
+        /// `Transform::setRotation`).
+        pub(super) fn from_quaternion(q: [f64; 4]) -> Self {
+            let [x, y, z, w] = q;
+            let d = x * x + y * y + z * z + w * w;
+            let s = 2.0 / d;
+            let (xs, ys, zs) = (x * s, y * s, z * s);
+            let (wx, wy, wz) = (w * xs, w * ys, w * zs);
+            let (xx, xy, xz) = (x * xs, x * ys, x * zs);
+            let (yy, yz, zz) = (y * ys, y * zs, z * zs);
+            Self([
+                [1.0 - (yy + zz), xy - wz, xz + wy],
+                [xy + wz, 1.0 - (xx + zz), yz - wx],
+                [xz - wy, yz + wx, 1.0 - (xx + yy)],
+            ])
+        }
+
+        /// `Matrix3x3::getRotation`: the quaternion (x, y, z, w) back from the matrix, by its
+        /// trace (`tf::Transform::getRotation`).
+        pub(super) fn rotation(&self) -> [f64; 4] {
+            let m = &self.0;
+            let trace = m[0][0] + m[1][1] + m[2][2];
+            let mut q = [0.0; 4];
+            if trace > 0.0 {
+                let s = (trace + 1.0).sqrt();
+                q[3] = s * 0.5;
+                let s = 0.5 / s;
+                q[0] = (m[2][1] - m[1][2]) * s;
+                q[1] = (m[0][2] - m[2][0]) * s;
+                q[2] = (m[1][0] - m[0][1]) * s;
+            } else {
+                let i = if m[0][0] < m[1][1] {
+                    if m[1][1] < m[2][2] { 2 } else { 1 }
+                } else if m[0][0] < m[2][2] {
+                    2
+                } else {
+                    0
+                };
+                let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+                let s = (m[i][i] - m[j][j] - m[k][k] + 1.0).sqrt();
+                q[i] = s * 0.5;
+                let s = 0.5 / s;
+                q[3] = (m[k][j] - m[j][k]) * s;
+                q[j] = (m[j][i] + m[i][j]) * s;
+                q[k] = (m[k][i] + m[i][k]) * s;
+            }
+            q
+        }
+
+        /// The yaw of `getRPY` (`getEulerYPR`, solution 1) \[rad\]: `atan2(m10 / cos(pitch), m00 /
+        /// cos(pitch))` with `pitch = -asin(m20)`, and 0 at the gimbal lock `|m20| >= 1`. This is
+        /// `tf::getYaw` of the basis's quaternion.
+        pub(super) fn yaw(&self) -> f64 {
+            let m = &self.0;
+            if m[2][0].abs() >= 1.0 {
+                return 0.0;
+            }
+            let pitch = -m[2][0].asin();
+            (m[1][0] / pitch.cos()).atan2(m[0][0] / pitch.cos())
+        }
+
+        /// `v * m_basis` (`Matrix3x3::tdotx`, `tdoty`, `tdotz`): `v` in the basis's frame, as
+        /// `Transform::inverseTimes` rotates the difference of the origins.
+        pub(super) fn transpose_times(&self, v: [f64; 3]) -> [f64; 3] {
+            let m = &self.0;
+            [
+                m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
+                m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
+                m[0][2] * v[0] + m[1][2] * v[1] + m[2][2] * v[2],
+            ]
+        }
+    }
+
+    /// `tf::getYaw` of a quaternion (x, y, z, w) \[rad\]: the yaw of its `Matrix3x3` (C++ tf;
+    /// the Python `euler_from_quaternion`, [`yaw_from_quaternion`], rounds differently).
+    pub(super) fn tf_get_yaw(q: [f64; 4]) -> f64 {
+        TfBasis::from_quaternion(q).yaw()
+    }
+
+    /// The rotation of base_link as tracking_pid's node receives it, for a base heading `yaw`
+    /// \[rad\]: mobile_robot_simulator's `createQuaternionMsgFromYaw(th)`, held in a tf1
+    /// `StampedTransform` (a matrix) and broadcast as that matrix's quaternion
+    /// (`transformStampedTFToMsg` calls `getRotation`); tf2's lookup through the identity
+    /// map -> odom leaves it as it is.
+    pub(super) fn tf_broadcast_quaternion(yaw: f64) -> [f64; 4] {
+        TfBasis::from_quaternion(quaternion_from_yaw(yaw)).rotation()
+    }
+
+    /// The heading \[rad\] tracking_pid's controller reads from a setpoint published with yaw
+    /// `yaw`: the interpolator's `quaternion_from_euler(0, 0, yaw)`, held in the node's
+    /// `tf::Transform`, read back with `tf::getYaw(goal.getRotation())` (matrix, quaternion,
+    /// matrix again). Within (-pi, pi].
+    pub(super) fn tf_goal_yaw(yaw: f64) -> f64 {
+        tf_get_yaw(TfBasis::from_quaternion(quaternion_from_yaw(yaw)).rotation())
+    }
+
+    /// Yaws over four turns either way, 20001 of them.
+    fn sweep() -> Vec<f64> {
+        (0..=20_000)
+            .map(|i| -4.0 * PI + 8.0 * PI * f64::from(i) / 20_000.0)
+            .collect()
+    }
+
+    /// The largest of `f` over `yaws`.
+    fn largest(yaws: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+        yaws.iter().map(|&y| f(y)).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn reading_headings_through_tfs_matrices_moves_them_by_at_most_a_few_ulps() {
+        let yaws = sweep();
+        // The setpoint's heading as the controller reads it, against covtune's wrapped yaw
+        // (equal angles: compared modulo 2 pi, so pi and -pi agree).
+        let goal = largest(&yaws, |y| {
+            normalize_angle(tf_goal_yaw(y) - normalize_angle(y)).abs()
+        });
+        // The base's heading through mobile_robot_simulator's broadcast and tf's getYaw.
+        let pose = largest(&yaws, |y| {
+            normalize_angle(tf_get_yaw(tf_broadcast_quaternion(y)) - y).abs()
+        });
+        // `inverseTimes` of an offset of 0.8 m through the broadcast basis, against
+        // covtune's cos/sin rotation [m].
+        let (dx, dy) = (0.7, -0.4);
+        let inverse = largest(&yaws, |y| {
+            let basis = TfBasis::from_quaternion(tf_broadcast_quaternion(y));
+            let tf = basis.transpose_times([dx, dy, 0.0]);
+            let (s, c) = y.sin_cos();
+            (tf[0] - (c * dx + s * dy))
+                .abs()
+                .max((tf[1] - (-s * dx + c * dy)).abs())
+        });
+        eprintln!("goal {goal:e} rad, pose {pose:e} rad, inverseTimes {inverse:e} m");
+        // ARCHITECTURE.md, "The last ulp": the sizes stated there. The headings differ (on
+        // some yaws) by at most 4 ulps of pi, 2^-49 rad; the rotated offset by under 1e-15 m.
+        let four_ulps_of_pi = 8.0 * f64::EPSILON;
+        assert!(goal > 0.0 && goal <= four_ulps_of_pi, "{goal:e}");
+        assert!(pose > 0.0 && pose <= four_ulps_of_pi, "{pose:e}");
+        assert!(inverse > 0.0 && inverse < 1e-15, "{inverse:e}");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

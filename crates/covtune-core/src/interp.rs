@@ -272,6 +272,9 @@ pub struct Interpolator {
     paused: bool,
     finished: bool,
     latest: Option<Setpoint>,
+    /// The latest setpoint's yaw as interpolated, before the quaternion it is published as
+    /// wraps it \[rad\].
+    latest_yaw: f64,
     started: Vec<Section>,
 }
 
@@ -291,6 +294,7 @@ impl Interpolator {
             paused: false,
             finished: false,
             latest: None,
+            latest_yaw: 0.0,
             started: Vec::new(),
         }
     }
@@ -358,6 +362,7 @@ impl Interpolator {
             section: section.index,
         };
         self.latest = Some(setpoint);
+        self.latest_yaw = carrot.yaw;
         TickOutcome::Published(setpoint)
     }
 
@@ -390,11 +395,17 @@ impl Interpolator {
         let (Some(section), Some(latest)) = (self.current.as_ref(), self.latest) else {
             return;
         };
-        // The latest sub-goal keeps its interpolated (unwrapped) yaw; the wrap of the new yaw
-        // change makes the representation irrelevant.
+        // The latest sub-goal is the published pose: its yaw is the interpolated one read back
+        // through its quaternion (`euler_from_quaternion(quaternion_from_euler(0, 0, yaw))`),
+        // wrapped into (-pi, pi] and rounded as tf.transformations rounds it.
+        let world_from_start = Pose2::new(
+            latest.world_from_carrot.x,
+            latest.world_from_carrot.y,
+            crate::geom::yaw_through_quaternion(self.latest_yaw),
+        );
         self.current = Some(Section::new(
             section.index,
-            latest.world_from_carrot,
+            world_from_start,
             section.world_from_end,
             start_ns,
             &self.cfg,
@@ -711,6 +722,38 @@ mod tests {
                 < 1e-12
         );
         assert!((after.v - 0.2 * 0.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_restarted_section_starts_from_the_yaw_read_back_through_its_quaternion() {
+        // A quarter turn in place through pi, from 3 to 3 + pi/2 - 2 pi: the interpolated yaw
+        // runs past pi.
+        let end = 3.0 + std::f64::consts::FRAC_PI_2 - std::f64::consts::TAU;
+        let path = [Pose2::new(1.0, 2.0, 3.0), Pose2::new(1.0, 2.0, end)];
+        let mut interp = Interpolator::new(&path, InterpConfig::default());
+        let (mut past_pi, mut rounded_apart) = (0, 0);
+        for k in 0..200 {
+            let TickOutcome::Published(s) = interp.tick(k * 20_000) else {
+                continue;
+            };
+            let raw = interp.latest_yaw;
+            assert_eq!(normalize_angle(raw), s.world_from_carrot.yaw);
+            let mut restarted = interp.clone();
+            restarted.reconfigure(InterpConfig::default());
+            let start = restarted.current().unwrap().world_from_start;
+            assert_eq!(
+                start.yaw,
+                crate::geom::yaw_through_quaternion(raw),
+                "tick {k}"
+            );
+            past_pi += usize::from(raw > PI);
+            rounded_apart += usize::from(start.yaw != normalize_angle(raw));
+        }
+        assert!(past_pi > 0, "the turn runs past pi");
+        assert!(
+            rounded_apart > 0,
+            "the quaternion's rounding shows on some tick"
+        );
     }
 
     #[test]
