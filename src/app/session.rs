@@ -306,6 +306,12 @@ impl Session {
             }
             return;
         }
+        // A live change the running controller refuses (Nav2's parameter validation) is not
+        // made; the panel shows why.
+        if let Err(e) = self.preset.check_live_change(&preset.settings) {
+            self.error = Some(e.to_string());
+            return;
+        }
         // Every live change goes to the running simulation in one call, each stage with
         // upstream's semantics.
         self.sim.reconfigure(&preset.settings.run);

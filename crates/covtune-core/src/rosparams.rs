@@ -480,6 +480,8 @@ mod tests {
         for node in RosNode::ALL {
             for param in node.params() {
                 let other = match (param.kind, preset.value(param)) {
+                    // A rate with a whole-microsecond period (the preset refuses others).
+                    (Kind::Float { .. }, _) if param.unit == "Hz" => Value::Float(40.0),
                     (Kind::Float { min, max, .. }, _) => Value::Float(min + (max - min) / 3.0),
                     (Kind::Bool, Value::Bool(v)) => Value::Bool(!v),
                     (kind, value) => panic!("{}: {kind:?} {value:?}", param.name()),
@@ -680,8 +682,8 @@ mod tests {
 
     #[test]
     fn whole_numbers_are_taken_for_floats() {
-        let back = import("controller:\n  loop_rate: 30\n  Kp_long: 2\n");
-        assert_eq!(float(&back, "controller", "loop_rate"), 30.0);
+        let back = import("controller:\n  loop_rate: 40\n  Kp_long: 2\n");
+        assert_eq!(float(&back, "controller", "loop_rate"), 40.0);
         assert_eq!(float(&back, "controller", "Kp_long"), 2.0);
     }
 
@@ -749,9 +751,9 @@ mod tests {
     #[test]
     fn without_a_node_namespace_names_alone_are_read() {
         // The controller runs under a name of the robot's own: its keys are known by name.
-        let back = import("robot:\n  tracking:\n    Kp_long: 1.5\n    rate: 30.0\n");
+        let back = import("robot:\n  tracking:\n    Kp_long: 1.5\n    rate: 40.0\n");
         assert_eq!(float(&back, "controller", "Kp_long"), 1.5);
-        assert_eq!(float(&back, "interpolator", "rate"), 30.0);
+        assert_eq!(float(&back, "interpolator", "rate"), 40.0);
         assert!(back.unknown.is_empty(), "{:?}", back.unknown);
     }
 

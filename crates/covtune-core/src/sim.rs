@@ -35,8 +35,8 @@ use crate::robot::{Plant, PlantConfig, Samples, Twist};
 use crate::rostime::roscpp_to_sec;
 use crate::trace::{CarrotSample, Divergence, SectionRecord, TickRecord, Trace};
 use crate::track::{
-    ControllerKind, GoalChecker, PathTracker, ProgressChecker, TrackerConfig, TrackerInput,
-    TrackerOutput,
+    ControllerKind, GoalChecker, MIN_VELOCITY_THRESHOLD, PathTracker, ProgressChecker,
+    TrackerConfig, TrackerInput, TrackerOutput, thresholded,
 };
 
 /// The scheduler's own settings (`[sim]`).
@@ -143,7 +143,8 @@ fn distance_to_path(path: &[Pose2], x: f64, y: f64) -> f64 {
         .sqrt()
 }
 
-/// Period of a rate on the microsecond clock (at least 1 us).
+/// Period of a rate on the microsecond clock (at least 1 us): exact for a preset's rates, which
+/// the preset refuses unless their period is a whole number of microseconds.
 fn period_us(rate_hz: f64) -> i64 {
     ((1e6 / rate_hz).round() as i64).max(1)
 }
@@ -225,6 +226,17 @@ struct TrackerDrive {
     next_section: usize,
 }
 
+/// One odometry message as the controller receives it: the base's pose and twist, sampled
+/// together (mobile_robot_simulator publishes TF and `/odom` from one message) and delivered
+/// together, `feedback_latency` after the sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Odometry {
+    /// The pose the base reports ([`Plant::odom_pose`]) [m, m, rad].
+    pose: Pose2,
+    /// The twist the base reports ([`Plant::odom_twist`]).
+    twist: Twist,
+}
+
 /// A running simulation.
 pub struct Sim {
     scenario: Scenario,
@@ -246,9 +258,10 @@ pub struct Sim {
     drive: Drive,
     plant: Box<dyn Plant>,
     /// Odometry on its way to the node: the instant it arrives (on the base step's grid) and
-    /// the pose.
-    feedback_queue: VecDeque<(i64, Pose2)>,
-    feedback: Option<Pose2>,
+    /// what it reports.
+    feedback_queue: VecDeque<(i64, Odometry)>,
+    /// The newest odometry that has arrived.
+    feedback: Option<Odometry>,
     trace: Trace,
     done: bool,
 }
@@ -454,14 +467,17 @@ impl Sim {
         if self.feedback_due.due(t) {
             // It acts at the first instant at or after its arrival.
             let arrival = round_up(t + self.feedback_delay_us, self.base_us);
-            self.feedback_queue
-                .push_back((arrival, self.plant.odom_pose()));
+            let odometry = Odometry {
+                pose: self.plant.odom_pose(),
+                twist: self.plant.odom_twist(),
+            };
+            self.feedback_queue.push_back((arrival, odometry));
         }
-        while let Some(&(at, pose)) = self.feedback_queue.front() {
+        while let Some(&(at, odometry)) = self.feedback_queue.front() {
             if at > t {
                 break;
             }
-            self.feedback = Some(pose);
+            self.feedback = Some(odometry);
             self.feedback_queue.pop_front();
         }
         if let Drive::Pid(d) = &mut self.drive
@@ -603,10 +619,19 @@ impl Sim {
             return;
         }
         // No pose yet is a TF lookup failure: skip the cycle.
-        let Some(world_from_robot) = self.feedback else {
+        let Some(Odometry {
+            pose: world_from_robot,
+            twist: odom,
+        }) = self.feedback
+        else {
             return;
         };
-        let vel = self.plant.velocity();
+        // The odometry's twist, as late as its pose, as Nav2's controller server hands it on:
+        // each component of magnitude at most 1e-4 zeroed (`getThresholdedTwist`).
+        let (v, w) = (
+            thresholded(odom.v, MIN_VELOCITY_THRESHOLD),
+            thresholded(odom.w, MIN_VELOCITY_THRESHOLD),
+        );
         // Nav2's controllers use the nominal period (`1 / controller_frequency`).
         let dt = roscpp_to_sec(self.loop_us * 1000);
         let t_s = t as f64 / 1e6;
@@ -626,8 +651,8 @@ impl Sim {
         }
         let out = match d.tracker.update(&TrackerInput {
             world_from_robot,
-            v: vel.v,
-            w: vel.w,
+            v,
+            w,
             dt,
         }) {
             Ok(out) => out,
@@ -750,7 +775,7 @@ impl Sim {
             return;
         }
         // No pose yet is upstream's TF lookup failure: skip the update.
-        let Some(world_from_robot_feedback) = self.feedback else {
+        let Some(world_from_robot_feedback) = self.feedback.map(|o| o.pose) else {
             return;
         };
         // `delta_t.toSec()` of the ros::Duration between loop passes.
@@ -950,6 +975,39 @@ mod tests {
                     .all(|t| t.e_long.is_nan() && t.mode.is_some())
             );
         }
+    }
+
+    #[test]
+    fn a_path_tracker_gets_the_odometrys_twist_as_late_as_its_pose() {
+        let mut scenario = straight(PlantModel::Realistic);
+        scenario.run.controller.kind = ControllerKind::RegulatedPurePursuit;
+        scenario.run.plant.feedback.latency = 0.1;
+        let mut sim = Sim::new(scenario);
+        // What the base's odometry said at each instant, pose and twist.
+        let mut said: Vec<(i64, Odometry)> = Vec::new();
+        let mut late = 0;
+        while sim.now_us() < 2_000_000 && sim.step() {
+            let now = sim.now_us();
+            said.push((
+                now,
+                Odometry {
+                    pose: sim.plant.odom_pose(),
+                    twist: sim.plant.odom_twist(),
+                },
+            ));
+            let Some(got) = sim.feedback else { continue };
+            // The message in force was said at least the latency ago, pose and twist together.
+            let (at, _) = said
+                .iter()
+                .find(|(_, o)| *o == got)
+                .expect("a message said");
+            assert!(now - at >= 100_000, "at {now} us: said at {at} us");
+            if got.twist != sim.plant.odom_twist() {
+                late += 1;
+            }
+        }
+        // While the base speeds up, what the tracker sees lags what the base does.
+        assert!(late > 0);
     }
 
     #[test]

@@ -139,6 +139,19 @@ pub enum PresetError {
         /// Which keys, and what must hold between them.
         message: String,
     },
+    /// A live change the running controller refuses, as upstream's parameter validation
+    /// does (accepted when the run starts with it).
+    #[error("{file}: {setting} = {value}: {reason}")]
+    Refused {
+        /// The preset (or the app).
+        file: String,
+        /// `section.key` of the refused setting.
+        setting: String,
+        /// The refused value.
+        value: String,
+        /// Why, and what to change first.
+        reason: &'static str,
+    },
 }
 
 fn section_names() -> String {
@@ -222,6 +235,28 @@ fn write(
 
 /// Rules that involve more than one key.
 fn check_consistency(settings: &Settings, file: &str) -> Result<(), PresetError> {
+    // Every period is a whole number of microseconds (the simulation's clock), or the rate
+    // is refused: ros::Rate and rospy keep a period in nanoseconds (30 Hz is 33333333 ns),
+    // which the clock would round to 33333 us and so drift from upstream's schedule.
+    for param in SCHEMA
+        .iter()
+        .filter(|p| p.unit == "Hz" && !matches!(p.kind, Kind::Cutoff { .. }))
+    {
+        if let Value::Float(rate) = param.get(settings) {
+            let period_us = 1e6 / rate;
+            if period_us.fract() != 0.0 {
+                return Err(PresetError::Inconsistent {
+                    file: file.to_owned(),
+                    message: format!(
+                        "{} = {rate} Hz: its period, {period_us:.3} us, is not a whole number \
+                         of microseconds (the simulation's clock); use a rate that divides \
+                         1000000 Hz, such as 20, 25, 40 or 50",
+                        param.name()
+                    ),
+                });
+            }
+        }
+    }
     let loop_rate = settings.run.controller.node.loop_rate;
     for param in SCHEMA
         .iter()
@@ -275,13 +310,21 @@ impl Preset {
                     message: e.to_string().trim_end().replace('\n', " "),
                 })?;
         let mut settings = Settings::default();
+        // Sections in schema order, whatever the file's: `[local_costmap]` comes before the
+        // trackers whose unset distances it sets (their values equal to the derived ones
+        // read back as unset).
+        let mut sections = Vec::with_capacity(table.len());
         for (section, body) in &table {
-            if Section::from_name(section).is_none() {
+            let Some(known) = Section::from_name(section) else {
                 return Err(PresetError::UnknownSection {
                     file: file.to_owned(),
                     section: section.clone(),
                 });
-            }
+            };
+            sections.push((known, section, body));
+        }
+        sections.sort_by_key(|(known, ..)| Section::ALL.iter().position(|s| s == known));
+        for (_, section, body) in sections {
             let Some(body) = body.as_table() else {
                 return Err(PresetError::NotATable {
                     file: file.to_owned(),
@@ -329,7 +372,8 @@ impl Preset {
     }
 
     /// Sets one setting (the app's widgets), checked against its kind and the rules between
-    /// keys; on an error nothing changes.
+    /// keys; on an error nothing changes. (Whether a running controller takes the change live
+    /// is [`Preset::check_live_change`]'s question, asked of the settings in force.)
     pub fn set(&mut self, param: &'static Param, value: Value) -> Result<(), PresetError> {
         let mut next = self.settings.clone();
         let shown = value.to_string();
@@ -337,6 +381,28 @@ impl Preset {
         check_consistency(&next, &self.source)?;
         self.settings = next;
         Ok(())
+    }
+
+    /// `Err` when the controller running with these settings refuses to change to `next`
+    /// live, as upstream validates a parameter change: Nav2 kilted's RPP refuses to turn
+    /// `allow_reversing` on while `use_rotate_to_heading` is on
+    /// ([`crate::track::rpp::live_refusal`]). A change that restarts the run (another
+    /// `controller.kind`) is not refused.
+    pub fn check_live_change(&self, next: &Settings) -> Result<(), PresetError> {
+        let rpp = crate::track::ControllerKind::RegulatedPurePursuit;
+        let (now, then) = (&self.settings.run, &next.run);
+        if now.controller.kind != rpp || then.controller.kind != rpp {
+            return Ok(());
+        }
+        match crate::track::rpp::live_refusal(&now.trackers.rpp, &then.trackers.rpp) {
+            Some(reason) => Err(PresetError::Refused {
+                file: self.source.clone(),
+                setting: "regulated_pure_pursuit.allow_reversing".to_owned(),
+                value: "true".to_owned(),
+                reason,
+            }),
+            None => Ok(()),
+        }
     }
 
     /// The value of one setting.
@@ -550,6 +616,93 @@ mod tests {
         assert!(err.to_string().contains("below half"), "{err}");
         assert_eq!(p.settings.run.controller.pid.cutoff_frequency[0], None);
         assert_eq!(p.settings.run.controller.pid.long.kp, 3.0);
+    }
+
+    #[test]
+    fn turning_allow_reversing_on_live_under_rotate_to_heading_is_refused_naming_the_key() {
+        let mut running = Preset::parse("", "mine.toml").unwrap();
+        running
+            .set_from_str("controller.kind=regulated_pure_pursuit")
+            .unwrap();
+        // At start-up kilted takes both on (and so does a preset).
+        let mut next = running.clone();
+        next.set_from_str("regulated_pure_pursuit.allow_reversing=true")
+            .unwrap();
+        let err = running.check_live_change(&next.settings).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "mine.toml: regulated_pure_pursuit.allow_reversing = true: refused while \
+             regulated_pure_pursuit.use_rotate_to_heading is true (Nav2 kilted rejects this \
+             live change; turn use_rotate_to_heading off first)"
+        );
+        // With use_rotate_to_heading turned off in the same change, or off already, it passes.
+        next.set_from_str("regulated_pure_pursuit.use_rotate_to_heading=false")
+            .unwrap();
+        running.check_live_change(&next.settings).unwrap();
+        // Another controller is not RPP's concern.
+        let mut pid = Preset::default();
+        let mut pid_next = pid.clone();
+        pid_next
+            .set_from_str("regulated_pure_pursuit.allow_reversing=true")
+            .unwrap();
+        pid.check_live_change(&pid_next.settings).unwrap();
+        pid.set_from_str("controller.kind=graceful").unwrap();
+        pid.check_live_change(&pid_next.settings).unwrap();
+    }
+
+    #[test]
+    fn a_distance_equal_to_the_costmaps_reads_back_whatever_the_section_order() {
+        // [local_costmap] after the tracker in the file: the distances are still read against
+        // the file's costmap (5 m at 0.1 m: 50 cells, (50 - 1 + 0.5) * 0.1 = 4.95 m, half
+        // 2.475 m).
+        let text = "[regulated_pure_pursuit]\nmax_robot_pose_search_dist = 2.475\n\
+                    local_plan_extent = 1.0\n[local_costmap]\nwidth = 5\nresolution = 0.1\n";
+        let p = Preset::parse(text, "mine.toml").unwrap();
+        let rpp = &p.settings.run.trackers.rpp;
+        assert_eq!(rpp.max_robot_pose_search_dist, None, "left to the costmap");
+        assert_eq!(rpp.local_plan_extent, Some(1.0));
+        let back = Preset::parse(&p.to_toml(), "saved.toml").unwrap();
+        assert_eq!(back.settings, p.settings);
+    }
+
+    #[test]
+    fn a_rate_whose_period_is_not_whole_microseconds_is_refused_naming_the_key() {
+        let mut p = Preset::parse("", "mine.toml").unwrap();
+        // 1e6 / 30 = 33333.333 us: ros::Rate would keep 33333333 ns.
+        let err = p.set_from_str("interpolator.rate=30").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "--set: interpolator.rate = 30 Hz: its period, 33333.333 us, is not a whole \
+             number of microseconds (the simulation's clock); use a rate that divides 1000000 \
+             Hz, such as 20, 25, 40 or 50"
+        );
+        for bad in [
+            "controller.loop_rate=3",
+            "robot.feedback_rate=7",
+            "sim.plant_rate=3000",
+        ] {
+            assert!(p.set_from_str(bad).is_err(), "{bad}");
+        }
+        assert_eq!(
+            p,
+            Preset::parse("", "mine.toml").unwrap(),
+            "nothing changed"
+        );
+        // 80000 us, 2500 us, 31250 us, 200 us: whole.
+        for good in [
+            "interpolator.rate=12.5",
+            "controller.loop_rate=400",
+            "robot.feedback_rate=32",
+            "sim.plant_rate=5000",
+        ] {
+            p.set_from_str(good).unwrap();
+        }
+        let text = "[controller]\nloop_rate = 30.0\n";
+        let err = Preset::parse(text, "file.toml").unwrap_err().to_string();
+        assert!(
+            err.starts_with("file.toml: controller.loop_rate = 30 Hz"),
+            "{err}"
+        );
     }
 
     #[test]

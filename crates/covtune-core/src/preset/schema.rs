@@ -25,6 +25,8 @@ pub enum Section {
     Interpolator,
     /// `[controller]`: tracking_pid's controller and its node.
     Controller,
+    /// `[local_costmap]`: the size of Nav2's local costmap, for RPP and Graceful.
+    LocalCostmap,
     /// `[regulated_pure_pursuit]`: Nav2's Regulated Pure Pursuit.
     RegulatedPurePursuit,
     /// `[pure_pursuit]`: pure pursuit as the seed describes it.
@@ -43,11 +45,12 @@ pub enum Section {
 
 impl Section {
     /// Every section, in file order.
-    pub const ALL: [Section; 11] = [
+    pub const ALL: [Section; 12] = [
         Section::Map,
         Section::Planner,
         Section::Interpolator,
         Section::Controller,
+        Section::LocalCostmap,
         Section::RegulatedPurePursuit,
         Section::PurePursuit,
         Section::Graceful,
@@ -64,6 +67,7 @@ impl Section {
             Section::Planner => "planner",
             Section::Interpolator => "interpolator",
             Section::Controller => "controller",
+            Section::LocalCostmap => "local_costmap",
             Section::RegulatedPurePursuit => "regulated_pure_pursuit",
             Section::PurePursuit => "pure_pursuit",
             Section::Graceful => "graceful",
@@ -107,6 +111,8 @@ pub enum Group {
     Graceful,
     /// The path trackers' goal and progress checkers.
     GoalChecker,
+    /// The size of Nav2's local costmap (RPP, Graceful).
+    LocalCostmap,
     /// The simulated base and its pose feedback.
     RobotPlant,
     /// The map, the planner and the start pose.
@@ -117,7 +123,7 @@ pub enum Group {
 
 impl Group {
     /// Every group, in display order.
-    pub const ALL: [Group; 15] = [
+    pub const ALL: [Group; 16] = [
         Group::Interpolator,
         Group::LongitudinalLoop,
         Group::LateralLoop,
@@ -130,6 +136,7 @@ impl Group {
         Group::PurePursuit,
         Group::Graceful,
         Group::GoalChecker,
+        Group::LocalCostmap,
         Group::RobotPlant,
         Group::PlannerAndMap,
         Group::Simulation,
@@ -150,6 +157,7 @@ impl Group {
             Group::PurePursuit => "Pure pursuit",
             Group::Graceful => "Graceful (Nav2)",
             Group::GoalChecker => "Goal and progress checkers (Nav2)",
+            Group::LocalCostmap => "Local costmap size (Nav2)",
             Group::RobotPlant => "Robot plant",
             Group::PlannerAndMap => "Planner and map",
             Group::Simulation => "Simulation",
@@ -316,6 +324,32 @@ const GRACEFUL_BACKWARD: Acts = Acts {
     when: "controller.kind = graceful and graceful.initial_rotation = false (Nav2 refuses \
            allow_backward together with initial_rotation)",
     holds: |s| kind_is(s, ControllerKind::Graceful) && !s.run.trackers.graceful.initial_rotation,
+};
+/// Whether the run's tracker reads the local costmap's size: RPP or Graceful, with its search
+/// distance (`search`) or its local plan extent (`extent`) left to the costmap.
+fn reads_costmap(s: &Settings, search: bool, extent: bool) -> bool {
+    let t = &s.run.trackers;
+    match s.run.controller.kind {
+        ControllerKind::RegulatedPurePursuit => {
+            (search && t.rpp.max_robot_pose_search_dist.is_none())
+                || (extent && t.rpp.local_plan_extent.is_none())
+        }
+        ControllerKind::Graceful => {
+            (search && t.graceful.max_robot_pose_search_dist.is_none())
+                || (extent && t.graceful.local_plan_extent.is_none())
+        }
+        _ => false,
+    }
+}
+const COSTMAP_X: Acts = Acts {
+    when: "controller.kind = regulated_pure_pursuit or graceful, with its \
+           max_robot_pose_search_dist or local_plan_extent left to the costmap",
+    holds: |s| reads_costmap(s, true, true),
+};
+const COSTMAP_Y: Acts = Acts {
+    when: "controller.kind = regulated_pure_pursuit or graceful, with its local_plan_extent \
+           left to the costmap",
+    holds: |s| reads_costmap(s, false, true),
 };
 const TRACKER: Acts = Acts {
     when: "controller.kind is a path tracker (not tracking_pid)",
@@ -493,6 +527,21 @@ macro_rules! cutoff_field {
     };
 }
 
+/// The reader and writer of a setting that defaults to a size of the local costmap
+/// (`Option<f64>`, `None` = derived): it reads as the derived value while unset, and a value
+/// equal to the derived one leaves (or makes) it unset, so a saved preset reads back as it was.
+macro_rules! or_costmap_field {
+    ($derived:ident: $($path:tt)+) => {
+        Field::Float(
+            |s| s.$($path)+.unwrap_or_else(|| s.run.trackers.local_costmap.$derived()),
+            |s, v| {
+                let derived = s.run.trackers.local_costmap.$derived();
+                s.$($path)+ = (v != derived).then_some(v);
+            },
+        )
+    };
+}
+
 /// The value of an unset cutoff frequency in a preset \[Hz\].
 pub const CUTOFF_UNSET: f64 = -1.0;
 
@@ -545,6 +594,10 @@ impl Param {
             Section::PurePursuit => kind == ControllerKind::PurePursuit,
             Section::Graceful => kind == ControllerKind::Graceful,
             Section::GoalChecker | Section::ProgressChecker => kind.is_path_tracker(),
+            Section::LocalCostmap => matches!(
+                kind,
+                ControllerKind::RegulatedPurePursuit | ControllerKind::Graceful
+            ),
             Section::Map | Section::Planner | Section::Robot | Section::Sim => true,
         }
     }
@@ -1084,6 +1137,55 @@ pub static SCHEMA: &[Param] = &[
         doc: "extension: add the target's speed and yaw rate to the commands (upstream's feedforward never worked)",
         field: field!(Bool: run.controller.pid.velocity_feedforward),
     },
+    // [local_costmap]
+    Param {
+        section: Section::LocalCostmap,
+        key: "width",
+        kind: Kind::Int { min: 1, max: 40 },
+        unit: "m",
+        apply: Restart,
+        group: Group::LocalCostmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_X,
+        doc: "width of Nav2's rolling local costmap (nav2_params.yaml's 3; Costmap2DROS declares 5): half its getSizeInMetersX, (width / resolution - 0.5) * resolution, is RPP's and Graceful's default max_robot_pose_search_dist, half the larger side their local plan's extent",
+        field: Field::Int(
+            |s| s.run.trackers.local_costmap.width,
+            |s, v| {
+                s.run.trackers.local_costmap.width = v;
+                true
+            },
+        ),
+    },
+    Param {
+        section: Section::LocalCostmap,
+        key: "height",
+        kind: Kind::Int { min: 1, max: 40 },
+        unit: "m",
+        apply: Restart,
+        group: Group::LocalCostmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_Y,
+        doc: "height of Nav2's rolling local costmap (nav2_params.yaml's 3): half the larger side is RPP's and Graceful's local plan extent",
+        field: Field::Int(
+            |s| s.run.trackers.local_costmap.height,
+            |s, v| {
+                s.run.trackers.local_costmap.height = v;
+                true
+            },
+        ),
+    },
+    Param {
+        section: Section::LocalCostmap,
+        key: "resolution",
+        kind: Kind::float(0.005, 1.0),
+        unit: "m",
+        apply: Restart,
+        group: Group::LocalCostmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_X,
+        doc: "cell size of Nav2's local costmap (nav2_params.yaml's 0.05; Costmap2DROS declares 0.1): its sides are a whole number of cells less half a cell",
+        field: field!(Float: run.trackers.local_costmap.resolution),
+    },
     // [regulated_pure_pursuit]
     Param {
         section: Section::RegulatedPurePursuit,
@@ -1186,11 +1288,11 @@ pub static SCHEMA: &[Param] = &[
         key: "approach_velocity_scaling_dist",
         kind: Kind::float(0.0, 10.0),
         unit: "m",
-        apply: Live,
+        apply: Restart,
         group: Group::RegulatedPurePursuit,
         origin: Origin::Upstream,
         acts: RPP,
-        doc: "remaining plan length below which the robot slows toward the goal",
+        doc: "remaining plan length below which the robot slows toward the goal (read at start-up: kilted does not update it live)",
         field: field!(Float: run.trackers.rpp.approach_velocity_scaling_dist),
     },
     Param {
@@ -1298,7 +1400,7 @@ pub static SCHEMA: &[Param] = &[
         group: Group::RegulatedPurePursuit,
         origin: Origin::Upstream,
         acts: RPP,
-        doc: "drive backwards to a carrot behind the robot; the look-ahead stops at cusps",
+        doc: "drive backwards to a carrot behind the robot; the look-ahead stops at cusps (with use_rotate_to_heading on, accepted at start-up but refused live, as kilted does)",
         field: field!(Bool: run.trackers.rpp.allow_reversing),
     },
     Param {
@@ -1306,12 +1408,12 @@ pub static SCHEMA: &[Param] = &[
         key: "max_robot_pose_search_dist",
         kind: Kind::float(0.1, 20.0),
         unit: "m",
-        apply: Restart,
+        apply: Live,
         group: Group::RegulatedPurePursuit,
         origin: Origin::Upstream,
         acts: RPP,
-        doc: "integrated plan length searched for the closest pose (Nav2: half the local costmap; 1.5 for its default 3 m)",
-        field: field!(Float: run.trackers.rpp.max_robot_pose_search_dist),
+        doc: "integrated plan length searched for the closest pose; unset, Nav2's default: half the local costmap's x size (local_costmap: 1.4875 for its default 3 m)",
+        field: or_costmap_field!(default_search_dist: run.trackers.rpp.max_robot_pose_search_dist),
     },
     Param {
         section: Section::RegulatedPurePursuit,
@@ -1322,7 +1424,7 @@ pub static SCHEMA: &[Param] = &[
         group: Group::RegulatedPurePursuit,
         origin: Origin::Upstream,
         acts: RPP_CURVATURE_LOOKAHEAD,
-        doc: "extrapolate the curvature carrot past the plan's end (with use_fixed_curvature_lookahead only)",
+        doc: "extrapolate the curvature carrot past the plan's end; turned off at start-up unless use_fixed_curvature_lookahead is on; while on, a single-pose plan is refused (Nav2 kilted)",
         field: field!(Bool: run.trackers.rpp.interpolate_curvature_after_goal),
     },
     Param {
@@ -1340,14 +1442,14 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::RegulatedPurePursuit,
         key: "local_plan_extent",
-        kind: Kind::float(0.1, 10.0),
+        kind: Kind::float(0.1, 20.0),
         unit: "m",
         apply: Live,
         group: Group::RegulatedPurePursuit,
         origin: Origin::Extension,
         acts: RPP,
-        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side; its local costmaps are a few metres)",
-        field: field!(Float: run.trackers.rpp.local_plan_extent),
+        doc: "the local plan ends at the first pose farther than this from the robot; unset, Nav2's rule: half the local costmap's larger side (local_costmap: 1.4875 for its default 3 m)",
+        field: or_costmap_field!(max_extent: run.trackers.rpp.local_plan_extent),
     },
     Param {
         section: Section::RegulatedPurePursuit,
@@ -1456,8 +1558,8 @@ pub static SCHEMA: &[Param] = &[
         group: Group::Graceful,
         origin: Origin::Upstream,
         acts: GRACEFUL,
-        doc: "integrated plan length searched for the closest pose (Nav2: half the local costmap; 1.5 for its default 3 m)",
-        field: field!(Float: run.trackers.graceful.max_robot_pose_search_dist),
+        doc: "integrated plan length searched for the closest pose; unset, Nav2's default: half the local costmap's x size (local_costmap: 1.4875 for its default 3 m)",
+        field: or_costmap_field!(default_search_dist: run.trackers.graceful.max_robot_pose_search_dist),
     },
     Param {
         section: Section::Graceful,
@@ -1642,14 +1744,14 @@ pub static SCHEMA: &[Param] = &[
     Param {
         section: Section::Graceful,
         key: "local_plan_extent",
-        kind: Kind::float(0.1, 10.0),
+        kind: Kind::float(0.1, 20.0),
         unit: "m",
         apply: Live,
         group: Group::Graceful,
         origin: Origin::Extension,
         acts: GRACEFUL,
-        doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side; its local costmaps are a few metres)",
-        field: field!(Float: run.trackers.graceful.local_plan_extent),
+        doc: "the local plan ends at the first pose farther than this from the robot; unset, Nav2's rule: half the local costmap's larger side (local_costmap: 1.4875 for its default 3 m)",
+        field: or_costmap_field!(max_extent: run.trackers.graceful.local_plan_extent),
     },
     // [goal_checker]
     Param {
@@ -2135,10 +2237,12 @@ mod tests {
             };
             assert!(p.put(&mut settings, &other), "{}", p.name());
             assert_eq!(p.get(&settings), other, "{}", p.name());
-            // Exactly this setting moved.
+            // Exactly this setting moved (and, for the local costmap's size, the settings
+            // left to it: `the_costmap_size_moves_the_distances_left_to_it`).
             let defaults = Settings::default();
             for q in SCHEMA {
-                if q.section != p.section || q.key != p.key {
+                let derived = p.section == Section::LocalCostmap && derives_from_costmap(q);
+                if (q.section != p.section || q.key != p.key) && !derived {
                     assert_eq!(
                         q.get(&settings),
                         q.get(&defaults),
@@ -2149,6 +2253,65 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The rows that read as a size of the local costmap while unset.
+    fn derives_from_costmap(q: &Param) -> bool {
+        matches!(q.section, Section::RegulatedPurePursuit | Section::Graceful)
+            && matches!(q.key, "max_robot_pose_search_dist" | "local_plan_extent")
+    }
+
+    #[test]
+    fn the_costmap_size_moves_the_distances_left_to_it() {
+        let value = |s: &Settings, section, key| match find(section, key).unwrap().get(s) {
+            Value::Float(v) => v,
+            other => panic!("{section}.{key}: {other:?}"),
+        };
+        let mut s = Settings::default();
+        // 3 m at 0.05 m: 60 cells, (60 - 1 + 0.5) * 0.05 = 2.975 m, half 1.4875 m.
+        for section in ["regulated_pure_pursuit", "graceful"] {
+            assert_eq!(value(&s, section, "max_robot_pose_search_dist"), 1.4875);
+            assert_eq!(value(&s, section, "local_plan_extent"), 1.4875);
+        }
+        // 5 m wide at 0.1 m: 50 cells, 4.95 m, half 2.475 m; 3 m high: 30 cells, 2.95 m.
+        assert!(
+            find("local_costmap", "width")
+                .unwrap()
+                .put(&mut s, &Value::Int(5))
+        );
+        assert!(
+            find("local_costmap", "resolution")
+                .unwrap()
+                .put(&mut s, &Value::Float(0.1))
+        );
+        for section in ["regulated_pure_pursuit", "graceful"] {
+            assert_eq!(value(&s, section, "max_robot_pose_search_dist"), 2.475);
+            assert_eq!(value(&s, section, "local_plan_extent"), 2.475);
+        }
+        // The larger side is the extent: 7 m high, 70 cells, 6.95 m, half 3.475 m; the search
+        // distance stays half the x size.
+        assert!(
+            find("local_costmap", "height")
+                .unwrap()
+                .put(&mut s, &Value::Int(7))
+        );
+        assert_eq!(
+            value(&s, "regulated_pure_pursuit", "local_plan_extent"),
+            3.475
+        );
+        assert_eq!(
+            value(&s, "regulated_pure_pursuit", "max_robot_pose_search_dist"),
+            2.475
+        );
+        // A distance set to something else stays where it was set.
+        let search = find("graceful", "max_robot_pose_search_dist").unwrap();
+        assert!(search.put(&mut s, &Value::Float(1.0)));
+        assert!(
+            find("local_costmap", "width")
+                .unwrap()
+                .put(&mut s, &Value::Int(9))
+        );
+        assert_eq!(value(&s, "graceful", "max_robot_pose_search_dist"), 1.0);
     }
 
     #[test]

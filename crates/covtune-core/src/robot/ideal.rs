@@ -14,10 +14,19 @@ fn euler(world_from_robot: &mut Pose2, v: Twist, dt: f64) {
 
 /// mobile_robot_simulator: a command is integrated when it arrives, over the time since the
 /// previous command (0.1 s instead if that gap is 0.5 s or more). No command, no motion.
+///
+/// Its odometry keeps the last command as its twist (`odom.twist.twist = vel` in
+/// `update_odom_from_vel`, republished by `update_loop` with a new stamp and no timeout), and
+/// so does [`Plant::odom_twist`] here. [`Plant::velocity`], the motion the trace records, drops
+/// to zero once no command came for 0.5 s, covtune's own rule: the base does not move between
+/// commands, and a run must end at rest although tracking_pid's node, going idle, sends no
+/// zero command.
 #[derive(Clone, Debug)]
 pub struct IdealPlant {
     pose: Pose2,
     velocity: Twist,
+    /// The last command received (the odometry's twist).
+    last_command: Twist,
     /// When the last command arrived \[us\]; `None` before the first.
     last_command_us: Option<i64>,
 }
@@ -34,6 +43,7 @@ impl IdealPlant {
         Self {
             pose: start,
             velocity: Twist::default(),
+            last_command: Twist::default(),
             last_command_us: None,
         }
     }
@@ -52,6 +62,7 @@ impl Plant for IdealPlant {
             roscpp_to_sec(gap_us * 1000)
         };
         self.velocity = cmd;
+        self.last_command = cmd;
         euler(&mut self.pose, cmd, dt);
         self.last_command_us = Some(t_us);
     }
@@ -77,6 +88,11 @@ impl Plant for IdealPlant {
 
     fn velocity(&self) -> Twist {
         self.velocity
+    }
+
+    /// The last command, held however long ago it came (mobile_robot_simulator's odometry).
+    fn odom_twist(&self) -> Twist {
+        self.last_command
     }
 }
 
@@ -115,6 +131,25 @@ mod tests {
             plant.command(first_us, forward(1.0));
             assert_eq!(plant.true_pose().x, 0.1, "first command at {first_us} us");
         }
+    }
+
+    #[test]
+    fn the_odometry_keeps_the_last_command_after_the_motion_stops() {
+        let mut plant = IdealPlant::new(Pose2::default());
+        assert_eq!(plant.odom_twist(), Twist::default());
+        let turn = Twist {
+            v: 0.3,
+            vy: 0.0,
+            w: -0.2,
+        };
+        plant.command(100_000, turn);
+        plant.advance(400_000);
+        assert_eq!((plant.velocity(), plant.odom_twist()), (turn, turn));
+        // 0.5 s and more after it: mobile_robot_simulator still publishes it as the twist.
+        plant.advance(700_000);
+        plant.advance(60_000_000);
+        assert_eq!(plant.velocity(), Twist::default());
+        assert_eq!(plant.odom_twist(), turn);
     }
 
     #[test]

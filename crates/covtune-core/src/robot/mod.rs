@@ -100,8 +100,15 @@ pub trait Plant: Send {
     fn true_pose(&self) -> Pose2;
     /// The pose the base reports (odometry; equals the true pose without noise) [m, m, rad].
     fn odom_pose(&self) -> Pose2;
-    /// The base's current velocity.
+    /// The base's current velocity (its true motion: the trace, the metrics and the rule that
+    /// ends a run at rest read it).
     fn velocity(&self) -> Twist;
+    /// The velocity the base's odometry reports now (`nav_msgs/Odometry`'s twist, what Nav2's
+    /// controller server passes on to a path tracker): the true velocity unless the model
+    /// says otherwise (noise; mobile_robot_simulator's last command).
+    fn odom_twist(&self) -> Twist {
+        self.velocity()
+    }
     /// Whether the last step hit one of the base's own limits (speed or acceleration).
     fn at_limit(&self) -> bool {
         false

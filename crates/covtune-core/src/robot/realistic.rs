@@ -61,6 +61,8 @@ pub struct RealisticPlant {
     pub(super) pose: Pose2,
     pub(super) odom: Pose2,
     pub(super) velocity: Twist,
+    /// The odometry noise of the last step, as velocities (zero without noise).
+    pub(super) odom_noise: Twist,
     /// Commands not yet acting: (time they take effect \[us\], command).
     pub(super) pending: std::collections::VecDeque<(i64, Twist)>,
     pub(super) target: Twist,
@@ -90,6 +92,7 @@ impl RealisticPlant {
             pose: start,
             odom: start,
             velocity: Twist::default(),
+            odom_noise: Twist::default(),
             pending: std::collections::VecDeque::new(),
             target: Twist::default(),
             last_cmd_us: None,
@@ -184,6 +187,20 @@ impl Plant for RealisticPlant {
         self.velocity
     }
 
+    /// The velocity with the last step's odometry noise on it (the noise that step added to
+    /// the odometry's pose); the velocity itself without noise.
+    fn odom_twist(&self) -> Twist {
+        let p = &self.params;
+        if p.odom_noise_lin <= 0.0 && p.odom_noise_ang <= 0.0 {
+            return self.velocity;
+        }
+        Twist {
+            v: self.velocity.v + self.odom_noise.v,
+            vy: self.velocity.vy,
+            w: self.velocity.w + self.odom_noise.w,
+        }
+    }
+
     fn at_limit(&self) -> bool {
         self.limited
     }
@@ -273,6 +290,37 @@ mod tests {
         let (b, _) = run();
         assert_eq!(a, b);
         assert_ne!(a, truth);
+    }
+
+    #[test]
+    fn the_odometry_twist_carries_the_odometry_noise() {
+        let forward = Twist {
+            v: 0.5,
+            vy: 0.0,
+            w: 0.0,
+        };
+        let run = |params: RealisticParams| {
+            let mut plant = RealisticPlant::new(Pose2::default(), params);
+            plant.command(0, forward);
+            for t in 1..=500 {
+                plant.advance(t * 1000);
+            }
+            (plant.velocity(), plant.odom_twist())
+        };
+        let (velocity, twist) = run(RealisticParams::default());
+        assert_eq!(twist, velocity, "no noise: the true velocity");
+        let noisy = RealisticParams {
+            odom_noise_lin: 0.05,
+            odom_noise_ang: 0.02,
+            seed: 3,
+            ..RealisticParams::default()
+        };
+        let (velocity, twist) = run(noisy);
+        assert_ne!(twist.v, velocity.v);
+        assert_ne!(twist.w, velocity.w);
+        // One draw of each: within five standard deviations.
+        assert!((twist.v - velocity.v).abs() < 0.25 && (twist.w - velocity.w).abs() < 0.1);
+        assert_eq!(run(noisy), (velocity, twist), "seeded");
     }
 
     #[test]

@@ -223,10 +223,12 @@ impl RealisticPlant {
             if !odom_is_pose {
                 let mut measured = mean;
                 if p.odom_noise_lin > 0.0 {
-                    measured.v += p.odom_noise_lin * self.gaussian();
+                    self.odom_noise.v = p.odom_noise_lin * self.gaussian();
+                    measured.v += self.odom_noise.v;
                 }
                 if p.odom_noise_ang > 0.0 {
-                    measured.w += p.odom_noise_ang * self.gaussian();
+                    self.odom_noise.w = p.odom_noise_ang * self.gaussian();
+                    measured.w += self.odom_noise.w;
                 }
                 let odom_mid_yaw = odom.yaw + 0.5 * measured.w * dt;
                 let linear_in_odom = measured.linear_in_world(odom_mid_yaw);

@@ -102,6 +102,8 @@ pub struct WheelPlant {
     travel: (f64, f64),
     ticks: (i64, i64),
     rng: ChaCha8Rng,
+    /// The odometry noise of the last step, as velocities (zero without noise).
+    odom_noise: Twist,
     limited: bool,
     /// `cmd_latency` and `cmd_timeout` on the microsecond clock.
     latency_us: i64,
@@ -127,6 +129,7 @@ impl WheelPlant {
             travel: (0.0, 0.0),
             ticks: (0, 0),
             rng: ChaCha8Rng::seed_from_u64(base.seed),
+            odom_noise: Twist::default(),
             limited: false,
             latency_us: (base.cmd_latency * 1e6).round() as i64,
             timeout_us: (base.cmd_timeout * 1e6).round() as i64,
@@ -220,10 +223,12 @@ impl Plant for WheelPlant {
         let mut ds = 0.5 * (counted.0 + counted.1);
         let mut dyaw = (counted.1 - counted.0) / p.wheel_separation;
         if self.base.odom_noise_lin > 0.0 {
-            ds += self.base.odom_noise_lin * self.gaussian() * dt;
+            self.odom_noise.v = self.base.odom_noise_lin * self.gaussian();
+            ds += self.odom_noise.v * dt;
         }
         if self.base.odom_noise_ang > 0.0 {
-            dyaw += self.base.odom_noise_ang * self.gaussian() * dt;
+            self.odom_noise.w = self.base.odom_noise_ang * self.gaussian();
+            dyaw += self.odom_noise.w * dt;
         }
         drive(&mut self.odom, ds, dyaw);
         self.now_us = t_us;
@@ -241,6 +246,17 @@ impl Plant for WheelPlant {
     fn velocity(&self) -> Twist {
         let grip = 1.0 - self.wheels.wheel_slip;
         self.wheels.body((self.speed.0 * grip, self.speed.1 * grip))
+    }
+
+    /// The wheels' speeds as the body's (the odometry counts the wheels, slip and all), with
+    /// the last step's odometry noise on them.
+    fn odom_twist(&self) -> Twist {
+        let counted = self.wheels.body(self.speed);
+        Twist {
+            v: counted.v + self.odom_noise.v,
+            vy: counted.vy,
+            w: counted.w + self.odom_noise.w,
+        }
     }
 
     fn at_limit(&self) -> bool {

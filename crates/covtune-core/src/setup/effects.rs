@@ -78,7 +78,9 @@ fn bases() -> Vec<Preset> {
             "robot.cmd_latency=0.3",
             "robot.tau_v=0.3",
             "regulated_pure_pursuit.approach_velocity_scaling_dist=0",
-            "goal_checker.xy_goal_tolerance=0.1",
+            // Tight enough that the lagging base, whose odometry the tracker sees as late as
+            // its pose, leaves the tolerance again after entering it.
+            "goal_checker.xy_goal_tolerance=0.05",
         ]),
     ]
 }

@@ -18,14 +18,15 @@
 //! - The plan is densified to `path_spacing` before the controller sees it: Nav2's targets are
 //!   plan vertices only, and a coverage plan's long straight segments would leave no vertex
 //!   between `min_lookahead` and `max_lookahead` (Nav2 then aborts).
-//! - The local plan's Euclidean cut (`local_plan_extent`) and the closest-pose search distance
-//!   (`max_robot_pose_search_dist`) are numbers of their own instead of the costmap's size.
+//! - The local plan's Euclidean cut and the default closest-pose search distance come from
+//!   the size of a costmap covtune does not build (`[local_costmap]`, as Nav2 derives them);
+//!   `local_plan_extent` can set the cut instead.
 
 use std::f64::consts::PI;
 
 use super::{
-    LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
-    TrackerOutput, cpp_clamp, in_world_frame,
+    LocalCostmapConfig, LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError,
+    TrackerInput, TrackerOutput, cpp_clamp, in_world_frame,
 };
 use crate::geom::{Pose2, normalize_angle};
 
@@ -42,10 +43,10 @@ pub struct GracefulConfig {
     pub max_lookahead: f64,
     /// Integrated distance along the plan, from the first unpruned pose, within which the pose
     /// closest to the robot is searched \[m\]; negative searches the whole plan (Nav2's
-    /// startup rule). Nav2's default is half the local costmap's x size; covtune's 1.5 is half
-    /// of Nav2's default 3 m rolling local costmap. Read at construction only: Nav2 does not
-    /// update it dynamically.
-    pub max_robot_pose_search_dist: f64,
+    /// startup rule); `None` is Nav2's default, half the local costmap's x size
+    /// ([`LocalCostmapConfig::default_search_dist`], 1.4875 for Nav2's default costmap). Read
+    /// at construction only: Nav2 does not update it dynamically.
+    pub max_robot_pose_search_dist: Option<f64>,
     /// Control-law gain on phi, the target's orientation relative to the line of sight (k1 in
     /// Park and Kuipers) \[dimensionless\]. Nav2 default 2.0.
     pub k_phi: f64,
@@ -92,9 +93,12 @@ pub struct GracefulConfig {
     /// 0.05. Applies at restart only: a running tracker keeps its densified plan.
     pub path_spacing: f64,
     /// covtune: the transformed plan ends before its first pose farther than this from the
-    /// robot \[m\]. Nav2 uses half the local costmap's larger side; default 1.5 (half of Nav2's
-    /// default 3 m rolling costmap).
-    pub local_plan_extent: f64,
+    /// robot \[m\]; `None` is Nav2's rule, half the local costmap's larger side
+    /// ([`LocalCostmapConfig::max_extent`], 1.4875 for Nav2's default costmap).
+    pub local_plan_extent: Option<f64>,
+    /// The local costmap whose size the two above default to. Set from `[local_costmap]`
+    /// ([`TrackerConfig::wired`]).
+    pub costmap: LocalCostmapConfig,
     /// The goal checker's `xy_goal_tolerance`, as Nav2 reads it each cycle: a plan shorter
     /// than this starts the final rotation \[m\]. Default 0.25 (SimpleGoalChecker's).
     pub goal_dist_tolerance: f64,
@@ -105,7 +109,7 @@ impl Default for GracefulConfig {
         Self {
             min_lookahead: 0.25,
             max_lookahead: 1.0,
-            max_robot_pose_search_dist: 1.5,
+            max_robot_pose_search_dist: None,
             k_phi: 2.0,
             k_delta: 1.0,
             beta: 0.4,
@@ -121,9 +125,24 @@ impl Default for GracefulConfig {
             rotation_scaling_factor: 0.5,
             allow_backward: false,
             path_spacing: 0.05,
-            local_plan_extent: 1.5,
+            local_plan_extent: None,
+            costmap: LocalCostmapConfig::default(),
             goal_dist_tolerance: 0.25,
         }
+    }
+}
+
+impl GracefulConfig {
+    /// The search distance as set: `max_robot_pose_search_dist`, or half the local costmap's
+    /// x size where the preset leaves it unset (Nav2's default) \[m\].
+    pub fn search_dist(&self) -> f64 {
+        self.costmap.search_dist(self.max_robot_pose_search_dist)
+    }
+
+    /// The local plan's extent in force \[m\]: `local_plan_extent`, or half the local
+    /// costmap's larger side (Nav2's `PathHandler`).
+    pub fn plan_extent(&self) -> f64 {
+        self.costmap.plan_extent(self.local_plan_extent)
     }
 }
 
@@ -335,8 +354,9 @@ fn exclusive_flags(current: &GracefulConfig, requested: &GracefulConfig) -> (boo
 /// pending initial rotation).
 #[derive(Clone, Debug)]
 pub struct Graceful {
-    /// The settings in effect (`allow_backward` possibly forced off, the search distance made
-    /// infinite when negative, `path_spacing` the one the plan was densified with).
+    /// The settings in effect (`allow_backward` possibly forced off, the search distance
+    /// resolved at construction and made infinite when negative, `path_spacing` the one the
+    /// plan was densified with).
     cfg: GracefulConfig,
     /// The densified plan, pruned as the robot goes (map frame).
     handler: PathHandler,
@@ -349,16 +369,16 @@ pub struct Graceful {
 
 impl Graceful {
     /// The controller on `path` (map frame), densified to `cfg.path_spacing`. As at Nav2's
-    /// startup, `allow_backward` is turned off when `initial_rotation` is on too, and a
-    /// negative `max_robot_pose_search_dist` searches the whole plan.
+    /// startup, `allow_backward` is turned off when `initial_rotation` is on too, and the
+    /// search distance is resolved once (half the costmap's x size when unset; a negative one
+    /// searches the whole plan).
     pub fn new(path: &[Pose2], cfg: GracefulConfig) -> Self {
         let mut cfg = cfg;
         if cfg.initial_rotation && cfg.allow_backward {
             cfg.allow_backward = false;
         }
-        if cfg.max_robot_pose_search_dist < 0.0 {
-            cfg.max_robot_pose_search_dist = f64::MAX;
-        }
+        let search = cfg.search_dist();
+        cfg.max_robot_pose_search_dist = Some(if search < 0.0 { f64::MAX } else { search });
         Self {
             handler: PathHandler::densified(path, cfg.path_spacing),
             cfg,
@@ -407,8 +427,8 @@ impl PathTracker for Graceful {
         let cfg = self.cfg;
         let mut local = self.handler.transform(
             input.world_from_robot,
-            cfg.max_robot_pose_search_dist,
-            cfg.local_plan_extent,
+            cfg.search_dist(),
+            cfg.plan_extent(),
             false,
         )?;
         validate_orientations(&mut local.poses);
@@ -544,8 +564,8 @@ mod tests {
     /// and search distance 5 m), and plans taken as they are (a spacing no segment reaches).
     fn nav2_test_config() -> GracefulConfig {
         GracefulConfig {
-            max_robot_pose_search_dist: 5.0,
-            local_plan_extent: 5.0,
+            max_robot_pose_search_dist: Some(5.0),
+            local_plan_extent: Some(5.0),
             path_spacing: 100.0,
             ..GracefulConfig::default()
         }
@@ -568,7 +588,9 @@ mod tests {
     fn the_defaults_are_nav2s_and_covtunes_documented_ones() {
         let c = GracefulConfig::default();
         assert_eq!((c.min_lookahead, c.max_lookahead), (0.25, 1.0));
-        assert_eq!(c.max_robot_pose_search_dist, 1.5);
+        // Half of Nav2's default local costmap (3 m of 0.05 m cells: 2.975 m).
+        assert_eq!(c.max_robot_pose_search_dist, None);
+        assert_eq!(c.search_dist(), 1.4875);
         assert_eq!((c.k_phi, c.k_delta, c.beta, c.lambda), (2.0, 1.0, 0.4, 2.0));
         assert_eq!((c.v_linear_min, c.v_linear_max), (0.1, 0.5));
         assert_eq!((c.v_angular_max, c.v_angular_min_in_place), (1.0, 0.25));
@@ -577,8 +599,8 @@ mod tests {
         assert_eq!(c.initial_rotation_tolerance, 0.75);
         assert_eq!(c.rotation_scaling_factor, 0.5);
         assert_eq!(
-            (c.path_spacing, c.local_plan_extent, c.goal_dist_tolerance),
-            (0.05, 1.5, 0.25)
+            (c.path_spacing, c.plan_extent(), c.goal_dist_tolerance),
+            (0.05, 1.4875, 0.25)
         );
     }
 
@@ -909,12 +931,12 @@ mod tests {
     fn initial_rotation_and_allow_backward_together_at_construction_turn_allow_backward_off() {
         let cfg = GracefulConfig {
             allow_backward: true,
-            max_robot_pose_search_dist: -2.0,
+            max_robot_pose_search_dist: Some(-2.0),
             ..GracefulConfig::default()
         };
         let g = Graceful::new(&xy(&[(0.0, 0.0), (1.0, 0.0)]), cfg);
         assert!(g.config().initial_rotation && !g.config().allow_backward);
-        assert_eq!(g.config().max_robot_pose_search_dist, f64::MAX);
+        assert_eq!(g.config().max_robot_pose_search_dist, Some(f64::MAX));
     }
 
     #[test]
@@ -958,7 +980,7 @@ mod tests {
                 k_phi: 3.0,
                 v_linear_max: 0.8,
                 path_spacing: 0.01,
-                max_robot_pose_search_dist: 10.0,
+                max_robot_pose_search_dist: Some(10.0),
                 ..GracefulConfig::default()
             },
             ..TrackerConfig::default()
@@ -966,7 +988,7 @@ mod tests {
         g.reconfigure(&cfg);
         assert_eq!((g.config().k_phi, g.config().v_linear_max), (3.0, 0.8));
         assert_eq!(g.config().path_spacing, 0.05);
-        assert_eq!(g.config().max_robot_pose_search_dist, 1.5);
+        assert_eq!(g.config().max_robot_pose_search_dist, Some(1.4875));
         assert_eq!((g.plan(), g.handler.begin()), (plan.as_slice(), begin));
         assert!(g.goal_reached);
         assert_eq!(g.name(), "graceful");

@@ -99,14 +99,30 @@ impl Mode {
     }
 }
 
+/// Nav2's controller server's `min_x_velocity_threshold`, `min_y_velocity_threshold` and
+/// `min_theta_velocity_threshold` (kilted's defaults) [m/s, rad/s]: an odometry velocity of
+/// at most this magnitude reaches the controller as zero.
+pub const MIN_VELOCITY_THRESHOLD: f64 = 1e-4;
+
+/// The controller server's `getThresholdedVelocity`: `velocity` when its magnitude is above
+/// `threshold`, else 0.
+pub fn thresholded(velocity: f64, threshold: f64) -> f64 {
+    if velocity.abs() > threshold {
+        velocity
+    } else {
+        0.0
+    }
+}
+
 /// What a path tracker is given on a tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackerInput {
     /// base_link in the map frame, as the controller sees it (pose feedback) [m, m, rad].
     pub world_from_robot: Pose2,
-    /// The base's measured forward speed \[m/s\] (Nav2's odometry twist).
+    /// The forward speed of the base's odometry, as the controller server passes it on
+    /// (thresholded: [`MIN_VELOCITY_THRESHOLD`]) \[m/s\].
     pub v: f64,
-    /// The base's measured yaw rate \[rad/s\].
+    /// The yaw rate of the base's odometry, thresholded alike \[rad/s\].
     pub w: f64,
     /// The controller period, `1 / loop_rate` \[s\] (Nav2's `control_duration_`).
     pub dt: f64,
@@ -157,6 +173,13 @@ pub enum TrackerError {
         /// Robot y \[m\].
         y: f64,
     },
+    /// RPP with `interpolate_curvature_after_goal` on, on a plan of a single pose.
+    #[error(
+        "the plan has a single pose, which regulated_pure_pursuit refuses while \
+         interpolate_curvature_after_goal is on (Nav2's InvalidPath: Received plan with length \
+         of one)"
+    )]
+    UnitPlan,
     /// Graceful found no motion target between `min_lookahead` and `max_lookahead`.
     #[error(
         "no motion target between min_lookahead {min_m} m and max_lookahead {max_m} m along \
@@ -322,6 +345,76 @@ impl ProgressChecker {
     }
 }
 
+/// The size of Nav2's local costmap (`[local_costmap]`, Nav2's `local_costmap` node's
+/// `width`, `height` and `resolution`), which covtune does not build: RPP and Graceful take
+/// two numbers from it, as Nav2 kilted does. The default of their `max_robot_pose_search_dist`
+/// is half its x size (`getSizeInMetersX() / 2`, read at start-up by their parameter
+/// handlers), and their local plan ends at the first pose farther from the robot than half its
+/// larger side (`max(getSizeInMetersX(), getSizeInMetersY()) / 2`, their `PathHandler`s). The
+/// defaults are nav2_bringup's `nav2_params.yaml` (a 3 m x 3 m rolling window of 0.05 m
+/// cells; `Costmap2DROS` itself declares 5, 5 and 0.1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalCostmapConfig {
+    /// Width of the rolling window \[m\] (an integer, as Nav2 declares it). Default 3.
+    pub width: i64,
+    /// Height of the rolling window \[m\] (an integer). Default 3.
+    pub height: i64,
+    /// Cell size \[m\]. Default 0.05.
+    pub resolution: f64,
+}
+
+impl Default for LocalCostmapConfig {
+    fn default() -> Self {
+        Self {
+            width: 3,
+            height: 3,
+            resolution: 0.05,
+        }
+    }
+}
+
+impl LocalCostmapConfig {
+    /// Cells along one side `meters` long: `Costmap2DROS`'s `(unsigned int)(meters /
+    /// resolution)`, the quotient truncated.
+    fn cells(&self, meters: i64) -> u32 {
+        (meters as f64 / self.resolution) as u32
+    }
+
+    /// `Costmap2D::getSizeInMetersX`: `(size_x - 1 + 0.5) * resolution` \[m\], half a cell
+    /// short of the width (2.975 m for the default 3 m at 0.05 m).
+    pub fn size_in_meters_x(&self) -> f64 {
+        (f64::from(self.cells(self.width)) - 1.0 + 0.5) * self.resolution
+    }
+
+    /// `Costmap2D::getSizeInMetersY` \[m\].
+    pub fn size_in_meters_y(&self) -> f64 {
+        (f64::from(self.cells(self.height)) - 1.0 + 0.5) * self.resolution
+    }
+
+    /// Nav2's default `max_robot_pose_search_dist` of RPP and Graceful: half the x size
+    /// \[m\] (1.4875 for the default costmap).
+    pub fn default_search_dist(&self) -> f64 {
+        self.size_in_meters_x() / 2.0
+    }
+
+    /// A tracker's search distance \[m\]: `set`, or [`Self::default_search_dist`] unset.
+    pub fn search_dist(&self, set: Option<f64>) -> f64 {
+        set.unwrap_or_else(|| self.default_search_dist())
+    }
+
+    /// A tracker's local plan extent \[m\]: `set`, or [`Self::max_extent`] unset.
+    pub fn plan_extent(&self, set: Option<f64>) -> f64 {
+        set.unwrap_or_else(|| self.max_extent())
+    }
+
+    /// The local plan's extent of RPP and Graceful (`getCostmapMaxExtent`): half the larger
+    /// side, `std::max(x, y) / 2` \[m\] (1.4875 for the default costmap).
+    pub fn max_extent(&self) -> f64 {
+        let (x, y) = (self.size_in_meters_x(), self.size_in_meters_y());
+        (if x < y { y } else { x }) / 2.0
+    }
+}
+
 /// The settings of every path tracker and the goal checker (the run reads its kind's).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TrackerConfig {
@@ -335,16 +428,22 @@ pub struct TrackerConfig {
     pub goal: GoalConfig,
     /// `[progress_checker]`.
     pub progress: ProgressConfig,
+    /// `[local_costmap]`: the size RPP's and Graceful's search distance and local plan extent
+    /// derive from.
+    pub local_costmap: LocalCostmapConfig,
 }
 
 impl TrackerConfig {
     /// The settings as the trackers read them: each tracker's `goal_dist_tolerance` set to the
-    /// goal checker's `xy_goal_tolerance` (Nav2's controllers read it every cycle).
+    /// goal checker's `xy_goal_tolerance` (Nav2's controllers read it every cycle), and RPP's
+    /// and Graceful's `costmap` to `[local_costmap]` (the costmap they are given).
     pub fn wired(mut self) -> Self {
         let tol = self.goal.xy_goal_tolerance;
         self.rpp.goal_dist_tolerance = tol;
         self.pure_pursuit.goal_dist_tolerance = tol;
         self.graceful.goal_dist_tolerance = tol;
+        self.rpp.costmap = self.local_costmap;
+        self.graceful.costmap = self.local_costmap;
         self
     }
 
@@ -636,6 +735,18 @@ mod tests {
         (0..n)
             .map(|i| Pose2::new(i as f64 * spacing, 0.0, 0.0))
             .collect()
+    }
+
+    #[test]
+    fn velocities_up_to_the_threshold_reach_the_controller_as_zero() {
+        let t = MIN_VELOCITY_THRESHOLD;
+        // getThresholdedVelocity: `abs(v) > threshold ? v : 0`, so 1e-4 itself is zero.
+        for v in [0.0, 1e-4, -1e-4, 5e-5, -1e-9] {
+            assert_eq!(thresholded(v, t), 0.0, "{v}");
+        }
+        for v in [1.0001e-4, -2e-4, 0.5, -1.8] {
+            assert_eq!(thresholded(v, t), v, "{v}");
+        }
     }
 
     #[test]

@@ -15,8 +15,8 @@
 //! speed-limit topic have no counterpart in a coverage run.
 
 use super::{
-    LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
-    TrackerOutput, cpp_clamp, in_world_frame, path_length,
+    LocalCostmapConfig, LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError,
+    TrackerInput, TrackerOutput, cpp_clamp, in_world_frame, path_length,
 };
 use crate::geom::{Point2, Pose2, normalize_angle};
 
@@ -40,6 +40,7 @@ pub struct RppConfig {
     /// Floor of the approach slowdown \[m/s\]. Default 0.05.
     pub min_approach_linear_velocity: f64,
     /// Remaining plan length below which the robot slows toward the goal \[m\]. Default 0.6.
+    /// Read at start-up only: kilted's parameter callback has no branch for it.
     pub approach_velocity_scaling_dist: f64,
     /// Slow down on curvature tighter than `regulated_linear_scaling_min_radius`. Default true.
     pub use_regulated_linear_velocity_scaling: bool,
@@ -59,13 +60,16 @@ pub struct RppConfig {
     /// Angular acceleration limit of the in-place rotations \[rad/s^2\]. Default 3.2.
     pub max_angular_accel: f64,
     /// Drive backwards to a carrot behind the robot; the look-ahead stops at cusps. Default
-    /// false. (Nav2 rejects it live together with `use_rotate_to_heading`.)
+    /// false. Kilted accepts it at start-up together with `use_rotate_to_heading`, but refuses
+    /// to turn it on live while `use_rotate_to_heading` is on ([`live_refusal`]).
     pub allow_reversing: bool,
-    /// Integrated plan length searched for the closest pose \[m\]. Nav2's default is half the
-    /// local costmap's width; covtune's 1.5 is that of Nav2's default 3 m costmap.
-    pub max_robot_pose_search_dist: f64,
-    /// Extrapolate the curvature carrot past the plan's end (only with
-    /// `use_fixed_curvature_lookahead`, as Nav2 enforces). Default false.
+    /// Integrated plan length searched for the closest pose \[m\]; `None` is Nav2's default,
+    /// half the local costmap's x size ([`LocalCostmapConfig::default_search_dist`], 1.4875
+    /// for Nav2's default costmap). See [`RppConfig::search_dist`].
+    pub max_robot_pose_search_dist: Option<f64>,
+    /// Extrapolate the curvature carrot past the plan's end. Default false. At start-up kilted
+    /// turns it off unless `use_fixed_curvature_lookahead` is on (a live change sets it as
+    /// given); while it is on, a plan of a single pose is refused (`InvalidPath`).
     pub interpolate_curvature_after_goal: bool,
     /// Latch "within the goal tolerance" for the goal rotation. Default true.
     pub stateful: bool,
@@ -74,9 +78,14 @@ pub struct RppConfig {
     /// picks its carrot and prunes by poses, so a coverage plan's 30 m lanes would leave it
     /// with no pose in reach). Applies at restart. Default 0.05.
     pub path_spacing: f64,
-    /// covtune: the local plan ends at the first pose farther than this from the robot \[m\]
-    /// (Nav2: half the local costmap's larger side; 1.5 for its default 3 m costmap).
-    pub local_plan_extent: f64,
+    /// covtune: the local plan ends at the first pose farther than this from the robot \[m\];
+    /// `None` is Nav2's rule, half the local costmap's larger side
+    /// ([`LocalCostmapConfig::max_extent`], 1.4875 for Nav2's default costmap). See
+    /// [`RppConfig::plan_extent`].
+    pub local_plan_extent: Option<f64>,
+    /// The local costmap whose size the two above default to. Set from `[local_costmap]`
+    /// ([`TrackerConfig::wired`]).
+    pub costmap: LocalCostmapConfig,
     /// The goal checker's `xy_goal_tolerance`, which Nav2's RPP reads every cycle \[m\]. Set from
     /// `[goal_checker]`.
     pub goal_dist_tolerance: f64,
@@ -103,13 +112,28 @@ impl Default for RppConfig {
             rotate_to_heading_min_angle: 0.785,
             max_angular_accel: 3.2,
             allow_reversing: false,
-            max_robot_pose_search_dist: 1.5,
+            max_robot_pose_search_dist: None,
             interpolate_curvature_after_goal: false,
             stateful: true,
             path_spacing: 0.05,
-            local_plan_extent: 1.5,
+            local_plan_extent: None,
+            costmap: LocalCostmapConfig::default(),
             goal_dist_tolerance: 0.25,
         }
+    }
+}
+
+impl RppConfig {
+    /// The search distance in force \[m\]: `max_robot_pose_search_dist`, or half the local
+    /// costmap's x size where the preset leaves it unset (Nav2's default).
+    pub fn search_dist(&self) -> f64 {
+        self.costmap.search_dist(self.max_robot_pose_search_dist)
+    }
+
+    /// The local plan's extent in force \[m\]: `local_plan_extent`, or half the local
+    /// costmap's larger side (Nav2's `getCostmapMaxExtent`).
+    pub fn plan_extent(&self) -> f64 {
+        self.costmap.plan_extent(self.local_plan_extent)
     }
 }
 
@@ -264,22 +288,54 @@ pub fn apply_constraints(
     sign * cpp_clamp(v.abs(), 0.0, cfg.desired_linear_vel)
 }
 
+/// Why kilted's `validateParameterUpdatesCallback` refuses a live change of RPP's settings
+/// from `current` to `next`, if it does: `allow_reversing` turned on while
+/// `use_rotate_to_heading` is on. (Its other refusal, a negative number, is outside every
+/// range of the schema.) Nav2 checks each parameter set against the settings in force; of a
+/// whole new configuration, the change is let through where some order of setting its
+/// parameters one by one would pass: turning `use_rotate_to_heading` off, or turning it on
+/// after `allow_reversing`, which has no check.
+pub fn live_refusal(current: &RppConfig, next: &RppConfig) -> Option<&'static str> {
+    let turns_reversing_on = next.allow_reversing && !current.allow_reversing;
+    (turns_reversing_on && current.use_rotate_to_heading && next.use_rotate_to_heading).then_some(
+        "refused while regulated_pure_pursuit.use_rotate_to_heading is true (Nav2 kilted \
+         rejects this live change; turn use_rotate_to_heading off first)",
+    )
+}
+
 /// Regulated Pure Pursuit on a plan.
 #[derive(Clone, Debug)]
 pub struct Rpp {
+    /// The settings in force (after kilted's start-up rules and live-change semantics).
     cfg: RppConfig,
+    /// The settings as last given (`new` or `reconfigure`): a live change is what differs
+    /// from them.
+    requested: RppConfig,
     handler: PathHandler,
     has_reached_xy_tolerance: bool,
 }
 
 impl Rpp {
-    /// The controller holding `path` (map frame), as after Nav2's `setPlan`.
+    /// The controller holding `path` (map frame), as after Nav2's `setPlan`, with kilted's
+    /// start-up rule: `interpolate_curvature_after_goal` is turned off unless
+    /// `use_fixed_curvature_lookahead` is on.
     pub fn new(path: &[Pose2], cfg: RppConfig) -> Self {
+        let requested = cfg;
+        let mut cfg = cfg;
+        if !cfg.use_fixed_curvature_lookahead {
+            cfg.interpolate_curvature_after_goal = false;
+        }
         Self {
             cfg,
+            requested,
             handler: PathHandler::densified(path, cfg.path_spacing),
             has_reached_xy_tolerance: false,
         }
+    }
+
+    /// The settings in force.
+    pub fn config(&self) -> &RppConfig {
+        &self.cfg
     }
 
     /// `shouldRotateToGoalHeading`: whether the carrot (robot frame) is within the goal
@@ -353,17 +409,45 @@ impl Rpp {
 
 impl PathTracker for Rpp {
     fn update(&mut self, input: &TrackerInput) -> Result<TrackerOutput, TrackerError> {
+        // transformGlobalPlan's `reject_unit_path`: the plan as pruned so far (which keeps at
+        // least two poses of a longer one).
+        let left = self
+            .handler
+            .plan()
+            .len()
+            .saturating_sub(self.handler.begin());
+        if self.cfg.interpolate_curvature_after_goal && left == 1 {
+            return Err(TrackerError::UnitPlan);
+        }
         let local = self.handler.transform(
             input.world_from_robot,
-            self.cfg.max_robot_pose_search_dist,
-            self.cfg.local_plan_extent,
+            self.cfg.search_dist(),
+            self.cfg.plan_extent(),
             true,
         )?;
         Ok(self.command(&local, input))
     }
 
+    /// Kilted's `updateParametersCallback` for the settings that changed from those last
+    /// given: every one but `approach_velocity_scaling_dist` (which the callback has no
+    /// branch for) and `path_spacing` (covtune's, applied at restart) is taken as it is, the
+    /// search distance included (the path handler takes it on the next cycle); a change
+    /// [`live_refusal`] refuses is not applied; `interpolate_curvature_after_goal` keeps its
+    /// start-up value until it is itself changed. The pruned plan and the goal latch stay.
     fn reconfigure(&mut self, cfg: &TrackerConfig) {
-        self.cfg = cfg.rpp;
+        let next = cfg.rpp;
+        let mut in_force = next;
+        in_force.approach_velocity_scaling_dist = self.cfg.approach_velocity_scaling_dist;
+        in_force.path_spacing = self.cfg.path_spacing;
+        if next.interpolate_curvature_after_goal == self.requested.interpolate_curvature_after_goal
+        {
+            in_force.interpolate_curvature_after_goal = self.cfg.interpolate_curvature_after_goal;
+        }
+        if live_refusal(&self.cfg, &next).is_some() {
+            in_force.allow_reversing = self.cfg.allow_reversing;
+        }
+        self.cfg = in_force;
+        self.requested = next;
     }
 
     fn name(&self) -> &'static str {
@@ -557,6 +641,146 @@ mod tests {
         assert_eq!(out.v, 0.0);
         // From rest: 3.2 rad/s^2 for 0.05 s.
         assert!((out.w - 0.16).abs() < 1e-12);
+    }
+
+    fn straight(n: usize) -> Vec<Pose2> {
+        (0..n)
+            .map(|i| Pose2::new(0.1 * i as f64, 0.0, 0.0))
+            .collect()
+    }
+
+    fn at_start() -> TrackerInput {
+        TrackerInput {
+            world_from_robot: Pose2::new(0.0, 0.0, 0.0),
+            v: 0.0,
+            w: 0.0,
+            dt: 0.05,
+        }
+    }
+
+    #[test]
+    fn the_default_search_distance_and_extent_are_half_nav2s_default_costmap() {
+        let c = RppConfig::default();
+        // 3 m of 0.05 m cells: (60 - 1 + 0.5) * 0.05 = 2.975 m, half of it.
+        assert_eq!((c.search_dist(), c.plan_extent()), (1.4875, 1.4875));
+        let set = RppConfig {
+            max_robot_pose_search_dist: Some(2.0),
+            local_plan_extent: Some(0.7),
+            ..c
+        };
+        assert_eq!((set.search_dist(), set.plan_extent()), (2.0, 0.7));
+    }
+
+    #[test]
+    fn start_up_turns_interpolate_curvature_after_goal_off_without_fixed_curvature_lookahead() {
+        let asked = RppConfig {
+            interpolate_curvature_after_goal: true,
+            ..RppConfig::default()
+        };
+        let rpp = Rpp::new(&straight(5), asked);
+        assert!(!rpp.config().interpolate_curvature_after_goal);
+        let fixed = RppConfig {
+            use_fixed_curvature_lookahead: true,
+            ..asked
+        };
+        assert!(
+            Rpp::new(&straight(5), fixed)
+                .config()
+                .interpolate_curvature_after_goal
+        );
+    }
+
+    #[test]
+    fn a_single_pose_plan_is_refused_while_interpolate_curvature_after_goal_is_on() {
+        let on = RppConfig {
+            use_fixed_curvature_lookahead: true,
+            interpolate_curvature_after_goal: true,
+            ..RppConfig::default()
+        };
+        let one = straight(1);
+        assert_eq!(
+            Rpp::new(&one, on).update(&at_start()),
+            Err(TrackerError::UnitPlan)
+        );
+        let off = RppConfig {
+            interpolate_curvature_after_goal: false,
+            ..on
+        };
+        assert_ne!(
+            Rpp::new(&one, off).update(&at_start()),
+            Err(TrackerError::UnitPlan)
+        );
+        // A longer plan is never pruned below two poses: not refused at its end.
+        let mut rpp = Rpp::new(&straight(3), on);
+        let at_end = TrackerInput {
+            world_from_robot: Pose2::new(0.2, 0.0, 0.0),
+            ..at_start()
+        };
+        assert!(rpp.update(&at_end).is_ok());
+        assert!(rpp.update(&at_end).is_ok());
+    }
+
+    #[test]
+    fn a_live_change_keeps_approach_velocity_scaling_dist_and_takes_the_search_distance() {
+        let mut rpp = Rpp::new(&straight(20), RppConfig::default());
+        let mut cfg = TrackerConfig::default();
+        cfg.rpp.approach_velocity_scaling_dist = 2.0;
+        cfg.rpp.max_robot_pose_search_dist = Some(3.0);
+        cfg.rpp.desired_linear_vel = 0.7;
+        rpp.reconfigure(&cfg);
+        let c = rpp.config();
+        assert_eq!(
+            c.approach_velocity_scaling_dist, 0.6,
+            "kilted has no branch for it"
+        );
+        assert_eq!((c.search_dist(), c.desired_linear_vel), (3.0, 0.7));
+    }
+
+    #[test]
+    fn turning_allow_reversing_on_live_is_refused_while_use_rotate_to_heading_is_on() {
+        let now = RppConfig::default();
+        let reversing = RppConfig {
+            allow_reversing: true,
+            ..now
+        };
+        assert!(live_refusal(&now, &reversing).is_some());
+        let mut rpp = Rpp::new(&straight(20), now);
+        let mut cfg = TrackerConfig::default();
+        cfg.rpp = reversing;
+        cfg.rpp.desired_linear_vel = 0.7;
+        rpp.reconfigure(&cfg);
+        assert!(!rpp.config().allow_reversing, "refused");
+        assert_eq!(rpp.config().desired_linear_vel, 0.7, "the rest taken");
+        // Both on from the start is accepted (kilted's start-up has no check).
+        assert!(Rpp::new(&straight(20), reversing).config().allow_reversing);
+        // With use_rotate_to_heading turned off, it passes.
+        cfg.rpp.use_rotate_to_heading = false;
+        assert_eq!(live_refusal(&now, &cfg.rpp), None);
+        rpp.reconfigure(&cfg);
+        assert!(rpp.config().allow_reversing && !rpp.config().use_rotate_to_heading);
+    }
+
+    #[test]
+    fn interpolate_curvature_after_goal_keeps_its_start_up_value_until_it_is_changed() {
+        let asked = RppConfig {
+            interpolate_curvature_after_goal: true,
+            ..RppConfig::default()
+        };
+        let mut rpp = Rpp::new(&straight(20), asked);
+        let mut cfg = TrackerConfig::default();
+        cfg.rpp = asked;
+        cfg.rpp.desired_linear_vel = 0.7;
+        rpp.reconfigure(&cfg);
+        assert!(
+            !rpp.config().interpolate_curvature_after_goal,
+            "not changed: still off"
+        );
+        cfg.rpp.interpolate_curvature_after_goal = false;
+        rpp.reconfigure(&cfg);
+        cfg.rpp.interpolate_curvature_after_goal = true;
+        rpp.reconfigure(&cfg);
+        // Changed live: set as given (kilted's callback has no start-up rule).
+        assert!(rpp.config().interpolate_curvature_after_goal);
     }
 
     #[test]
