@@ -745,8 +745,10 @@ mod tests {
         };
         assert!(live_refusal(&now, &reversing).is_some());
         let mut rpp = Rpp::new(&straight(20), now);
-        let mut cfg = TrackerConfig::default();
-        cfg.rpp = reversing;
+        let mut cfg = TrackerConfig {
+            rpp: reversing,
+            ..TrackerConfig::default()
+        };
         cfg.rpp.desired_linear_vel = 0.7;
         rpp.reconfigure(&cfg);
         assert!(!rpp.config().allow_reversing, "refused");
@@ -767,8 +769,10 @@ mod tests {
             ..RppConfig::default()
         };
         let mut rpp = Rpp::new(&straight(20), asked);
-        let mut cfg = TrackerConfig::default();
-        cfg.rpp = asked;
+        let mut cfg = TrackerConfig {
+            rpp: asked,
+            ..TrackerConfig::default()
+        };
         cfg.rpp.desired_linear_vel = 0.7;
         rpp.reconfigure(&cfg);
         assert!(
