@@ -7,8 +7,18 @@
 //! reversing_events = "== 0"
 //! floor_coverage_pct = ">= 97"
 //! completed = true                                        # a flag, or a count, must equal
-//! path_deviation_rms_m = { baseline = 0.0871, tolerance = 0.05 }  # |v - b| <= 5 % of |b|
+//! path_deviation_rms_m = { baseline = 0.0871, tolerance = 0.05 }  # v <= b + 5 % of |b|
+//! floor_coverage_pct = { baseline = 97.2, tolerance = 0.01 }       # v >= b - 1 % of |b|
+//! lane_deviation_p95_m = { baseline = 0.0428, tolerance = 0.05, two_sided = true }  # |v - b| <= 5 %
 //! ```
+//!
+//! A baseline is direction-aware: a run only fails it by getting worse than the baseline by
+//! more than the tolerance, in the metric's own direction ([`Better`]: a deviation worse
+//! upwards, a coverage downwards). A run that got better by more than the tolerance passes
+//! and is reported as improved, with a hint to take it as the new baseline (`--update`); so a
+//! robot that beats its simulation passes the gate. `two_sided = true` asks for the old
+//! snapshot test instead (any change beyond the tolerance fails), and a metric without a
+//! direction (a length, a count) is always compared two-sided.
 //!
 //! The file beside `presets/NAME.toml` is `presets/NAME.expect.toml` ([`beside`]).
 
@@ -57,12 +67,16 @@ pub enum Expectation {
         /// The limit, in the metric's unit.
         limit: f64,
     },
-    /// `|value - baseline| <= tolerance * |baseline|`.
+    /// Not worse than `baseline` by more than `tolerance * |baseline|`, in the direction
+    /// `better` (`Better::Neither`: two-sided, `|value - baseline| <= tolerance * |baseline|`).
     Baseline {
         /// The reference value, in the metric's unit.
         baseline: f64,
         /// Allowed relative difference (0.05 = 5 %).
         tolerance: f64,
+        /// Which way is better: the metric's own direction, or `Better::Neither` for a
+        /// two-sided snapshot (`two_sided = true`, or a metric without a direction).
+        better: Better,
     },
 }
 
@@ -74,7 +88,35 @@ impl Expectation {
             Expectation::Baseline {
                 baseline,
                 tolerance,
-            } => format!("{} ± {} %", short(baseline), 100.0 * tolerance),
+                better,
+            } => {
+                let sign = match better {
+                    Better::Lower => "+",
+                    Better::Higher => "-",
+                    Better::Neither => "±",
+                };
+                format!("{} {sign} {} %", short(baseline), 100.0 * tolerance)
+            }
+        }
+    }
+
+    /// Whether `value` is better than a one-sided baseline by more than its tolerance (an
+    /// improvement to take with `--update`); never for a bound or a two-sided baseline.
+    pub fn improved(&self, value: f64) -> bool {
+        match *self {
+            Expectation::Baseline {
+                baseline,
+                tolerance,
+                better,
+            } => {
+                let allowed = tolerance * baseline.abs();
+                match better {
+                    Better::Lower => value < baseline - allowed,
+                    Better::Higher => value > baseline + allowed,
+                    Better::Neither => false,
+                }
+            }
+            Expectation::Bound { .. } => false,
         }
     }
 
@@ -90,7 +132,15 @@ impl Expectation {
             Expectation::Baseline {
                 baseline,
                 tolerance,
-            } => tolerance * baseline.abs() - (value - baseline).abs(),
+                better,
+            } => {
+                let allowed = tolerance * baseline.abs();
+                match better {
+                    Better::Lower => allowed - (value - baseline),
+                    Better::Higher => allowed - (baseline - value),
+                    Better::Neither => allowed - (value - baseline).abs(),
+                }
+            }
         }
     }
 
@@ -177,7 +227,8 @@ pub fn is_expectation_file(path: &Path) -> bool {
 }
 
 const EXPECTED: &str = "expected a bound such as \"<= 0.05\", \">= 97\" or \"== 0\", true or false \
-     for a flag, a whole number for a count, or { baseline = VALUE, tolerance = FRACTION }";
+     for a flag, a whole number for a count, or { baseline = VALUE, tolerance = FRACTION } (with two_sided = true to fail a change \
+     for the better too)";
 
 impl Expectations {
     /// Reads and parses the file at `path`.
@@ -226,7 +277,9 @@ impl Expectations {
                     op: Op::Eq,
                     limit: *n as f64,
                 },
-                toml::Value::Table(t) => parse_baseline(t).map_err(|m| bad(info.key, m))?,
+                toml::Value::Table(t) => {
+                    parse_baseline(t, info.better).map_err(|m| bad(info.key, m))?
+                }
                 other => {
                     return Err(bad(
                         info.key,
@@ -259,9 +312,15 @@ impl Expectations {
                 Expectation::Baseline {
                     baseline,
                     tolerance,
+                    better,
                 } => format!(
-                    "{{ baseline = {}, tolerance = {tolerance} }}",
-                    toml_float(baseline)
+                    "{{ baseline = {}, tolerance = {tolerance}{} }}",
+                    toml_float(baseline),
+                    if better == Better::Neither && info.better != Better::Neither {
+                        ", two_sided = true"
+                    } else {
+                        ""
+                    }
                 ),
             };
             let _ = writeln!(out, "{} = {value}{unit}", info.key);
@@ -279,11 +338,14 @@ impl Expectations {
                 .entries
                 .iter()
                 .map(|&(info, e)| match e {
-                    Expectation::Baseline { tolerance, .. } if applies(info) => (
+                    Expectation::Baseline {
+                        tolerance, better, ..
+                    } if applies(info) => (
                         info,
                         Expectation::Baseline {
                             baseline: info.of(metrics).as_f64(),
                             tolerance,
+                            better,
                         },
                     ),
                     kept => (info, kept),
@@ -301,6 +363,7 @@ impl Expectations {
                         v => Expectation::Baseline {
                             baseline: v.as_f64(),
                             tolerance: DEFAULT_TOLERANCE,
+                            better: info.better,
                         },
                     };
                     (info, e)
@@ -322,6 +385,7 @@ impl Expectations {
                     expectation,
                     margin: expectation.margin(value.as_f64()),
                     pass: expectation.holds(value.as_f64()),
+                    improved: expectation.improved(value.as_f64()),
                 }
             })
             .collect()
@@ -378,7 +442,8 @@ fn parse_bound(text: &str, is_flag: bool) -> Result<Expectation, String> {
     Ok(Expectation::Bound { op, limit })
 }
 
-fn parse_baseline(table: &toml::Table) -> Result<Expectation, String> {
+/// A baseline table of a metric whose direction is `better`.
+fn parse_baseline(table: &toml::Table, better: Better) -> Result<Expectation, String> {
     let number = |key: &str| match table.get(key) {
         Some(toml::Value::Float(v)) => Ok(*v),
         Some(toml::Value::Integer(n)) => Ok(*n as f64),
@@ -387,7 +452,10 @@ fn parse_baseline(table: &toml::Table) -> Result<Expectation, String> {
         )),
         None => Err(format!("a baseline table needs `{key}`; {EXPECTED}")),
     };
-    if let Some(extra) = table.keys().find(|k| *k != "baseline" && *k != "tolerance") {
+    if let Some(extra) = table
+        .keys()
+        .find(|k| !["baseline", "tolerance", "two_sided"].contains(&k.as_str()))
+    {
         return Err(format!("unknown field `{extra}`; {EXPECTED}"));
     }
     let baseline = number("baseline")?;
@@ -400,9 +468,19 @@ fn parse_baseline(table: &toml::Table) -> Result<Expectation, String> {
             "the tolerance is a relative fraction >= 0 (0.05 = 5 %), got {tolerance}"
         ));
     }
+    let two_sided = match table.get("two_sided") {
+        None => false,
+        Some(toml::Value::Boolean(b)) => *b,
+        Some(other) => {
+            return Err(format!(
+                "`two_sided` must be true or false, got `{other}`; {EXPECTED}"
+            ));
+        }
+    };
     Ok(Expectation::Baseline {
         baseline,
         tolerance,
+        better: if two_sided { Better::Neither } else { better },
     })
 }
 
@@ -419,6 +497,8 @@ pub struct Outcome {
     pub margin: f64,
     /// Whether it met it.
     pub pass: bool,
+    /// Whether it is better than its (one-sided) baseline by more than the tolerance.
+    pub improved: bool,
 }
 
 /// The outcomes as a plain-text table: metric, value, unit, expectation, margin, result.
@@ -436,7 +516,11 @@ pub fn table(outcomes: &[Outcome]) -> String {
             o.info.unit,
             o.expectation.text(),
             o.margin,
-            if o.pass { "pass" } else { "FAIL" }
+            match (o.pass, o.improved) {
+                (false, _) => "FAIL",
+                (true, true) => "pass (improved)",
+                (true, false) => "pass",
+            }
         );
     }
     let failed = outcomes.iter().filter(|o| !o.pass).count();
@@ -451,6 +535,14 @@ pub fn table(outcomes: &[Outcome]) -> String {
             String::new()
         }
     );
+    let improved = outcomes.iter().filter(|o| o.improved).count();
+    if improved > 0 {
+        let _ = writeln!(
+            out,
+            "{improved} better than the baseline by more than its tolerance: `covtune check --update` \
+             takes the current values as the new baselines"
+        );
+    }
     out
 }
 
@@ -568,6 +660,67 @@ mod tests {
     }
 
     #[test]
+    fn a_baseline_fails_only_a_change_for_the_worse_unless_two_sided() {
+        // The issue's case: lane_deviation_p95_m 0.0398 against a baseline of 0.0428 with 5 %
+        // (0.00214): 0.0030 better, beyond the tolerance. It passes, improved, margin
+        // 0.00214 + 0.0030 = 0.00514; 0.0452 is 0.0024 worse: fails, margin -0.00026.
+        let e = parse("lane_deviation_p95_m = { baseline = 0.0428, tolerance = 0.05 }").unwrap();
+        let at = |v: f64| {
+            let m = Metrics {
+                lane_deviation_p95_m: v,
+                ..metrics()
+            };
+            e.evaluate(&m)[0]
+        };
+        let better = at(0.0398);
+        assert!(better.pass && better.improved, "{better:?}");
+        assert!((better.margin - 0.00514).abs() < 1e-12, "{}", better.margin);
+        let worse = at(0.0452);
+        assert!(!worse.pass && !worse.improved);
+        assert!((worse.margin + 0.00026).abs() < 1e-12, "{}", worse.margin);
+        let near = at(0.0440);
+        assert!(near.pass && !near.improved);
+        let table = table(&[better]);
+        assert!(
+            table.contains("0.0428 + 5 %") && table.contains("pass (improved)"),
+            "{table}"
+        );
+        assert!(table.contains("covtune check --update"), "{table}");
+        // A coverage (higher is better) fails downwards only: 98 against 99 with 1 % (0.99)
+        // is 0.01 short; 100 passes improved.
+        let e = parse("floor_coverage_pct = { baseline = 99.0, tolerance = 0.01 }").unwrap();
+        let o = e.evaluate(&metrics())[0];
+        assert!(!o.pass && (o.margin + 0.01).abs() < 1e-9, "{o:?}");
+        let o = e.evaluate(&Metrics {
+            floor_coverage_pct: 100.0,
+            ..metrics()
+        })[0];
+        assert!(
+            o.pass && o.improved && o.expectation.text() == "99 - 1 %",
+            "{o:?}"
+        );
+        // Asked for, the snapshot fails the better run too, and round-trips.
+        let two = parse(
+            "lane_deviation_p95_m = { baseline = 0.0428, tolerance = 0.05, two_sided = true }",
+        )
+        .unwrap();
+        let o = two.evaluate(&Metrics {
+            lane_deviation_p95_m: 0.0398,
+            ..metrics()
+        })[0];
+        assert!(
+            !o.pass && !o.improved && (o.margin + 0.00086).abs() < 1e-12,
+            "{o:?}"
+        );
+        assert!(two.to_toml("t").contains("two_sided = true"));
+        assert_eq!(parse(&two.to_toml("t")).unwrap(), two);
+        let e = parse("lane_deviation_p95_m = { baseline = 0.1, tolerance = 0.1, two_sided = 1 }")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`two_sided` must be true or false"), "{e}");
+    }
+
+    #[test]
     fn strict_bounds_fail_on_equality_and_nan_never_passes() {
         for (op, limit, value, pass) in [
             (Op::Lt, 1.0, 1.0, false),
@@ -584,6 +737,7 @@ mod tests {
         let b = Expectation::Baseline {
             baseline: 0.0,
             tolerance: 0.5,
+            better: Better::Neither,
         };
         assert!(b.holds(0.0) && !b.holds(1e-9));
     }
@@ -640,7 +794,8 @@ mod tests {
                 .1,
             Expectation::Baseline {
                 baseline: 0.1,
-                tolerance: 0.1
+                tolerance: 0.1,
+                better: Better::Lower,
             }
         );
         let text = new.to_toml("test");
