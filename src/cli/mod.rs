@@ -13,6 +13,7 @@ use covtune::app::options::{GuiOptions, ViewOptions};
 use covtune_core::preset::Preset;
 use covtune_core::setup::Setup;
 
+mod bag;
 mod bench;
 mod check;
 mod compare;
@@ -24,6 +25,7 @@ mod keys;
 mod merge;
 mod plan;
 mod preset;
+mod robot_log;
 mod run;
 mod study;
 mod sweep;
@@ -72,8 +74,12 @@ enum Command {
     Keys,
     /// Write the settings a recording ran with as a preset file (at its end, or at a time).
     Preset(preset::Args),
-    /// Estimate the realistic plant's lags, command latency and limits from a robot's log of
-    /// commanded and measured velocities; print the fit and write a `[robot]` section.
+    /// What a robot's log (ROS 1 bag, ROS 2 bag, MCAP) holds: `covtune bag info FILE` lists
+    /// its topics, types, message counts, rates and duration.
+    Bag(bag::Args),
+    /// Fit a plant (realistic or diff_drive) to a robot's log (a bag or a CSV) of commanded
+    /// and measured velocities, check it on a held-out part of the log, and write a
+    /// `[robot]` section.
     FitPlant(fit_plant::Args),
     /// The seed study: run the seed presets over set speeds, plant lags and latencies and the
     /// settings behind reversing; write the report and its plots.
@@ -104,6 +110,7 @@ impl Cli {
             Some(Command::Merge(args)) => args.run(),
             Some(Command::Keys) => keys::run(),
             Some(Command::Preset(args)) => args.run(),
+            Some(Command::Bag(args)) => args.run(),
             Some(Command::FitPlant(args)) => args.run(),
             Some(Command::Study(args)) => args.run(),
             Some(Command::Bench(args)) => args.run(),

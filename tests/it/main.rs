@@ -14,6 +14,7 @@ mod habits;
 mod maps;
 mod metrics_snapshots;
 mod replay;
+mod robot_logs;
 mod ros;
 mod smoke;
 mod study;

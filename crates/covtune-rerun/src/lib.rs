@@ -60,6 +60,8 @@ mod simplify;
 pub use simplify::{TRAIL_TOLERANCE_M, simplify};
 mod swath;
 pub use swath::{SWATH_CELL_MAX_M, SWATH_CELLS_MAX, SWATH_SAMPLES_PER_SIDE, SwathRaster};
+mod fit;
+pub use fit::{FitRecording, write_fit_rrd};
 mod settings;
 pub use settings::{
     ReadError, RecordedSettings, SETTINGS_CHANGES, SETTINGS_LIVE, SETTINGS_PRESET,
