@@ -425,11 +425,33 @@ fn check_fails_without_a_file_then_updates_passes_fails_and_writes_junit() {
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert!(xml.contains("failures=\"0\""), "{xml}");
 
-    // A bound the run misses and a baseline far off: exit 1, both marked, in the report too.
+    // A baseline the run beats by far (a deviation of 999 m): it passes, improved, with the
+    // hint to take it; asked for two-sided, it fails.
+    std::fs::write(
+        &expect,
+        "path_deviation_rms_m = { baseline = 999.0, tolerance = 0.01 }\n",
+    )
+    .unwrap();
+    let out = check(&[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        table.contains("pass (improved)") && table.contains("covtune check --update"),
+        "{table}"
+    );
+    std::fs::write(
+        &expect,
+        "path_deviation_rms_m = { baseline = 999.0, tolerance = 0.01, two_sided = true }\n",
+    )
+    .unwrap();
+    assert_eq!(check(&[]).status.code(), Some(1));
+
+    // A bound the run misses and a baseline it is far worse than (a deviation of 1 mm):
+    // exit 1, both marked, in the report too.
     std::fs::write(
         &expect,
         "reversing_events = \"== 12345\"\n\
-         path_deviation_rms_m = { baseline = 999.0, tolerance = 0.01 }\n\
+         path_deviation_rms_m = { baseline = 0.001, tolerance = 0.01 }\n\
          diverged = false\n",
     )
     .unwrap();
@@ -450,7 +472,7 @@ fn check_fails_without_a_file_then_updates_passes_fails_and_writes_junit() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = std::fs::read_to_string(&expect).unwrap();
     assert!(text.contains("reversing_events = \"== 12345\""), "{text}");
-    assert!(!text.contains("999"), "{text}");
+    assert!(!text.contains("baseline = 0.001,"), "{text}");
     let out = check(&[]);
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
