@@ -4,7 +4,9 @@ use anyhow::Result;
 
 use covtune_core::sweep::{self, Axis, Grid, Shard};
 
-use super::Input;
+use covtune_core::threads::Threads;
+
+use super::{Input, ThreadsArg};
 
 /// Options of `covtune bench`.
 #[derive(clap::Args)]
@@ -18,20 +20,24 @@ pub struct Args {
     /// runs them) and report its throughput in runs per second.
     #[arg(long, value_name = "N")]
     sweep: Option<usize>,
+    #[command(flatten)]
+    threads: ThreadsArg,
 }
 
 impl Args {
     /// Times the runs, then the sweep if asked.
     pub fn run(&self) -> Result<()> {
-        self.runs()?;
+        // The metrics of a run use the pool too, so it is sized before the first.
+        let threads = self.threads.start()?;
+        self.runs(&threads)?;
         match self.sweep {
-            Some(n) => self.sweep(n),
+            Some(n) => self.sweep(n, &threads),
             None => Ok(()),
         }
     }
 
     /// Times `runs` whole runs: map and plan, simulation, metrics; prints their medians.
-    fn runs(&self) -> Result<()> {
+    fn runs(&self, threads: &Threads) -> Result<()> {
         let (mut setup_times, mut run_times, mut metric_times) =
             (Vec::new(), Vec::new(), Vec::new());
         let mut simulated = 0.0;
@@ -58,7 +64,7 @@ impl Args {
         let run_median = median(&mut run_times);
         let metrics_median = median(&mut metric_times);
         println!(
-            "{name}: {} runs; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
+            "{name}: {} runs on {threads}; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
             run_times.len(),
             run_times[0],
             run_times[run_times.len() - 1],
@@ -70,7 +76,7 @@ impl Args {
 
     /// `--sweep N`: `n` runs of the preset (a grid of `n` equal points) on every core; their
     /// throughput.
-    fn sweep(&self, n: usize) -> Result<()> {
+    fn sweep(&self, n: usize, threads: &Threads) -> Result<()> {
         let base = self.input.preset.load()?;
         // A key every run reads, at the preset's own value at every point.
         let t = base.settings.run.sim.max_time;
@@ -88,10 +94,9 @@ impl Args {
         )?;
         let elapsed = start.elapsed().as_secs_f64();
         println!(
-            "sweep of {} runs of {} on {} threads: {elapsed:.2} s wall time, {:.1} runs per second",
+            "sweep of {} runs of {} on {threads}: {elapsed:.2} s wall time, {:.1} runs per second",
             results.len(),
             base.name(),
-            rayon::current_num_threads(),
             results.len() as f64 / elapsed
         );
         Ok(())

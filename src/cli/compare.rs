@@ -9,7 +9,7 @@ use covtune_core::compare;
 use covtune_core::preset::Preset;
 use covtune_core::setup::Setup;
 
-use super::progress;
+use super::{ThreadsArg, progress};
 
 /// Options of `covtune compare`.
 #[derive(clap::Args)]
@@ -29,11 +29,15 @@ pub struct Args {
     /// speed, reversing and coverage metrics, completion time, how the run ended).
     #[arg(long, value_name = "FILE.md")]
     markdown: Option<PathBuf>,
+    #[command(flatten)]
+    threads: ThreadsArg,
 }
 
 impl Args {
     /// Every preset run (with the overrides applied to each), the table printed.
     pub fn run(&self) -> Result<()> {
+        let threads = self.threads.start()?;
+        eprintln!("compare of {} presets on {threads}", self.presets.len());
         let (presets, rrd, markdown) =
             (&self.presets, self.rrd.as_deref(), self.markdown.as_deref());
         let mut names = Vec::new();

@@ -3,15 +3,17 @@
 //! file and its `--set` overrides), or with [`Input`] (that, and a path file to run instead of
 //! planning).
 
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
 
 use covtune::app::options::{GuiOptions, ViewOptions};
 use covtune_core::preset::Preset;
 use covtune_core::setup::Setup;
+use covtune_core::threads::Threads;
 
 mod bench;
 mod check;
@@ -150,6 +152,35 @@ impl Input {
     /// The run put together: the preset loaded, its map, the plan or the path file.
     pub fn setup(&self) -> Result<Setup> {
         Ok(Setup::build(self.preset.load()?, self.path.as_deref())?)
+    }
+}
+
+/// `--threads N` of the many-run commands: how many threads their runs share.
+#[derive(clap::Args)]
+pub struct ThreadsArg {
+    /// Threads to run on [default: SLURM_CPUS_PER_TASK when set, else the CPUs this process
+    /// may use (its affinity mask, capped by its cgroup's CPU quota)].
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    pub threads: Option<NonZeroUsize>,
+}
+
+/// `--threads`' value: a positive integer.
+fn parse_threads(text: &str) -> Result<NonZeroUsize, String> {
+    text.parse()
+        .map_err(|_| "expected a positive integer (the number of threads)".to_owned())
+}
+
+impl ThreadsArg {
+    /// Sizes rayon's global pool (once, before any run) and says how, for the command's
+    /// first line.
+    pub fn start(&self) -> Result<Threads> {
+        let threads = Threads::of_process(self.threads)?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.count.get())
+            .thread_name(|i| format!("covtune-run-{i}"))
+            .build_global()
+            .context("starting the thread pool")?;
+        Ok(threads)
     }
 }
 

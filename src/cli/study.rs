@@ -202,11 +202,15 @@ pub struct Args {
     /// The report to write; its plots go to the folder of the same name without `.md`.
     #[arg(long, value_name = "FILE", default_value = "docs/seed-study.md")]
     out: PathBuf,
+    #[command(flatten)]
+    threads: super::ThreadsArg,
 }
 
 impl Args {
     /// Runs the study and writes the report and its plots.
     pub fn run(&self) -> Result<()> {
+        let threads = self.threads.start()?;
+        eprintln!("seed study of {} on {threads}", self.presets.display());
         study(self)
     }
 }

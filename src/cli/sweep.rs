@@ -8,7 +8,7 @@ use covtune_core::atomic::write_text;
 use covtune_core::metrics::MetricKey;
 use covtune_core::sweep::{self, Axis, Grid, Shard};
 
-use super::{Input, progress};
+use super::{Input, ThreadsArg, progress};
 
 /// Options of `covtune sweep`.
 #[derive(clap::Args)]
@@ -34,12 +34,15 @@ pub struct Args {
     /// `covtune merge` joins the shards' CSVs.
     #[arg(long, value_name = "K/N|auto")]
     shard: Option<String>,
+    #[command(flatten)]
+    threads: ThreadsArg,
 }
 
 impl Args {
     /// Runs the grid (or its shard) and writes the CSV; the best point and its plot if asked.
     pub fn run(&self) -> Result<()> {
         let args = self;
+        let threads = args.threads.start()?;
         let path_file = self.input.path.as_deref();
         let base = self.input.preset.load()?;
         let axes = args
@@ -69,7 +72,7 @@ impl Args {
         };
         let points = shard.points(grid.len()).count();
         eprintln!(
-            "sweep of {} ({} points{}) on {} threads",
+            "sweep of {} ({} points{}) on {threads}",
             base.name(),
             grid.len(),
             if shard == Shard::ALL {
@@ -77,7 +80,6 @@ impl Args {
             } else {
                 format!("; shard {}/{}: {points} of them", shard.index, shard.count)
             },
-            rayon::current_num_threads()
         );
         let bar = progress(points as u64, "points");
         let results = sweep::run(&base, path_file, &grid, shard, &|done, _| {

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 /// Runs covtune with `args` from the project's folder, with `env` set and the batch engines'
-/// shard variables removed (so a test never inherits a CI system's).
+/// shard and CPU variables removed (so a test never inherits a CI system's).
 pub fn covtune_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_covtune"));
     cmd.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
@@ -17,6 +17,7 @@ pub fn covtune_env(args: &[&str], env: &[(&str, &str)]) -> Output {
         "SLURM_ARRAY_TASK_COUNT",
         "JOB_COMPLETION_INDEX",
         "JOB_COMPLETIONS",
+        "SLURM_CPUS_PER_TASK",
     ] {
         cmd.env_remove(var);
     }

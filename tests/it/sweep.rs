@@ -293,3 +293,70 @@ fn bench_sweep_reports_the_throughput_of_that_many_runs() {
         .unwrap();
     assert!(rate.is_finite() && rate > 0.0, "{line}");
 }
+
+/// The first line a command wrote on standard error.
+fn first_stderr_line(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    stderr.lines().next().unwrap_or_default().to_owned()
+}
+
+#[test]
+fn the_first_line_says_how_many_threads_and_where_the_number_came_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("s.csv");
+    let one_point = "controller.Kp_long=1:1:1";
+    let slurm = sweep(&csv, &[one_point], &[], &[("SLURM_CPUS_PER_TASK", "1")]);
+    ok(&slurm);
+    assert_eq!(
+        first_stderr_line(&slurm),
+        "sweep of default (1 points) on 1 thread (SLURM_CPUS_PER_TASK=1)"
+    );
+    // The flag wins over the allocation.
+    let flag = sweep(
+        &csv,
+        &[one_point],
+        &["--threads", "1"],
+        &[("SLURM_CPUS_PER_TASK", "4")],
+    );
+    ok(&flag);
+    assert_eq!(
+        first_stderr_line(&flag),
+        "sweep of default (1 points) on 1 thread (--threads 1)"
+    );
+    // Neither: the CPUs the process may use.
+    let detected = sweep(&csv, &[one_point], &[], &[]);
+    ok(&detected);
+    let line = first_stderr_line(&detected);
+    assert!(
+        line.starts_with("sweep of default (1 points) on ")
+            && line.ends_with(" (the CPUs available to this process)"),
+        "{line}"
+    );
+}
+
+#[test]
+fn a_thread_count_that_is_not_a_positive_integer_is_an_error_naming_where_it_came_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("never.csv");
+    let one_point = "controller.Kp_long=1:1:1";
+    for value in ["0", "four"] {
+        let bad = sweep(&csv, &[one_point], &[], &[("SLURM_CPUS_PER_TASK", value)]);
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert!(
+            !bad.status.success()
+                && err.contains(&format!(
+                    "SLURM_CPUS_PER_TASK={value:?}: expected a positive integer"
+                )),
+            "{value}: {err}"
+        );
+        let bad = sweep(&csv, &[one_point], &["--threads", value], &[]);
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert!(
+            !bad.status.success()
+                && err.contains(&format!("'{value}' for '--threads <N>'"))
+                && err.contains("expected a positive integer (the number of threads)"),
+            "{value}: {err}"
+        );
+    }
+    assert!(!csv.exists());
+}

@@ -31,6 +31,7 @@ pub mod rostime;
 pub mod setup;
 pub mod sim;
 pub mod sweep;
+pub mod threads;
 pub mod trace;
 pub mod track;
 pub mod tune;
