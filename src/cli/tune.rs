@@ -35,9 +35,43 @@ pub struct Args {
     /// Evaluations allowed (each runs every scenario).
     #[arg(long, default_value_t = 60)]
     evals: usize,
-    /// Seed of the first simplex (the same seed, the same search).
+    /// Seed of the first simplex, or of the CMA-ES's samples (the same seed, the same search,
+    /// on any number of threads).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The search: `nelder-mead` (one setting at a time, its scenarios in parallel) or `cmaes`
+    /// (a CMA-ES: a population of settings at a time, every run of it in parallel).
+    #[arg(long, value_enum, default_value_t = MethodArg::NelderMead)]
+    method: MethodArg,
+    #[command(flatten)]
+    threads: super::ThreadsArg,
+}
+
+/// `--method`'s values.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum MethodArg {
+    /// argmin's Nelder-Mead.
+    NelderMead,
+    /// A (mu/mu_w, lambda)-CMA-ES.
+    Cmaes,
+}
+
+impl MethodArg {
+    /// The core's method.
+    fn method(self) -> tune::Method {
+        match self {
+            MethodArg::NelderMead => tune::Method::NelderMead,
+            MethodArg::Cmaes => tune::Method::Cmaes,
+        }
+    }
+
+    /// Its name in the first line.
+    fn name(self) -> &'static str {
+        match self {
+            MethodArg::NelderMead => "Nelder-Mead",
+            MethodArg::Cmaes => "CMA-ES",
+        }
+    }
 }
 
 /// The metrics the tuned preset's comments report for each scenario: the cost's, then floor
@@ -62,6 +96,7 @@ impl Args {
     /// Searches the keys' values, writes the tuned preset with the before/after metrics.
     pub fn run(&self) -> Result<()> {
         let args = self;
+        let threads = args.threads.start()?;
         let base = Preset::load_with(&args.preset, &args.overrides)?;
         let keys = args
             .params
@@ -89,10 +124,11 @@ impl Args {
         };
         let names: Vec<String> = keys.iter().map(|k| k.param.name()).collect();
         eprintln!(
-            "tuning {} of {} over {} scenario(s), at most {} evaluations, seed {}",
+            "tuning {} of {} over {} scenario(s) by {}, at most {} evaluations, seed {}, on {threads}",
             names.join(", "),
             base.name(),
             scenarios.len().max(1),
+            args.method.name(),
             args.evals,
             args.seed
         );
@@ -111,8 +147,15 @@ impl Args {
                 best.join(", ")
             );
         };
-        let tuned = tune::tune(
-            &base, &keys, &scenarios, &spec, args.evals, args.seed, &progress,
+        let tuned = tune::tune_with(
+            args.method.method(),
+            &base,
+            &keys,
+            &scenarios,
+            &spec,
+            args.evals,
+            args.seed,
+            &progress,
         )?;
         let command: Vec<String> = std::iter::once("covtune".to_owned())
             .chain(std::env::args().skip(1))

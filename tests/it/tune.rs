@@ -1,5 +1,6 @@
 //! `covtune tune` as a user runs it: a search that lowers its cost, the same result for the
-//! same seed, a tuned preset that runs, and bad input.
+//! same seed (and, for the CMA-ES, on any number of threads), a tuned preset that runs, and bad
+//! input.
 // A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -83,6 +84,61 @@ fn a_tune_over_two_speeds_lowers_its_cost_the_same_way_for_the_same_seed() {
     );
 }
 
+/// A CMA-ES tune of the default preset on `threads` threads: its output.
+fn cmaes_tune(out: &Path, threads: &str) -> Output {
+    covtune(&[
+        "tune",
+        "--preset",
+        "presets/default.toml",
+        "--params",
+        "controller.Kp_long,controller.Kp_ang",
+        "--method",
+        "cmaes",
+        "--evals",
+        "8",
+        "--seed",
+        "5",
+        "--threads",
+        threads,
+        "--out",
+        p(out),
+    ])
+}
+
+#[test]
+fn a_cmaes_tune_writes_the_same_preset_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (one, two) = (dir.path().join("one.toml"), dir.path().join("two.toml"));
+    let first = cmaes_tune(&one, "1");
+    let (before, after) = costs(&first);
+    assert!(after <= before, "{before} -> {after}");
+    let stderr = String::from_utf8_lossy(&first.stderr);
+    let line = stderr.lines().next().unwrap();
+    assert!(
+        line.starts_with("tuning controller.Kp_long, controller.Kp_ang of default over 1 scenario(s) by CMA-ES, at most 8 evaluations, seed 5, on 1 thread (--threads 1)"),
+        "{line}"
+    );
+    let second = cmaes_tune(&two, "2");
+    assert_eq!(costs(&second), (before, after));
+    // The file names the command (and so its --threads and --out) on its first line; the rest
+    // is the same, byte for byte.
+    let body = |path: &Path| {
+        let text = std::fs::read_to_string(path).unwrap();
+        text.split_once('\n').unwrap().1.to_owned()
+    };
+    assert_eq!(body(&one), body(&two));
+    // Every evaluation's progress line is the same too, in the same order.
+    let evals = |o: &Output| {
+        String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .filter(|l| l.starts_with("eval "))
+            .map(str::to_owned)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(evals(&first).len(), 8);
+    assert_eq!(evals(&first), evals(&second));
+}
+
 #[test]
 fn bad_tunes_name_what_is_wrong_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -107,6 +163,14 @@ fn bad_tunes_name_what_is_wrong_and_write_nothing() {
         (
             &["--params", "controller.Kp_long,controller.Kp_lat"],
             "--params \"controller.Kp_lat\": controller.Kp_lat has no effect here",
+        ),
+        (
+            &["--params", "controller.Kp_long", "--method", "simplex"],
+            "invalid value 'simplex' for '--method <METHOD>'",
+        ),
+        (
+            &["--params", "controller.Kp_long", "--threads", "0"],
+            "'0' for '--threads <N>': expected a positive integer",
         ),
     ] {
         let mut args = vec!["tune", "--preset", "presets/default.toml", "--out", p(&out)];

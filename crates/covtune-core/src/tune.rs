@@ -1,5 +1,6 @@
-//! `covtune tune`: a derivative-free search (argmin's Nelder-Mead) over chosen preset keys,
-//! within their schema ranges, on a weighted cost over several scenarios.
+//! `covtune tune`: a derivative-free search (argmin's Nelder-Mead, or a CMA-ES, [`Method`])
+//! over chosen preset keys, within their schema ranges, on a weighted cost over several
+//! scenarios.
 //!
 //! The cost of a setting is the mean over the scenarios of
 //! `sum_k weight_k * m_k / scale_k + diverged * [run diverged] + floor_coverage_lost * lost`,
@@ -13,6 +14,18 @@
 //! is in range. The first simplex is the start and one step (0.1 of the range, scaled by a
 //! factor drawn from `seed`) along each key towards the middle of its range: the same seed, the
 //! same search.
+//!
+//! The CMA-ES ([`cmaes`]) starts its distribution at the start with a step size of
+//! [`CMAES_SIGMA0`] in those coordinates; a sampled point outside [0, 1] is run at its clamped
+//! point (as Nelder-Mead's are) and ranked with a penalty on its squared distance outside, so
+//! that the distribution does not drift away over the flat cost beyond a bound. Its population
+//! of a generation runs at once, every scenario of every point in parallel, the costs taken in
+//! the population's order: the same seed, the same search, on any number of threads.
+//!
+//! The scenarios of one evaluation run in parallel too; their costs are summed in scenario
+//! order, so a cost is the same, bit for bit, on one thread or many.
+
+pub mod cmaes;
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -58,6 +71,31 @@ pub enum TuneError {
     #[error("the optimiser stopped: {0}")]
     Optimiser(String),
 }
+
+/// The search `covtune tune --method` runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// argmin's Nelder-Mead from a seeded first simplex: one setting at a time (its scenarios
+    /// in parallel).
+    #[default]
+    NelderMead,
+    /// A (mu/mu_w, lambda)-CMA-ES ([`cmaes`]): a population of settings at a time, all run in
+    /// parallel.
+    Cmaes,
+}
+
+/// The CMA-ES's first step size, in the [0, 1] coordinates of the keys' ranges: a fifth of a
+/// range would put most of the first population inside it from a start in its middle, an
+/// eighth keeps a start near a bound mostly inside too.
+pub const CMAES_SIGMA0: f64 = 0.125;
+
+/// The CMA-ES's penalty per squared coordinate outside [0, 1], added to a point's cost for
+/// ranking only: large against any cost's differences (a cost is a few units per scenario).
+const CMAES_OUTSIDE_PENALTY: f64 = 1e4;
+
+/// The CMA-ES stops when its spread (`sigma * sqrt(max C_ii)`) is below this, in the [0, 1]
+/// coordinates: a millionth of a key's range.
+const CMAES_SPREAD_TOLERANCE: f64 = 1e-6;
 
 /// The weighted cost (see the module's documentation).
 #[derive(Clone, Debug)]
@@ -345,6 +383,69 @@ fn evaluate(
         .collect()
 }
 
+/// Every scenario's metrics for each of `candidates` (values, one per key): every scenario of
+/// every candidate in parallel, the results in the candidates' order.
+fn evaluate_many(
+    scenarios: &[Scenario],
+    keys: &[TunedKey],
+    candidates: &[Vec<f64>],
+) -> Vec<Result<Vec<Metrics>, String>> {
+    let presets: Vec<Result<Vec<Preset>, String>> = candidates
+        .iter()
+        .map(|values| presets_with(scenarios, keys, values))
+        .collect();
+    let jobs: Vec<(usize, &Preset)> = presets
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| p.as_ref().ok().map(|p| (i, p)))
+        .flat_map(|(i, p)| p.iter().map(move |preset| (i, preset)))
+        .collect();
+    let runs: Vec<(usize, Result<Metrics, String>)> = jobs
+        .into_par_iter()
+        .map(|(i, preset)| {
+            let run = Setup::build(preset.clone(), None)
+                .map(|setup| {
+                    let trace = setup.run(&mut |_| {});
+                    setup.metrics(&trace)
+                })
+                .map_err(|e| e.to_string());
+            (i, run)
+        })
+        .collect();
+    let mut out: Vec<Result<Vec<Metrics>, String>> = presets
+        .into_iter()
+        .map(|p| p.map(|p| Vec::with_capacity(p.len())))
+        .collect();
+    for (i, run) in runs {
+        // `runs` is in job order: each candidate's scenarios in order.
+        if let Ok(metrics) = &mut out[i] {
+            match run {
+                Ok(m) => metrics.push(m),
+                Err(e) => out[i] = Err(e),
+            }
+        }
+    }
+    out
+}
+
+/// The cost of one evaluation: the mean over its scenarios, or, for a setting the presets
+/// refuse (a rule between keys) or a cost that is not finite, ten divergences.
+fn evaluation_cost(
+    spec: &CostSpec,
+    runs: &Result<Vec<Metrics>, String>,
+    baseline: &[Metrics],
+) -> f64 {
+    let cost = match runs {
+        Ok(runs) => mean_cost(spec, runs, baseline),
+        Err(_) => spec.diverged * 10.0,
+    };
+    if cost.is_finite() {
+        cost
+    } else {
+        spec.diverged * 10.0
+    }
+}
+
 /// The mean cost of `runs` against `baseline`.
 fn mean_cost(spec: &CostSpec, runs: &[Metrics], baseline: &[Metrics]) -> f64 {
     let total: f64 = runs
@@ -365,16 +466,8 @@ impl CostFunction for Problem<'_> {
             return Err(ArgminError::msg("evaluation budget used up"));
         }
         let values: Vec<f64> = self.keys.iter().zip(u).map(|(k, &x)| k.value(x)).collect();
-        // A setting the presets refuse (a rule between keys) costs as a divergence.
-        let cost = match evaluate(self.scenarios, self.keys, &values) {
-            Ok(runs) => mean_cost(self.spec, &runs, self.baseline),
-            Err(_) => self.spec.diverged * 10.0,
-        };
-        let cost = if cost.is_finite() {
-            cost
-        } else {
-            self.spec.diverged * 10.0
-        };
+        let runs = evaluate(self.scenarios, self.keys, &values);
+        let cost = evaluation_cost(self.spec, &runs, self.baseline);
         let mut best = self
             .best
             .lock()
@@ -394,8 +487,34 @@ impl CostFunction for Problem<'_> {
 }
 
 /// Tunes `keys` of `base` over `scenarios` (each a preset that the keys' values are set on;
-/// `base` itself when empty) within `budget` evaluations, the first simplex drawn from `seed`.
+/// `base` itself when empty) within `budget` evaluations, the first simplex drawn from `seed`:
+/// [`tune_with`] Nelder-Mead.
 pub fn tune(
+    base: &Preset,
+    keys: &[TunedKey],
+    scenarios: &[Scenario],
+    spec: &CostSpec,
+    budget: usize,
+    seed: u64,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<Tuned, TuneError> {
+    tune_with(
+        Method::NelderMead,
+        base,
+        keys,
+        scenarios,
+        spec,
+        budget,
+        seed,
+        progress,
+    )
+}
+
+/// [`tune`] with the search `method`; `seed` draws Nelder-Mead's first simplex or the
+/// CMA-ES's samples.
+#[allow(clippy::too_many_arguments)]
+pub fn tune_with(
+    method: Method,
     base: &Preset,
     keys: &[TunedKey],
     scenarios: &[Scenario],
@@ -458,43 +577,22 @@ pub fn tune(
         .zip(&start)
         .map(|(k, &v)| k.coordinate(v))
         .collect();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut simplex = vec![u0.clone()];
-    for i in 0..keys.len() {
-        let step = 0.1 * (0.75 + 0.5 * rng.random::<f64>());
-        let mut vertex = u0.clone();
-        vertex[i] += if u0[i] < 0.5 { step } else { -step };
-        simplex.push(vertex);
-    }
-    let budget = budget.max(keys.len() + 2);
-    let evals = AtomicUsize::new(0);
-    let best = Mutex::new((cost_before, start.clone()));
-    let problem = Problem {
-        keys,
-        scenarios,
-        spec,
-        baseline: &baseline,
-        budget,
-        evals: &evals,
-        best: &best,
-        progress,
-    };
-    let solver = NelderMead::new(simplex)
-        .with_sd_tolerance(1e-6)
-        .map_err(|e| TuneError::Optimiser(e.to_string()))?;
-    let outcome = Executor::new(problem, solver)
-        .configure(|state| state.max_iters(budget as u64))
-        .run();
-    if let Err(e) = &outcome {
-        // Running out of evaluations ends the search normally; anything else is an error.
-        if evals.load(Ordering::SeqCst) < budget {
-            return Err(TuneError::Optimiser(e.to_string()));
+    let start_best = (cost_before, start.clone());
+    let (evals, (cost_after, values)) = match method {
+        Method::NelderMead => {
+            let best = Mutex::new(start_best);
+            let evals = nelder_mead(
+                keys, scenarios, spec, &baseline, &u0, budget, seed, &best, progress,
+            )?;
+            let best = best
+                .into_inner()
+                .map_err(|_| TuneError::Optimiser("a cost evaluation panicked".to_owned()))?;
+            (evals, best)
         }
-    }
-    let (cost_after, values) = best
-        .lock()
-        .map_err(|_| TuneError::Optimiser("a cost evaluation panicked".to_owned()))?
-        .clone();
+        Method::Cmaes => cmaes_search(
+            keys, scenarios, spec, &baseline, &u0, budget, seed, start_best, progress,
+        ),
+    };
     let after = evaluate(scenarios, keys, &values).map_err(|reason| TuneError::Scenario {
         name: "the tuned setting".to_owned(),
         reason,
@@ -513,11 +611,111 @@ pub fn tune(
             .collect(),
         cost_before,
         cost_after,
-        evals: evals.load(Ordering::SeqCst).min(budget),
+        evals,
         before: baseline,
         after,
         preset,
     })
+}
+
+/// Nelder-Mead from `u0` within `budget` evaluations, the best in `best`; the evaluations
+/// used.
+#[allow(clippy::too_many_arguments)]
+fn nelder_mead(
+    keys: &[TunedKey],
+    scenarios: &[Scenario],
+    spec: &CostSpec,
+    baseline: &[Metrics],
+    u0: &[f64],
+    budget: usize,
+    seed: u64,
+    best: &Mutex<(f64, Vec<f64>)>,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<usize, TuneError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut simplex = vec![u0.to_vec()];
+    for i in 0..keys.len() {
+        let step = 0.1 * (0.75 + 0.5 * rng.random::<f64>());
+        let mut vertex = u0.to_vec();
+        vertex[i] += if u0[i] < 0.5 { step } else { -step };
+        simplex.push(vertex);
+    }
+    let budget = budget.max(keys.len() + 2);
+    let evals = AtomicUsize::new(0);
+    let problem = Problem {
+        keys,
+        scenarios,
+        spec,
+        baseline,
+        budget,
+        evals: &evals,
+        best,
+        progress,
+    };
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-6)
+        .map_err(|e| TuneError::Optimiser(e.to_string()))?;
+    let outcome = Executor::new(problem, solver)
+        .configure(|state| state.max_iters(budget as u64))
+        .run();
+    if let Err(e) = &outcome {
+        // Running out of evaluations ends the search normally; anything else is an error.
+        if evals.load(Ordering::SeqCst) < budget {
+            return Err(TuneError::Optimiser(e.to_string()));
+        }
+    }
+    Ok(evals.load(Ordering::SeqCst).min(budget))
+}
+
+/// The CMA-ES from `u0` within `budget` evaluations (the last generation cut to what is left
+/// of it); the evaluations used and the best cost and values, `best` (the start's) if no
+/// point was better.
+#[allow(clippy::too_many_arguments)]
+fn cmaes_search(
+    keys: &[TunedKey],
+    scenarios: &[Scenario],
+    spec: &CostSpec,
+    baseline: &[Metrics],
+    u0: &[f64],
+    budget: usize,
+    seed: u64,
+    best: (f64, Vec<f64>),
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> (usize, (f64, Vec<f64>)) {
+    let mut es = cmaes::Cmaes::new(u0, CMAES_SIGMA0, seed);
+    let mut evals = 0;
+    let mut found = best;
+    while evals < budget && es.spread() > CMAES_SPREAD_TOLERANCE {
+        let points = es.ask();
+        let count = points.len().min(budget - evals);
+        let values: Vec<Vec<f64>> = points[..count]
+            .iter()
+            .map(|u| keys.iter().zip(u).map(|(k, &x)| k.value(x)).collect())
+            .collect();
+        let runs = evaluate_many(scenarios, keys, &values);
+        let mut ranked = Vec::with_capacity(count);
+        for ((u, values), runs) in points.iter().zip(values).zip(&runs) {
+            let cost = evaluation_cost(spec, runs, baseline);
+            evals += 1;
+            if cost < found.0 {
+                found = (cost, values);
+            }
+            progress(&Progress {
+                evals,
+                budget,
+                cost,
+                best_cost: found.0,
+                best: found.1.clone(),
+            });
+            let outside: f64 = u.iter().map(|&x| (x - x.clamp(0.0, 1.0)).powi(2)).sum();
+            ranked.push(cost + CMAES_OUTSIDE_PENALTY * outside);
+        }
+        if count < points.len() {
+            break;
+        }
+        es.tell(&points, &ranked);
+    }
+    (evals, found)
 }
 
 #[cfg(test)]
@@ -617,6 +815,93 @@ mod tests {
                 && err.contains("tuning it cannot change a run"),
             "{err}"
         );
+    }
+
+    /// A short tune of the default preset's longitudinal and angular gains, on a pool of
+    /// `threads` threads.
+    fn short_tune(threads: usize) -> Tuned {
+        let base = Preset::default();
+        let keys = [
+            TunedKey::parse("controller.Kp_long").unwrap(),
+            TunedKey::parse("controller.Kp_ang").unwrap(),
+        ];
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| tune(&base, &keys, &[], &CostSpec::default(), 10, 3, &|_| {}))
+            .unwrap()
+    }
+
+    #[test]
+    fn nelder_mead_finds_the_same_bits_as_before_cmaes_at_one_and_two_threads() {
+        // Recorded with the code before `--method cmaes` and the thread settings existed: the
+        // default method's search is unchanged, bit for bit, and independent of the pool.
+        for threads in [1, 2] {
+            let tuned = short_tune(threads);
+            let found: Vec<u64> = tuned.keys.iter().map(|k| k.2.to_bits()).collect();
+            // Cost 4.215862709899534 at Kp_long 0.6519891175321602, Kp_ang 1.0952986248962415.
+            assert_eq!(tuned.cost_after.to_bits(), 4616432657859725082, "{threads}");
+            assert_eq!(
+                found,
+                [4604047815438811326, 4607611605651589042],
+                "{threads}"
+            );
+            assert_eq!(tuned.evals, 10, "{threads}");
+        }
+    }
+
+    /// A short CMA-ES tune of the same keys on `threads` threads: what it found and every
+    /// evaluation's cost, as bits, in the order reported.
+    fn short_cmaes(threads: usize, seed: u64) -> (Tuned, Vec<u64>) {
+        let base = Preset::default();
+        let keys = [
+            TunedKey::parse("controller.Kp_long").unwrap(),
+            TunedKey::parse("controller.Kp_ang").unwrap(),
+        ];
+        let costs = Mutex::new(Vec::new());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let tuned = pool
+            .install(|| {
+                tune_with(
+                    Method::Cmaes,
+                    &base,
+                    &keys,
+                    &[],
+                    &CostSpec::default(),
+                    15,
+                    seed,
+                    &|p| costs.lock().unwrap().push(p.cost.to_bits()),
+                )
+            })
+            .unwrap();
+        (tuned, costs.into_inner().unwrap())
+    }
+
+    #[test]
+    fn cmaes_finds_the_same_bits_at_one_and_two_threads_and_lowers_the_cost() {
+        let (one, one_costs) = short_cmaes(1, 3);
+        let (two, two_costs) = short_cmaes(2, 3);
+        // Two generations of six, and three points of the third: the budget, not more.
+        assert_eq!((one.evals, one_costs.len()), (15, 15));
+        assert_eq!(one_costs, two_costs);
+        assert_eq!(one.cost_after.to_bits(), two.cost_after.to_bits());
+        let values = |t: &Tuned| t.keys.iter().map(|k| k.2.to_bits()).collect::<Vec<_>>();
+        assert_eq!(values(&one), values(&two));
+        assert!(
+            one.cost_after < one.cost_before,
+            "{} -> {}",
+            one.cost_before,
+            one.cost_after
+        );
+        // The best cost reported is one of the evaluations', at the values reported.
+        assert!(one_costs.contains(&one.cost_after.to_bits()));
+        let (another, another_costs) = short_cmaes(1, 4);
+        assert_ne!(one_costs, another_costs);
+        assert_eq!(another.evals, 15);
     }
 
     #[test]
