@@ -1,5 +1,5 @@
 //! `covtune bag`: what a robot's log holds, so that a user finds the topics and fields to name
-//! in `fit-plant` and `score`.
+//! in `fit-plant`.
 
 use std::path::PathBuf;
 

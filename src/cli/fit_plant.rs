@@ -10,7 +10,7 @@ use clap::ValueEnum;
 use covtune_core::atomic::write_text;
 use covtune_core::fit::validate::{FitModel, FitOptions, Fitted, ModelFit};
 use covtune_core::fit::wheels::GeometrySource;
-use covtune_core::fit::{self, ChannelFit, RawLog};
+use covtune_core::fit::{self, ChannelFit, RawLog, TimeoutFinding};
 use covtune_core::preset::Preset;
 
 use super::robot_log::{self, LogFile, StampChoice};
@@ -446,15 +446,21 @@ fn report(log: &str, lines: &[String], f: &Fitted) -> String {
             );
         }
     }
-    let timeout = match f.timeout.cmd_timeout() {
-        Some(t) => format!("{t:.2}"),
-        None => "default".to_owned(),
+    let (timeout, how) = match f.timeout {
+        TimeoutFinding::NotSeen => (
+            "default".to_owned(),
+            "no command gap with the base moving".to_owned(),
+        ),
+        TimeoutFinding::AtLeast { gap_s, gaps } => (
+            format!(">= {:.2}", f.timeout.cmd_timeout().unwrap_or(gap_s)),
+            format!("the base kept moving through {gaps} command gap(s) of up to {gap_s:.2} s"),
+        ),
+        TimeoutFinding::About { timeout_s, gap_s } => (
+            format!("{:.2}", f.timeout.cmd_timeout().unwrap_or(timeout_s)),
+            format!("the base stopped {timeout_s:.2} s into a {gap_s:.2} s command gap"),
+        ),
     };
-    let _ = writeln!(
-        out,
-        "{:<16} {:>22}  s  {:?}",
-        "cmd_timeout", timeout, f.timeout
-    );
+    let _ = writeln!(out, "{:<16} {:>22}  s      {how}", "cmd_timeout", timeout);
     let _ = writeln!(
         out,
         "validation (the fitted plant replayed open-loop on the logged commands):"

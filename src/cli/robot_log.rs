@@ -1,4 +1,4 @@
-//! A robot's log read for `fit-plant`, `score` and `compare --log`: a bag (ROS 1, ROS 2
+//! A robot's log read for `fit-plant`: a bag (ROS 1, ROS 2
 //! SQLite or MCAP, through covtune-bag) or a CSV, turned into the plain series the core takes.
 
 use std::path::{Path, PathBuf};

@@ -28,7 +28,9 @@ use rerun::{
 
 use covtune_core::fit::validate::Fitted;
 
-use crate::{APPLICATION_ID, RecordError, Recorder, TIMELINE, rgb, write_atomically};
+use crate::file::write_atomically;
+use crate::style::rgb;
+use crate::{APPLICATION_ID, RecordError, Recorder, TIMELINE};
 
 /// What a fit recording holds besides the fit.
 pub struct FitRecording<'a> {
