@@ -749,7 +749,11 @@ mod tests {
 
     /// A square wave of 128 samples (2 s) high, 128 low.
     fn square(k: usize) -> f64 {
-        if (k / 128) % 2 == 0 { 0.4 } else { 0.1 }
+        if (k / 128).is_multiple_of(2) {
+            0.4
+        } else {
+            0.1
+        }
     }
 
     /// A log whose response is a copy of its square-wave command.

@@ -102,10 +102,7 @@ pub fn geometry_from_joints(grid: &Grid, used: &[bool]) -> Result<Geometry, Stri
         return Err("the log has no wheel joint angles".into());
     };
     let (mut wl, mut wr, mut v, mut w) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for k in 0..grid.len() {
-        if !used[k] {
-            continue;
-        }
+    for k in (0..grid.len()).filter(|&k| used[k]) {
         if let (Some(l), Some(r)) = (rate(grid, left, k), rate(grid, right, k))
             && l.is_finite()
             && r.is_finite()
