@@ -47,3 +47,14 @@ pub fn ok(out: &Output) -> String {
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// The value of `key = VALUE  # ...` in a written section.
+pub fn value(section: &str, key: &str) -> f64 {
+    section
+        .lines()
+        .find_map(|l| l.strip_prefix(&format!("{key} = ")))
+        .and_then(|rest| rest.split_whitespace().next())
+        .unwrap_or_else(|| panic!("no {key} in\n{section}"))
+        .parse()
+        .unwrap()
+}

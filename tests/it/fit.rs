@@ -3,18 +3,7 @@
 // A panic is how a test reports failure (clippy allows unwrap only in #[test] functions).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common::{covtune, ok, p};
-
-/// The value of `key = VALUE  # ...` in a written section.
-fn value(section: &str, key: &str) -> f64 {
-    section
-        .lines()
-        .find_map(|l| l.strip_prefix(&format!("{key} = ")))
-        .and_then(|rest| rest.split_whitespace().next())
-        .unwrap_or_else(|| panic!("no {key} in\n{section}"))
-        .parse()
-        .unwrap()
-}
+use crate::common::{covtune, ok, p, value};
 
 #[test]
 fn a_log_covtune_wrote_is_fitted_back_to_the_plant_that_made_it() {

@@ -9,7 +9,7 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::common::{covtune, ok, p};
+use crate::common::{covtune, ok, p, value};
 
 /// The shipped real bag, if it is there (see the module's documentation).
 fn real_bag() -> Option<PathBuf> {
@@ -31,17 +31,6 @@ fn real_bag() -> Option<PathBuf> {
     // Straight to stderr: `eprintln!` would be captured and shown only on failure.
     let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
     None
-}
-
-/// The value of `key = VALUE  # ...` in a written section.
-fn value(section: &str, key: &str) -> f64 {
-    section
-        .lines()
-        .find_map(|l| l.strip_prefix(&format!("{key} = ")))
-        .and_then(|rest| rest.split_whitespace().next())
-        .unwrap_or_else(|| panic!("no {key} in\n{section}"))
-        .parse()
-        .unwrap()
 }
 
 #[test]
