@@ -1,4 +1,5 @@
-//! `covtune compare`: several presets run, their metrics side by side.
+//! `covtune compare`: several presets run, their metrics side by side; real runs (metrics
+//! JSON from `covtune score`) beside them.
 
 use std::path::PathBuf;
 
@@ -15,8 +16,16 @@ use super::{ThreadsArg, progress};
 #[derive(clap::Args)]
 pub struct Args {
     /// Preset TOML files (the first is the reference).
-    #[arg(required = true, num_args = 2.., value_name = "PRESET")]
+    #[arg(required = true, num_args = 1.., value_name = "PRESET")]
     presets: Vec<PathBuf>,
+    /// A real run's metrics (the JSON `covtune score --metrics` writes) as a column after the
+    /// simulated runs, its differences from the first (repeatable).
+    #[arg(long, value_name = "FILE.json")]
+    real: Vec<PathBuf>,
+    /// Run every preset on this path (CSV `x,y,yaw` or nav_msgs/Path YAML) instead of
+    /// planning one: the path a real run (`--real`) ran.
+    #[arg(long, value_name = "FILE")]
+    path: Option<PathBuf>,
     /// Override a key in every preset, e.g. `--set sim.max_time=600` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     overrides: Vec<String>,
@@ -36,6 +45,16 @@ pub struct Args {
 impl Args {
     /// Every preset run (with the overrides applied to each), the table printed.
     pub fn run(&self) -> Result<()> {
+        if self.presets.len() + self.real.len() < 2 {
+            anyhow::bail!(
+                "nothing to compare with: give a second preset, or a real run with --real FILE.json"
+            );
+        }
+        let real: Vec<_> = self
+            .real
+            .iter()
+            .map(|path| super::check::read_metrics(path))
+            .collect::<Result<_>>()?;
         let threads = self.threads.start()?;
         eprintln!("compare of {} presets on {threads}", self.presets.len());
         let (presets, rrd, markdown) =
@@ -45,7 +64,7 @@ impl Args {
         for path in presets {
             let preset = Preset::load_with(path, &self.overrides)?;
             names.push(preset.name());
-            setups.push(Setup::build(preset, None)?);
+            setups.push(Setup::build(preset, self.path.as_deref())?);
         }
         // Two presets of the same name (from different folders) are told apart by their paths.
         let unique: Vec<String> = names
@@ -73,11 +92,17 @@ impl Args {
                 .collect()
         };
         bar.finish_and_clear();
-        let metrics: Vec<_> = runs.iter().map(|(_, m)| m.clone()).collect();
-        let table = compare::table(&unique, &metrics);
+        let mut metrics: Vec<_> = runs.iter().map(|(_, m)| m.clone()).collect();
+        metrics.extend(real.iter().cloned());
+        let mut columns = unique.clone();
+        columns.extend(self.real.iter().map(|path| {
+            let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+            format!("real:{stem}")
+        }));
+        let table = compare::table(&columns, &metrics);
         print!("{table}");
         if let Some(path) = markdown {
-            let rows: Vec<_> = unique
+            let mut rows: Vec<_> = unique
                 .iter()
                 .zip(&setups)
                 .zip(&metrics)
@@ -87,6 +112,13 @@ impl Args {
                     metrics: m.clone(),
                 })
                 .collect();
+            rows.extend(columns[unique.len()..].iter().zip(&real).map(|(name, m)| {
+                compare::MarkdownRow {
+                    name: name.clone(),
+                    controller: "real robot".to_owned(),
+                    metrics: m.clone(),
+                }
+            }));
             write_text(path, &compare::markdown(&rows, compare::COMPARISON_KEYS))?;
             eprintln!("wrote {}", path.display());
         }
@@ -104,6 +136,11 @@ impl Args {
                     },
                 )
                 .collect();
+            if !real.is_empty() {
+                eprintln!(
+                    "note: the recording holds the simulated runs; the real runs are in its table only"
+                );
+            }
             covtune_rerun::write_compare_rrd(path, &compared, &format!("```text\n{table}```\n"))?;
             eprintln!(
                 "wrote {} ({} runs under runs/)",

@@ -29,6 +29,7 @@ mod plan;
 mod preset;
 mod robot_log;
 mod run;
+mod score;
 mod study;
 mod sweep;
 mod tune;
@@ -83,6 +84,9 @@ enum Command {
     /// and measured velocities, check it on a held-out part of the log, and write a
     /// `[robot]` section.
     FitPlant(fit_plant::Args),
+    /// Measure a robot's real run from its log (a bag or a CSV) with the simulation's
+    /// metrics: its poses (odometry or TF), speeds and target against the path it ran.
+    Score(score::Args),
     /// The seed study: run the seed presets over set speeds, plant lags and latencies and the
     /// settings behind reversing; write the report and its plots.
     Study(study::Args),
@@ -114,6 +118,7 @@ impl Cli {
             Some(Command::Preset(args)) => args.run(),
             Some(Command::Bag(args)) => args.run(),
             Some(Command::FitPlant(args)) => args.run(),
+            Some(Command::Score(args)) => args.run(),
             Some(Command::Study(args)) => args.run(),
             Some(Command::Bench(args)) => args.run(),
         };

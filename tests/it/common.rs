@@ -58,3 +58,18 @@ pub fn value(section: &str, key: &str) -> f64 {
         .parse()
         .unwrap()
 }
+
+/// `Some(value)`, or where it is `None` (a file the test needs is missing): under CI a panic
+/// with `what`, elsewhere a `SKIPPED: what` line on the terminal and `None`.
+pub fn or_skip<T>(value: Option<T>, what: &str) -> Option<T> {
+    if value.is_some() {
+        return value;
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!("{what} (CI is set: the test cannot be skipped)");
+    }
+    // Straight to stderr: `eprintln!` would be captured and shown only on failure.
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {what}");
+    None
+}

@@ -16,6 +16,7 @@ mod metrics_snapshots;
 mod replay;
 mod robot_logs;
 mod ros;
+mod score;
 mod smoke;
 mod study;
 mod sweep;

@@ -6,31 +6,22 @@
 //! `../shared/real-data`; without it these tests say SKIPPED on the terminal, and fail under
 //! CI.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::common::{covtune, ok, p, value};
+use crate::common::{covtune, ok, or_skip, p, value};
 
 /// The shipped real bag, if it is there (see the module's documentation).
-fn real_bag() -> Option<PathBuf> {
+pub(crate) fn real_bag() -> Option<PathBuf> {
     let dir = std::env::var_os("COVTUNE_REAL_DATA").map_or_else(
         || Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/real-data"),
         PathBuf::from,
     );
     let path = dir.join("fuse-turtlebot3.bag");
-    if path.exists() {
-        return Some(path);
-    }
     let msg = format!(
         "the real bag fuse-turtlebot3.bag not found at {} (set COVTUNE_REAL_DATA to its folder)",
         path.display()
     );
-    if std::env::var_os("CI").is_some() {
-        panic!("{msg} (CI is set: the test cannot be skipped)");
-    }
-    // Straight to stderr: `eprintln!` would be captured and shown only on failure.
-    let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
-    None
+    or_skip(path.exists().then_some(path), &msg)
 }
 
 #[test]

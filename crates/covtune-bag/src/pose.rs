@@ -203,8 +203,9 @@ const TF_TOPICS: [&str; 2] = ["/tf", "/tf_static"];
 
 impl Bag {
     /// Poses over time from `source`: a topic of `nav_msgs/Odometry` (`pose.pose`),
-    /// `geometry_msgs/PoseStamped` (`pose`) or `geometry_msgs/PoseWithCovarianceStamped`
-    /// (`pose.pose`); or `tf:parent->child` (e.g. `tf:map->base_link`), the pose of `child`
+    /// `geometry_msgs/PoseStamped` (`pose`), `geometry_msgs/PoseWithCovarianceStamped`
+    /// (`pose.pose`) or tracking_pid's `traj_point` (`pose.pose`: the interpolator's target;
+    /// its header is inside `pose`, so its time is the record time); or `tf:parent->child` (e.g. `tf:map->base_link`), the pose of `child`
     /// in `parent` from `/tf` and `/tf_static`: each time a transform on the chain between
     /// them arrives, the chain composed from the latest transform of each link (no
     /// interpolation). With [`Stamp::Header`] a TF sample is at the arriving transform's
@@ -219,7 +220,9 @@ impl Bag {
         }
         let info = self.topic(source)?;
         let pose_path: &[&str] = match info.type_name.as_str() {
-            "nav_msgs/Odometry" | "geometry_msgs/PoseWithCovarianceStamped" => &["pose", "pose"],
+            "nav_msgs/Odometry"
+            | "geometry_msgs/PoseWithCovarianceStamped"
+            | "tracking_pid/traj_point" => &["pose", "pose"],
             "geometry_msgs/PoseStamped" => &["pose"],
             other => {
                 return Err(BagError::Field {
@@ -227,7 +230,8 @@ impl Bag {
                     topic: source.to_string(),
                     ty: other.to_string(),
                     what: "poses come from nav_msgs/Odometry, geometry_msgs/PoseStamped, \
-                           geometry_msgs/PoseWithCovarianceStamped or `tf:parent->child`"
+                           geometry_msgs/PoseWithCovarianceStamped, tracking_pid/traj_point \
+                           or `tf:parent->child`"
                         .into(),
                 });
             }

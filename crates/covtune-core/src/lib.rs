@@ -28,6 +28,7 @@ mod raster;
 pub mod robot;
 pub mod rosparams;
 pub mod rostime;
+pub mod score;
 pub mod setup;
 pub mod sim;
 pub mod sweep;

@@ -215,6 +215,25 @@ pub struct Trace {
     pub completed: bool,
     /// Why the run was stopped early, if it diverged.
     pub diverged: Option<Divergence>,
+    /// Where the trace came from: the simulator, or a robot's log.
+    pub origin: Origin,
+}
+
+/// Where a [`Trace`] came from, and so which metrics it can give.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Origin {
+    /// covtune's simulator: every quantity the metrics read is in the trace.
+    #[default]
+    Simulated,
+    /// A robot's log ([`crate::score`]): the robot's poses and speeds resampled to the
+    /// plant's 100 Hz, the section schedule from its progress along the path. A log has no
+    /// controller clamp, no plant limit and no divergence stop; it has a target only where
+    /// `target` says so (with it, `ticks` holds one record per target message and `carrot`
+    /// the target).
+    Logged {
+        /// Whether the log had the target the robot was steered to.
+        target: bool,
+    },
 }
 
 /// A run that went wrong: it stops at the first sign, and says when and why.

@@ -112,6 +112,7 @@ fn trace() -> Trace {
         end_s: TICKS as f64 * DT,
         completed: true,
         diverged: None,
+        ..Trace::default()
     }
 }
 

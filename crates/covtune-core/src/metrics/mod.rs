@@ -174,12 +174,18 @@ pub struct MetricInfo {
     /// The definition: the field's doc comment, its lines joined.
     doc: &'static str,
     value: fn(&Metrics) -> MetricValue,
+    set: fn(&mut Metrics, MetricValue) -> Result<(), ()>,
 }
 
 impl MetricInfo {
-    /// This metric's value in `metrics`.
+    /// This metric's value in `metrics` ([`MetricValue::NotApplicable`] where the run could
+    /// not give it: see [`Metrics::not_applicable`]).
     pub fn of(&self, metrics: &Metrics) -> MetricValue {
-        (self.value)(metrics)
+        if metrics.not_applicable.contains(&self.id) {
+            MetricValue::NotApplicable
+        } else {
+            (self.value)(metrics)
+        }
     }
 
     /// The definition: what is measured, against what, when.
@@ -229,6 +235,10 @@ macro_rules! metrics {
                 better: Better::$better,
                 doc: concat!($($doc),+),
                 value: |m| MetricValue::from(m.$key),
+                set: |m, v| {
+                    m.$key = FromMetricValue::from_metric_value(v)?;
+                    Ok(())
+                },
             }, )+
         ];
     };
@@ -398,6 +408,84 @@ metrics! {
     preset: String;
     /// covtune version that produced the numbers.
     version: String;
+    /// The metrics the run could not give (a robot's log without a target has no tracking
+    /// error; no log has the controller's clamp or the plant's limits): shown as `n/a`, null
+    /// in the JSON. Their fields hold NaN (0 for a count, false for a flag).
+    not_applicable: Vec<MetricKey>;
+}
+
+/// A metric's field from its [`MetricValue`] (`Err` for a value of another kind).
+trait FromMetricValue: Sized {
+    fn from_metric_value(v: MetricValue) -> Result<Self, ()>;
+}
+
+impl FromMetricValue for f64 {
+    fn from_metric_value(v: MetricValue) -> Result<Self, ()> {
+        match v {
+            MetricValue::Real(x) => Ok(x),
+            MetricValue::Count(n) => Ok(n as f64),
+            MetricValue::NotApplicable => Ok(f64::NAN),
+            MetricValue::Flag(_) => Err(()),
+        }
+    }
+}
+
+impl FromMetricValue for Option<f64> {
+    fn from_metric_value(v: MetricValue) -> Result<Self, ()> {
+        match v {
+            MetricValue::NotApplicable => Ok(None),
+            other => f64::from_metric_value(other).map(Some),
+        }
+    }
+}
+
+impl FromMetricValue for u64 {
+    fn from_metric_value(v: MetricValue) -> Result<Self, ()> {
+        match v {
+            MetricValue::Count(n) => Ok(n),
+            MetricValue::Real(x) if x >= 0.0 && x.fract() == 0.0 && x < 2f64.powi(53) => {
+                Ok(x as u64)
+            }
+            MetricValue::NotApplicable => Ok(0),
+            _ => Err(()),
+        }
+    }
+}
+
+impl FromMetricValue for bool {
+    fn from_metric_value(v: MetricValue) -> Result<Self, ()> {
+        match v {
+            MetricValue::Flag(b) => Ok(b),
+            MetricValue::NotApplicable => Ok(false),
+            _ => Err(()),
+        }
+    }
+}
+
+impl MetricInfo {
+    /// Sets this metric in `metrics` to `value` (as read back from a metrics JSON): a
+    /// [`MetricValue::NotApplicable`] of a metric that always has a value is listed in
+    /// [`Metrics::not_applicable`]. `Err` names what was expected when `value` is of the
+    /// wrong kind.
+    pub fn set(&self, metrics: &mut Metrics, value: MetricValue) -> Result<(), String> {
+        let kind = (self.value)(&Metrics::default());
+        metrics.not_applicable.retain(|k| *k != self.id);
+        if value == MetricValue::NotApplicable && kind != MetricValue::NotApplicable {
+            metrics.not_applicable.push(self.id);
+        }
+        (self.set)(metrics, value).map_err(|()| {
+            format!(
+                "{}: expected {}, found {}",
+                self.key,
+                match kind {
+                    MetricValue::Real(_) | MetricValue::NotApplicable => "a number or null",
+                    MetricValue::Count(_) => "a whole number or null",
+                    MetricValue::Flag(_) => "true, false or null",
+                },
+                value.text()
+            )
+        })
+    }
 }
 
 impl MetricKey {
@@ -457,6 +545,72 @@ impl serde::Serialize for Metrics {
         map.serialize_entry("preset", &self.preset)?;
         map.serialize_entry("version", &self.version)?;
         map.end()
+    }
+}
+
+/// A metric's value as a JSON (or other serde format) holds it.
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum RawValue {
+    Flag(bool),
+    Count(u64),
+    Real(f64),
+    Null(()),
+}
+
+impl<'de> serde::Deserialize<'de> for Metrics {
+    /// Reads back what [`Metrics`]' `Serialize` wrote (the metrics JSON of `run` or `score`):
+    /// every metric's key must be there; a null is a metric that did not apply.
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Metrics;
+
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a covtune metrics object")
+            }
+
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Metrics, A::Error> {
+                use serde::de::Error as _;
+                let mut m = Metrics::default();
+                let mut seen = vec![false; METRICS.len()];
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "diverged_reason" => m.diverged_reason = map.next_value()?,
+                        "turn_list" => m.turn_list = map.next_value()?,
+                        "preset" => m.preset = map.next_value()?,
+                        "version" => m.version = map.next_value()?,
+                        name => {
+                            let Ok(id) = name.parse::<MetricKey>() else {
+                                return Err(A::Error::custom(format!(
+                                    "{name:?} is not a metric of this covtune version"
+                                )));
+                            };
+                            let value = match map.next_value::<RawValue>()? {
+                                RawValue::Flag(b) => MetricValue::Flag(b),
+                                RawValue::Count(n) => MetricValue::Count(n),
+                                RawValue::Real(x) => MetricValue::Real(x),
+                                RawValue::Null(()) => MetricValue::NotApplicable,
+                            };
+                            id.info().set(&mut m, value).map_err(A::Error::custom)?;
+                            seen[id as usize] = true;
+                        }
+                    }
+                }
+                if let Some(missing) = METRICS.iter().find(|i| !seen[i.id as usize]) {
+                    return Err(A::Error::custom(format!(
+                        "no {:?}: the metrics of every run have all {} keys",
+                        missing.key,
+                        METRICS.len()
+                    )));
+                }
+                Ok(m)
+            }
+        }
+        deserializer.deserialize_map(Visitor)
     }
 }
 
@@ -604,7 +758,7 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         .diverged
         .as_ref()
         .map_or((0.0, String::new()), |d| (d.t_s, d.reason.clone()));
-    Metrics {
+    let mut metrics = Metrics {
         path_deviation_rms_m: p.all.rms,
         path_deviation_p95_m: p.all.p95,
         path_deviation_max_m: p.all.max,
@@ -673,6 +827,47 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         turn_list,
         preset: input.preset.clone(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
+        not_applicable: Vec::new(),
+    };
+    for key in not_observed(trace.origin) {
+        key.info()
+            .set(&mut metrics, MetricValue::NotApplicable)
+            .ok();
+    }
+    metrics
+}
+
+/// The metrics a trace of this origin cannot give: none for a simulated run; for a robot's
+/// log, what needs the controller's clamp, the plant's limits or covtune's divergence stop,
+/// and, without the target, what needs the target.
+pub fn not_observed(origin: crate::trace::Origin) -> Vec<MetricKey> {
+    use MetricKey as K;
+    match origin {
+        crate::trace::Origin::Simulated => Vec::new(),
+        crate::trace::Origin::Logged { target } => {
+            let mut keys = vec![
+                K::controller_saturation_pct,
+                K::plant_limit_pct,
+                K::diverged,
+                K::diverged_at_s,
+            ];
+            if !target {
+                keys.extend([
+                    K::tracking_lag_mean_m,
+                    K::tracking_lag_p95_m,
+                    K::tracking_lag_max_m,
+                    K::tracking_cross_mean_m,
+                    K::tracking_cross_p95_m,
+                    K::tracking_cross_max_m,
+                    K::target_speed_max_mps,
+                    K::speed_over_target_max_mps,
+                    K::speed_over_target_p99_mps,
+                    K::speed_above_target_s,
+                    K::lane_speed_over_target_max_mps,
+                ]);
+            }
+            keys
+        }
     }
 }
 

@@ -908,3 +908,92 @@ fn plan_coverage_without_a_plan_is_not_applicable_rather_than_zero() {
         97.5
     );
 }
+
+/// Metrics whose every field differs from the default: each metric a distinct value of its
+/// kind, a turn in the list, n/a where a logged run has it.
+fn distinct_metrics() -> Metrics {
+    let mut m = Metrics {
+        diverged_reason: "why".to_owned(),
+        turn_list: vec![TurnReport {
+            section: 3,
+            start_s: 1.5,
+            planned_s: 2.25,
+            yaw_change_rad: -FRAC_PI_2,
+            overshoot_rad: 0.125,
+            settle_s: Some(3.0),
+            rate_reversals: 2,
+            drift_m: 0.0625,
+        }],
+        preset: "p".to_owned(),
+        version: "v".to_owned(),
+        ..Metrics::default()
+    };
+    for (k, info) in METRICS.iter().enumerate() {
+        let value = match info.of(&Metrics::default()) {
+            MetricValue::Count(_) => MetricValue::Count(k as u64 + 1),
+            MetricValue::Flag(_) => MetricValue::Flag(k % 2 == 0),
+            _ => MetricValue::Real(k as f64 + 0.1 / (k as f64 + 1.0)),
+        };
+        info.set(&mut m, value).unwrap();
+    }
+    m
+}
+
+#[test]
+fn metrics_json_reads_back_to_the_same_metrics_with_not_applicable_kept() {
+    let full = distinct_metrics();
+    let mut logged = full.clone();
+    for key in not_observed(crate::trace::Origin::Logged { target: false }) {
+        key.info()
+            .set(&mut logged, MetricValue::NotApplicable)
+            .unwrap();
+    }
+    logged.plan_coverage_pct = None;
+    for m in [full, logged] {
+        let text = serde_json::to_string(&m).unwrap();
+        let back: Metrics = serde_json::from_str(&text).unwrap();
+        for info in METRICS {
+            assert_eq!(info.of(&back), info.of(&m), "{}", info.key);
+        }
+        assert_eq!(back.turn_list, m.turn_list);
+        assert_eq!(
+            (&back.diverged_reason, &back.preset, &back.version),
+            (&m.diverged_reason, &m.preset, &m.version)
+        );
+        assert_eq!(serde_json::to_string(&back).unwrap(), text);
+    }
+}
+
+#[test]
+fn a_metrics_json_missing_a_key_or_with_a_value_of_the_wrong_kind_names_it() {
+    let mut json = serde_json::to_value(distinct_metrics()).unwrap();
+    json["turns"] = serde_json::json!(1.5);
+    let err = serde_json::from_value::<Metrics>(json.clone())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("turns: expected a whole number or null"),
+        "{err}"
+    );
+    json["turns"] = serde_json::json!(2);
+    json["completed"] = serde_json::json!(0.5);
+    let err = serde_json::from_value::<Metrics>(json.clone())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("completed: expected true, false or null"),
+        "{err}"
+    );
+    json["completed"] = serde_json::json!(true);
+    json.as_object_mut().unwrap().remove("jerk_rms_mps3");
+    let err = serde_json::from_value::<Metrics>(json.clone())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no \"jerk_rms_mps3\""), "{err}");
+    json["jerk_rms_mps3"] = serde_json::json!(1.0);
+    json["speed_wobble"] = serde_json::json!(1.0);
+    let err = serde_json::from_value::<Metrics>(json)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("\"speed_wobble\" is not a metric"), "{err}");
+}

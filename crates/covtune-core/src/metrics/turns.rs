@@ -14,7 +14,7 @@ pub const SETTLE_BAND_RAD: f64 = 0.05;
 pub const REVERSAL_MIN_RATE: f64 = 0.01;
 
 /// One in-place turn.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TurnReport {
     /// Index of the section (pose pair) in the path.
     pub section: usize,

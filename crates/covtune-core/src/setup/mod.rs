@@ -53,16 +53,30 @@ pub enum SetupError {
 impl Setup {
     /// Loads the map, plans (or reads `path_file`) and builds the scenario.
     pub fn build(preset: Preset, path_file: Option<&Path>) -> Result<Self, SetupError> {
+        match path_file {
+            Some(file) => Self::with_path(preset, read_path(file)?),
+            None => Self::planned(preset, None),
+        }
+    }
+
+    /// Loads the map and builds the scenario on `path` (from a path file, or a robot's log;
+    /// at least one pose) instead of planning one.
+    pub fn with_path(preset: Preset, path: Vec<Pose2>) -> Result<Self, SetupError> {
+        Self::planned(preset, Some(path))
+    }
+
+    fn planned(preset: Preset, given: Option<Vec<Pose2>>) -> Result<Self, SetupError> {
         let map_path = preset.map_path();
         let map = OccupancyGrid::load(&map_path)?;
         let mut planner = preset.settings.planner.clone();
-        let (plan, path) = match path_file {
-            Some(file) => {
-                let path = read_path(file)?;
-                // `read_path` refuses a file without poses, so there is a first one.
-                planner.start = path[0];
-                // A path from a file need not start on a plannable tile (or on this map at
-                // all): the run goes ahead, and its coverage is then not measured.
+        let (plan, path) = match given {
+            Some(path) => {
+                // A given path has a first pose (`read_path` refuses a file without poses).
+                if let Some(first) = path.first() {
+                    planner.start = *first;
+                }
+                // A given path need not start on a plannable tile (or on this map at all):
+                // the run goes ahead, and its coverage is then not measured.
                 (plan_coverage(&map, &planner).ok(), path)
             }
             None => {
