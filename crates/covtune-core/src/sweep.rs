@@ -369,17 +369,40 @@ pub fn run(
     let points: Vec<usize> = shard.points(grid.len()).collect();
     let total = points.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
+    // The map, plan and path of the first point, and what their metrics share: every point
+    // that varies neither the map nor the planner runs on them (a point whose setup fails
+    // fails alone, below, as it would without them).
+    let first = points
+        .first()
+        .and_then(|&index| grid.preset(base, index).ok())
+        .and_then(|preset| Setup::build(preset, path_file).ok())
+        .map(|setup| {
+            let shared = setup.shared_metrics();
+            (setup, shared)
+        });
     points
         .par_iter()
         .map(|&index| {
             let preset = grid.preset(base, index)?;
-            let setup = Setup::build(preset, path_file).map_err(|e| SweepError::Point {
-                index,
-                values: grid.describe(index),
-                reason: e.to_string(),
-            })?;
+            let on_first = first
+                .as_ref()
+                .and_then(|(setup, shared)| Some((setup.with_preset(&preset)?, shared)));
+            let (setup, shared) = match on_first {
+                Some((setup, shared)) => (setup, Some(shared)),
+                None => {
+                    let setup = Setup::build(preset, path_file).map_err(|e| SweepError::Point {
+                        index,
+                        values: grid.describe(index),
+                        reason: e.to_string(),
+                    })?;
+                    (setup, None)
+                }
+            };
             let trace = setup.run(&mut |_| {});
-            let metrics = setup.metrics(&trace);
+            let metrics = match shared {
+                Some(shared) => setup.metrics_shared(&trace, shared),
+                None => setup.metrics(&trace),
+            };
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total);
             Ok(PointResult { index, metrics })
@@ -598,6 +621,76 @@ mod tests {
 
     fn axis(text: &str) -> Axis {
         Axis::parse(text).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn shipped(file: &str) -> Preset {
+        let path = format!("{}/../../presets/{file}", env!("CARGO_MANIFEST_DIR"));
+        Preset::load(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn points_on_the_first_points_map_plan_and_shared_metrics_get_the_metrics_of_their_own_runs() {
+        // Short runs of three presets (the spiral on the ideal plant, lanes on the realistic
+        // plant, a path tracker), the run's keys varied: every point runs on the first
+        // point's map, plan and shared metrics, and gets the metrics, to the bit, of its run
+        // set up and measured alone. A varied planner key: each point planned anew, and the
+        // first point's shared metrics, not being the others' (another start, path and
+        // plan), are worked out again for them, to the same metrics.
+        for (file, axes, shares) in [
+            (
+                "default.toml",
+                &["controller.Kp_long=1:3:2", "sim.max_time=30:50:2"][..],
+                true,
+            ),
+            (
+                "seed-0.25.toml",
+                &["robot.tau_v=0.1:0.4:2", "sim.max_time=60:60:1"],
+                true,
+            ),
+            (
+                "compare/hall-0.25-rpp.toml",
+                &["sim.max_time=40:70:2"],
+                true,
+            ),
+            (
+                "default.toml",
+                &["planner.start_x=0:1:2", "sim.max_time=30:30:1"],
+                false,
+            ),
+        ] {
+            let base = shipped(file);
+            let grid = Grid::new(axes.iter().map(|a| axis(a)).collect()).unwrap();
+            let swept = run(&base, None, &grid, Shard::ALL, &|_, _| {}).unwrap();
+            assert_eq!(swept.len(), grid.len());
+            let first = Setup::build(grid.preset(&base, 0).unwrap(), None).unwrap();
+            let shared = first.shared_metrics();
+            for point in &swept {
+                let preset = grid.preset(&base, point.index).unwrap();
+                let on_first = shares || point.index == 0;
+                assert_eq!(first.with_preset(&preset).is_some(), on_first, "{file}");
+                let alone = Setup::build(preset, None).unwrap();
+                let trace = alone.run(&mut |_| {});
+                assert_eq!(
+                    shared.covers(&alone.metrics_input(&trace)),
+                    on_first,
+                    "{file} {}",
+                    point.index
+                );
+                let expected = format!("{:?}", alone.metrics(&trace));
+                assert_eq!(
+                    format!("{:?}", point.metrics),
+                    expected,
+                    "{file}, point {}",
+                    point.index
+                );
+                assert_eq!(
+                    format!("{:?}", alone.metrics_shared(&trace, &shared)),
+                    expected,
+                    "{file}, point {}",
+                    point.index
+                );
+            }
+        }
     }
 
     #[test]

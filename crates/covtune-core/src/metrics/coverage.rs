@@ -404,33 +404,105 @@ impl Capsule {
     }
 }
 
+/// The areas a run's coverage is measured against: the reachable floor and the plan's area,
+/// with their sizes in cells. They depend on the map, the plan's tiles, the radii and the
+/// start alone, not on how the robot drove: the runs of a sweep on one map and plan all start
+/// on the plan's first pose, so a sweep works them out once ([`super::Shared`]) instead of
+/// once per run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Areas {
+    /// What they were worked out from: the map, the tiles, the radii \[m\], whether unknown
+    /// cells are free and the start \[m\].
+    map: OccupancyGrid,
+    grid: Option<TileGrid>,
+    robot_radius: f64,
+    tool_radius: f64,
+    unknown_is_free: bool,
+    start: (f64, f64),
+    /// The reachable floor ([`reachable_floor`]) and how many cells it has.
+    floor: Vec<bool>,
+    floor_cells: usize,
+    /// The plan's area ([`plan_area`]) and how many cells it has, if there is a plan.
+    plan: Option<(Vec<bool>, usize)>,
+}
+
+impl Areas {
+    /// The areas of runs of `input`'s map, tiles and radii (its plant samples are not read)
+    /// that start at `start` \[m\].
+    pub fn new(input: &CoverageInput, start: (f64, f64)) -> Self {
+        let count = |area: &[bool]| area.iter().filter(|&&a| a).count();
+        let floor = reachable_floor(input, start);
+        let plan = input.grid.map(|grid| {
+            let area = plan_area(input, grid, start);
+            let cells = count(&area);
+            (area, cells)
+        });
+        Self {
+            map: input.map.clone(),
+            grid: input.grid.cloned(),
+            robot_radius: input.robot_radius,
+            tool_radius: input.tool_radius,
+            unknown_is_free: input.unknown_is_free,
+            start,
+            floor_cells: count(&floor),
+            floor,
+            plan,
+        }
+    }
+
+    /// Whether these are the areas of a run of `input` that starts at `start`: the same map,
+    /// tiles, radii and rule for unknown cells, and the same start to the bit.
+    pub fn fit(&self, input: &CoverageInput, start: (f64, f64)) -> bool {
+        self.start.0.to_bits() == start.0.to_bits()
+            && self.start.1.to_bits() == start.1.to_bits()
+            && self.robot_radius.to_bits() == input.robot_radius.to_bits()
+            && self.tool_radius.to_bits() == input.tool_radius.to_bits()
+            && self.unknown_is_free == input.unknown_is_free
+            && self.grid.as_ref() == input.grid
+            && self.map == *input.map
+    }
+}
+
+/// The start of a run's track: base_link at its first plant sample \[m\].
+fn track_start(plant: &[PlantSample]) -> Option<(f64, f64)> {
+    plant
+        .first()
+        .map(|s| (s.world_from_robot.x, s.world_from_robot.y))
+}
+
 /// Floor coverage, overlap and plan coverage of a run.
 pub fn coverage(input: &CoverageInput) -> Coverage {
-    let Some(first) = input.plant.first() else {
+    coverage_with(input, None)
+}
+
+/// [`coverage`], with the areas of `shared` where they are the run's ([`Areas::fit`]); worked
+/// out for the run otherwise. The same figures either way.
+pub fn coverage_with(input: &CoverageInput, shared: Option<&Areas>) -> Coverage {
+    let Some(start) = track_start(input.plant) else {
         return Coverage::default();
     };
-    let start = (first.world_from_robot.x, first.world_from_robot.y);
-    let (passes, (floor, plan)) = rayon::join(
-        || passes(input),
-        || {
-            let floor = reachable_floor(input, start);
-            let plan = input.grid.map(|grid| plan_area(input, grid, start));
-            (floor, plan)
-        },
-    );
-    let share = |area: &[bool], min_passes: u8| {
-        let total = area.iter().filter(|&&a| a).count();
-        let hit = area
-            .iter()
+    let fresh;
+    let (passes, areas) = match shared.filter(|a| a.fit(input, start)) {
+        Some(areas) => (passes(input), areas),
+        None => {
+            let (passes, areas) = rayon::join(|| passes(input), || Areas::new(input, start));
+            fresh = areas;
+            (passes, &fresh)
+        }
+    };
+    let hit = |area: &[bool], min_passes: u8| {
+        area.iter()
             .zip(&passes)
             .filter(|&(&a, &p)| a && p >= min_passes)
-            .count();
-        super::pct(hit, total)
+            .count()
     };
     Coverage {
-        floor_pct: share(&floor, 1),
-        floor_overlap_pct: share(&floor, 2),
-        plan_pct: plan.map(|area| share(&area, 1)),
+        floor_pct: super::pct(hit(&areas.floor, 1), areas.floor_cells),
+        floor_overlap_pct: super::pct(hit(&areas.floor, 2), areas.floor_cells),
+        plan_pct: areas
+            .plan
+            .as_ref()
+            .map(|(area, cells)| super::pct(hit(area, 1), *cells)),
     }
 }
 

@@ -558,29 +558,124 @@ pub(crate) fn pct(n: usize, of: usize) -> f64 {
     }
 }
 
+/// What the metrics of runs on one map, plan and path share, worked out once: the coverage's
+/// areas (the reachable floor, with the free space eroded by the robot radius it is grown
+/// from, and the plan's area) and the path's segments. A sweep builds it once for all its
+/// points ([`crate::setup::Setup::shared_metrics`]). [`compute_shared`] uses each part only
+/// for a run it is the part of (the same map, tiles, radii, path and start) and works it out
+/// for the run otherwise, so the metrics are [`compute`]'s either way.
+#[derive(Clone, Debug)]
+pub struct Shared {
+    /// The coverage's areas for runs starting on the path's first pose (`None` without a map
+    /// or a path).
+    areas: Option<coverage::Areas>,
+    /// The path, the shortest lane \[m\] and the path's segments.
+    path: Vec<Pose2>,
+    lane_min: f64,
+    line: path::PathLine,
+}
+
+impl Shared {
+    /// What runs of `input`'s map, plan, path and settings share, for runs that start on the
+    /// path's first pose (as every run of a [`crate::sim::Sim`] does). `input.trace` is not
+    /// read.
+    pub fn new(input: &MetricsInput) -> Self {
+        let lane_min = lane_min(input.tool_radius);
+        let areas = match (input.map, input.path.first()) {
+            (Some(map), Some(start)) => Some(coverage::Areas::new(
+                &coverage_input(input, map),
+                (start.x, start.y),
+            )),
+            _ => None,
+        };
+        Self {
+            areas,
+            path: input.path.to_vec(),
+            lane_min,
+            line: path::PathLine::new(input.path, lane_min),
+        }
+    }
+
+    /// Whether every part of this is the run's own, so that [`compute_shared`] works out
+    /// none of them again for it.
+    pub fn covers(&self, input: &MetricsInput) -> bool {
+        let areas = match (&self.areas, input.map, input.trace.plant.first()) {
+            (Some(areas), Some(map), Some(first)) => areas.fit(
+                &coverage_input(input, map),
+                (first.world_from_robot.x, first.world_from_robot.y),
+            ),
+            _ => false,
+        };
+        areas && matches!(self.line(input), std::borrow::Cow::Borrowed(_))
+    }
+
+    /// The path's segments for `input`: the shared ones if they are its own.
+    fn line(&self, input: &MetricsInput) -> std::borrow::Cow<'_, path::PathLine> {
+        let lane_min = lane_min(input.tool_radius);
+        if lane_min.to_bits() == self.lane_min.to_bits() && self.path == input.path {
+            std::borrow::Cow::Borrowed(&self.line)
+        } else {
+            std::borrow::Cow::Owned(path::PathLine::new(input.path, lane_min))
+        }
+    }
+}
+
+/// The shortest translating segment that counts as a lane, for a tool of radius `tool_radius`
+/// \[m\]: four tool radii.
+fn lane_min(tool_radius: f64) -> f64 {
+    4.0 * tool_radius
+}
+
+/// What coverage is computed from, for a run with a map.
+fn coverage_input<'a>(
+    input: &MetricsInput<'a>,
+    map: &'a OccupancyGrid,
+) -> coverage::CoverageInput<'a> {
+    coverage::CoverageInput {
+        map,
+        grid: input.grid,
+        plant: &input.trace.plant,
+        robot_radius: input.robot_radius,
+        tool_radius: input.tool_radius,
+        unknown_is_free: input.unknown_is_free,
+    }
+}
+
 /// Computes every metric of a run.
 pub fn compute(input: &MetricsInput) -> Metrics {
+    compute_with(input, None)
+}
+
+/// Computes every metric of a run with what it shares with other runs (a sweep's): the same
+/// metrics as [`compute`], without working out again what `shared` holds for the run.
+pub fn compute_shared(input: &MetricsInput, shared: &Shared) -> Metrics {
+    compute_with(input, Some(shared))
+}
+
+fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
     let trace = input.trace;
     // Coverage works on the map, the rest on the trace: on two threads when there are two.
     let coverage = || match input.map {
-        Some(map) => coverage::coverage(&coverage::CoverageInput {
-            map,
-            grid: input.grid,
-            plant: &trace.plant,
-            robot_radius: input.robot_radius,
-            tool_radius: input.tool_radius,
-            unknown_is_free: input.unknown_is_free,
-        }),
+        Some(map) => coverage::coverage_with(
+            &coverage_input(input, map),
+            shared.and_then(|s| s.areas.as_ref()),
+        ),
         None => coverage::Coverage::default(),
     };
     let along_the_path = || {
-        let lane_min = 4.0 * input.tool_radius;
-        let line = path::PathLine::new(input.path, lane_min);
-        let along = path::follow(&line, &trace.plant, path::look_ahead(input.l));
+        let line = match shared {
+            Some(shared) => shared.line(input),
+            None => std::borrow::Cow::Owned(path::PathLine::new(
+                input.path,
+                lane_min(input.tool_radius),
+            )),
+        };
+        let line = &*line;
+        let along = path::follow(line, &trace.plant, path::look_ahead(input.l));
         let phases = path::phases(trace);
-        let p = path::path_metrics(&line, &along, &phases, &trace.plant, input.l);
-        let speed = motion::speed(trace, &line, &along, &phases);
-        let reversing = motion::reversing(&trace.plant, &line, &along, &phases);
+        let p = path::path_metrics(line, &along, &phases, &trace.plant, input.l);
+        let speed = motion::speed(trace, line, &along, &phases);
+        let reversing = motion::reversing(&trace.plant, line, &along, &phases);
         (line.length(), p, speed, reversing)
     };
     let of_the_motion = || {

@@ -8,7 +8,7 @@ use std::path::Path;
 use crate::geom::Pose2;
 use crate::interp::schedule;
 use crate::map::{MapError, OccupancyGrid};
-use crate::metrics::{Metrics, MetricsInput};
+use crate::metrics::{Metrics, MetricsInput, Shared};
 use crate::pathfile::{PathFileError, read_path};
 use crate::plan::{Plan, PlanError, plan as plan_coverage};
 use crate::preset::Preset;
@@ -96,6 +96,28 @@ impl Setup {
         })
     }
 
+    /// A setup of `preset` on this one's map, plan and path, without loading or planning
+    /// again, if they are `preset`'s: the same source (the map file is resolved against it)
+    /// and the same map and planner settings (what else differs is the run's, in the
+    /// scenario). `None` if they are not. A sweep builds its first point's setup and every
+    /// other point's from it.
+    pub fn with_preset(&self, preset: &Preset) -> Option<Self> {
+        let (old, new) = (&self.preset, preset);
+        let same = old.source == new.source
+            && old.settings.map == new.settings.map
+            && old.settings.planner == new.settings.planner;
+        same.then(|| Self {
+            preset: preset.clone(),
+            map: self.map.clone(),
+            plan: self.plan.clone(),
+            path: self.path.clone(),
+            scenario: Scenario {
+                run: preset.settings.run,
+                ..self.scenario.clone()
+            },
+        })
+    }
+
     /// Runs the scenario to the end; `progress` gets the simulated time \[s\] every simulated
     /// second.
     pub fn run(&self, progress: &mut dyn FnMut(f64)) -> Trace {
@@ -107,6 +129,17 @@ impl Setup {
     /// The metrics of a run (finished or not) of this setup.
     pub fn metrics(&self, trace: &Trace) -> Metrics {
         crate::metrics::compute(&self.metrics_input(trace))
+    }
+
+    /// What the metrics of every run on this setup's map, plan and path share (the coverage's
+    /// areas, the path's segments), for [`Setup::metrics_shared`].
+    pub fn shared_metrics(&self) -> Shared {
+        Shared::new(&self.metrics_input(&Trace::default()))
+    }
+
+    /// [`Setup::metrics`] with what `shared` holds for the run (the same metrics).
+    pub fn metrics_shared(&self, trace: &Trace, shared: &Shared) -> Metrics {
+        crate::metrics::compute_shared(&self.metrics_input(trace), shared)
     }
 
     /// What the metrics of a run of this setup are computed from: the run, and the settings
