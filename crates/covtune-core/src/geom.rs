@@ -79,8 +79,14 @@ impl Bounds {
 /// `angles::normalize_angle` (angles 1.9.13): `fmod(a + pi, 2pi)`, then shifted by pi. (The
 /// older form, `fmod(fmod(a, 2pi) + 2pi, 2pi)`, differs by up to 9e-16 on a third of inputs.)
 pub fn normalize_angle(angle: f64) -> f64 {
-    // Rust's `%` on floats is C's fmod.
-    let result = (angle + PI) % (2.0 * PI);
+    // Rust's `%` on floats is C's fmod, which is exact and leaves a dividend smaller than the
+    // divisor as it is: skipped for those (nearly every angle a run wraps; `fmod` is slow).
+    let shifted = angle + PI;
+    let result = if shifted.abs() < 2.0 * PI {
+        shifted
+    } else {
+        shifted % (2.0 * PI)
+    };
     if result <= 0.0 {
         result + PI
     } else {
@@ -301,6 +307,33 @@ mod tests {
         assert_eq!(normalize_angle(4.0), -2.2831853071795862);
         assert_eq!(normalize_angle(-0.7), -0.7000000000000002);
         assert_eq!(normalize_angle(2.0 * PI), 0.0);
+    }
+
+    #[test]
+    fn normalize_angle_without_fmod_for_small_angles_is_fmods_to_the_bit() {
+        // Angles over eight turns either way, and the floats next to the fast path's edges
+        // (the shifted angle at +-2 pi: the angle at pi and at -3 pi): the same bits as Noetic's formula with fmod always.
+        let noetic = |a: f64| {
+            let r = (a + PI) % (2.0 * PI);
+            if r <= 0.0 { r + PI } else { r - PI }
+        };
+        let mut angles: Vec<f64> = (-200_000..=200_000).map(|k| k as f64 * 2.5e-4).collect();
+        for edge in [PI, -3.0 * PI] {
+            let mut a = edge;
+            for _ in 0..8 {
+                angles.extend([a, -a]);
+                a = a.next_up();
+            }
+            let mut a = edge;
+            for _ in 0..8 {
+                angles.extend([a, -a]);
+                a = a.next_down();
+            }
+        }
+        for a in angles {
+            assert_eq!(normalize_angle(a).to_bits(), noetic(a).to_bits(), "{a:e}");
+        }
+        assert!(normalize_angle(f64::NAN).is_nan());
     }
 
     #[test]

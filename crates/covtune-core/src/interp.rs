@@ -295,7 +295,8 @@ impl Interpolator {
             finished: false,
             latest: None,
             latest_yaw: 0.0,
-            started: Vec::new(),
+            // Every section once, unless a restart adds some: no growing while the run goes.
+            started: Vec::with_capacity(path.len()),
         }
     }
 

@@ -128,19 +128,43 @@ fn distance_to_path(path: &[Pose2], x: f64, y: f64) -> f64 {
         return (only.x - x).hypot(only.y - y);
     }
     path.windows(2)
-        .map(|w| {
-            let (a, b) = (w[0], w[1]);
-            let (dx, dy) = (b.x - a.x, b.y - a.y);
-            let len2 = dx * dx + dy * dy;
-            let t = if len2 > 0.0 {
-                (((x - a.x) * dx + (y - a.y) * dy) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            (a.x + t * dx - x).powi(2) + (a.y + t * dy - y).powi(2)
-        })
+        .map(|w| squared_distance_to_segment(w[0], w[1], x, y))
         .fold(f64::INFINITY, f64::min)
         .sqrt()
+}
+
+/// The squared distance from (`x`, `y`) to the segment from `a` to `b` \[m^2\].
+fn squared_distance_to_segment(a: Pose2, b: Pose2, x: f64, y: f64) -> f64 {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((x - a.x) * dx + (y - a.y) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a.x + t * dx - x).powi(2) + (a.y + t * dy - y).powi(2)
+}
+
+/// Whether [`distance_to_path`] is more than `limit` \[m\]: whether no segment lies within
+/// `limit` (the square root of the smallest squared distance is the smallest square root).
+/// The segments are tried from `*near`, the one found within `limit` the time before, which
+/// the robot has seldom left, and `*near` is set to the one found.
+fn farther_than(path: &[Pose2], near: &mut usize, x: f64, y: f64, limit: f64) -> bool {
+    if path.len() < 2 {
+        return distance_to_path(path, x, y) > limit;
+    }
+    let segments = path.len() - 1;
+    let start = (*near).min(segments - 1);
+    let found = (start..segments)
+        .chain(0..start)
+        .find(|&k| squared_distance_to_segment(path[k], path[k + 1], x, y).sqrt() <= limit);
+    match found {
+        Some(k) => {
+            *near = k;
+            false
+        }
+        None => true,
+    }
 }
 
 /// Period of a rate on the microsecond clock (at least 1 us): exact for a preset's rates, which
@@ -161,6 +185,31 @@ fn round_up(t: i64, step: i64) -> i64 {
 const TRACE_PERIOD_US: i64 = 10_000;
 /// Below this the plant counts as at rest [m/s, rad/s].
 const REST_SPEED: f64 = 1e-3;
+
+/// An empty trace with room for a run that keeps to its plan: the path's planned duration,
+/// with a quarter and 30 s to spare, up to `max_time`, at the trace's rates (a carrot per
+/// interpolator tick, `interp_us` \[us\], 0 for a path tracker, whose carrot comes with each
+/// controller tick, `loop_us`). The stepping loop then never grows (and copies) the trace's
+/// vectors; a longer run grows them as any vector grows.
+fn reserved_trace(scenario: &Scenario, interp_us: i64, loop_us: i64) -> Trace {
+    let run = &scenario.run;
+    let tick_s = 1.0 / run.interp.rate;
+    let planned_s: f64 = crate::interp::schedule(&scenario.path, &run.interp)
+        .iter()
+        .map(|s| s.duration_s() + tick_s)
+        .sum();
+    let expected_us = ((planned_s * 1.25 + 30.0).min(run.sim.max_time) * 1e6).max(0.0);
+    // Room for at most 8 h: beyond that a vector grows as it needs.
+    let count = |period_us: i64| (expected_us.min(28_800e6) / period_us.max(1) as f64) as usize + 2;
+    let carrot_us = if interp_us > 0 { interp_us } else { loop_us };
+    Trace {
+        ticks: Vec::with_capacity(count(loop_us)),
+        plant: Vec::with_capacity(count(TRACE_PERIOD_US)),
+        carrot: Vec::with_capacity(count(carrot_us)),
+        sections: Vec::with_capacity(scenario.path.len()),
+        ..Trace::default()
+    }
+}
 
 /// The controller node around the controller (upstream `controller_node.cpp`).
 #[derive(Clone, Debug, Default)]
@@ -249,8 +298,10 @@ pub struct Sim {
     trace_due: Every,
     feedback_due: Every,
     loop_due: Every,
-    /// The check for a robot that strayed from its path.
+    /// The check for a robot that strayed from its path, and the path's segment (its first
+    /// pose's index) the last check found near the robot.
     stray_due: Every,
+    near_segment: usize,
     feedback_delay_us: i64,
     max_us: i64,
     /// `max_us` on the base step's grid (rounded up).
@@ -311,6 +362,7 @@ impl Sim {
         .into_iter()
         .fold(0, gcd);
         let max_us = (run.sim.max_time * 1e6).round() as i64;
+        let trace = reserved_trace(&scenario, interp_period, loop_us);
         Self {
             drive,
             plant,
@@ -323,12 +375,13 @@ impl Sim {
             feedback_due: Every::new(feedback_us),
             loop_due: Every::new(loop_us),
             stray_due: Every::new(STRAY_CHECK_US),
+            near_segment: 0,
             feedback_delay_us: (run.plant.feedback.latency * 1e6).round() as i64,
             max_us,
             max_on_grid_us: round_up(max_us, base_us),
             feedback_queue: VecDeque::new(),
             feedback: None,
-            trace: Trace::default(),
+            trace,
             done: false,
             scenario,
         }
@@ -524,7 +577,7 @@ impl Sim {
 
     /// Why the run must stop now, if it must: a non-finite state, a robot off the map, or one
     /// farther than [`DIVERGED_DISTANCE_M`] from its path (checked every second).
-    fn divergence(&self, t: i64) -> Option<String> {
+    fn divergence(&mut self, t: i64) -> Option<String> {
         let p = self.plant.true_pose();
         let v = self.plant.velocity();
         let finite = [p.x, p.y, p.yaw, v.v, v.vy, v.w]
@@ -545,8 +598,9 @@ impl Sim {
             ));
         }
         if t % STRAY_CHECK_US == 0 {
-            let d = distance_to_path(&self.scenario.path, p.x, p.y);
-            if d > DIVERGED_DISTANCE_M {
+            let path = &self.scenario.path;
+            if farther_than(path, &mut self.near_segment, p.x, p.y, DIVERGED_DISTANCE_M) {
+                let d = distance_to_path(path, p.x, p.y);
                 return Some(format!(
                     "the robot is {d:.3} m from its path at ({:.3}, {:.3}) m (more than \
                      {DIVERGED_DISTANCE_M} m)",
@@ -1110,6 +1164,38 @@ mod tests {
             ) > DIVERGED_DISTANCE_M
         );
         assert_eq!(d.t_s.fract(), 0.0, "checked on whole seconds: {}", d.t_s);
+    }
+
+    #[test]
+    fn a_robot_is_farther_than_a_limit_from_its_path_as_its_distance_says() {
+        // A zigzag path; points all over and around it, each tried from every segment as
+        // the one found near the time before: the same verdict as the distance's, to the bit.
+        let path: Vec<Pose2> = (0..12)
+            .map(|k| Pose2::new(k as f64 * 1.5, if k % 2 == 0 { 0.0 } else { 2.0 }, 0.0))
+            .chain([Pose2::new(16.5, 2.0, 1.0), Pose2::new(16.5, 2.0, 1.0)])
+            .collect();
+        for i in -40..=60 {
+            for j in -30..=30 {
+                let (x, y) = (i as f64 * 0.4 - 3.0, j as f64 * 0.37);
+                for limit in [0.5, 2.0, 5.0] {
+                    let far = distance_to_path(&path, x, y) > limit;
+                    for start in 0..path.len() + 2 {
+                        let mut near = start;
+                        assert_eq!(farther_than(&path, &mut near, x, y, limit), far);
+                        if !far {
+                            let (a, b) = (path[near], path[near + 1]);
+                            assert!(squared_distance_to_segment(a, b, x, y).sqrt() <= limit);
+                        }
+                    }
+                }
+            }
+        }
+        for short in [&path[..1], &[]] {
+            assert_eq!(
+                farther_than(short, &mut 0, 3.0, 4.0, 5.0),
+                distance_to_path(short, 3.0, 4.0) > 5.0
+            );
+        }
     }
 
     #[test]

@@ -50,6 +50,20 @@ pub struct Coverage {
     pub floor_overlap_pct: f64,
     /// Share of the plan's area passed over; `None` without a plan.
     pub plan_pct: Option<f64>,
+    /// The length of base_link's track \[m\], found on the way ([`driven_length`]).
+    pub driven_m: f64,
+}
+
+/// The length of base_link's track: the sum of the distances between consecutive plant
+/// samples, in their order \[m\].
+pub fn driven_length(plant: &[PlantSample]) -> f64 {
+    plant
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
+            (b.x - a.x).hypot(b.y - a.y)
+        })
+        .sum()
 }
 
 /// Whether a map cell value is free floor: not blocking, by the planner's own rule.
@@ -155,18 +169,23 @@ pub fn plan_area(input: &CoverageInput, grid: &TileGrid, start: (f64, f64)) -> V
 type Piece = ((f64, f64), (f64, f64), f64);
 
 /// The straight pieces of base_link's track the tool is swept along: from the first sample to
-/// itself, then to each sample after [`STAMP_SPACING_M`] of travel, then to the last sample.
-fn track(plant: &[PlantSample]) -> Vec<Piece> {
+/// itself, then to each sample after [`STAMP_SPACING_M`] of travel, then to the last sample;
+/// and the track's length, [`driven_length`] (the same sum of the same distances).
+fn track(plant: &[PlantSample]) -> (Vec<Piece>, f64) {
     let Some(first) = plant.first() else {
-        return Vec::new();
+        return (Vec::new(), driven_length(plant));
     };
     let at = |p: &PlantSample| (p.world_from_robot.x, p.world_from_robot.y);
     let mut pieces = vec![(at(first), at(first), first.t_s)];
     let mut last = at(first);
     let mut travelled = 0.0;
+    // `Iterator::sum`'s start: adding it changes nothing, as `driven_length`.
+    let mut driven = -0.0;
     for w in plant.windows(2) {
         let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
-        travelled += (b.x - a.x).hypot(b.y - a.y);
+        let step = (b.x - a.x).hypot(b.y - a.y);
+        driven += step;
+        travelled += step;
         if travelled >= STAMP_SPACING_M - ROUNDING_TOLERANCE_M {
             pieces.push((last, at(&w[1]), w[1].t_s));
             last = at(&w[1]);
@@ -176,7 +195,7 @@ fn track(plant: &[PlantSample]) -> Vec<Piece> {
     if let [_, .., end] = plant {
         pieces.push((last, at(end), end.t_s));
     }
-    pieces
+    (pieces, driven)
 }
 
 /// The map cells the disc of radius `reach` swept from `a` to `b` reaches (centre within
@@ -274,6 +293,11 @@ fn minus(a: Option<(i64, i64)>, b: Option<(i64, i64)>) -> [Option<(i64, i64)>; 2
 /// both are reached again less than the gap after the piece before, which changes nothing
 /// until they leave, unless the pieces are the gap apart (then each counts a pass).
 pub fn passes(input: &CoverageInput) -> Vec<u8> {
+    passes_along(input, &track(input.plant).0)
+}
+
+/// [`passes`] of the track's `pieces`.
+fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
     let map = input.map;
     let n = map.width * map.height;
     let mut last_seen = vec![f64::NEG_INFINITY; n];
@@ -284,7 +308,7 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
     let mut previous: Vec<Option<(i64, i64)>> = vec![None; map.height];
     let mut previous_rows = (0i64, -1i64);
     let mut previous_t = f64::NEG_INFINITY;
-    for (a, b, t_s) in track(input.plant) {
+    for &(a, b, t_s) in pieces {
         let swept = Swept::new(map, a, b, reach);
         let long_gap = t_s - previous_t >= OVERLAP_GAP_S;
         let rows = if previous_rows.0 <= previous_rows.1 {
@@ -479,15 +503,22 @@ pub fn coverage(input: &CoverageInput) -> Coverage {
 /// out for the run otherwise. The same figures either way.
 pub fn coverage_with(input: &CoverageInput, shared: Option<&Areas>) -> Coverage {
     let Some(start) = track_start(input.plant) else {
-        return Coverage::default();
+        return Coverage {
+            driven_m: driven_length(input.plant),
+            ..Coverage::default()
+        };
+    };
+    let swept = || {
+        let (pieces, driven) = track(input.plant);
+        (passes_along(input, &pieces), driven)
     };
     let fresh;
-    let (passes, areas) = match shared.filter(|a| a.fit(input, start)) {
-        Some(areas) => (passes(input), areas),
+    let ((passes, driven_m), areas) = match shared.filter(|a| a.fit(input, start)) {
+        Some(areas) => (swept(), areas),
         None => {
-            let (passes, areas) = rayon::join(|| passes(input), || Areas::new(input, start));
+            let (swept, areas) = rayon::join(swept, || Areas::new(input, start));
             fresh = areas;
-            (passes, &fresh)
+            (swept, &fresh)
         }
     };
     let hit = |area: &[bool], min_passes: u8| {
@@ -503,6 +534,7 @@ pub fn coverage_with(input: &CoverageInput, shared: Option<&Areas>) -> Coverage 
             .plan
             .as_ref()
             .map(|(area, cells)| super::pct(hit(area, 1), *cells)),
+        driven_m,
     }
 }
 
@@ -528,7 +560,7 @@ mod tests {
         let mut last_seen = vec![f64::NEG_INFINITY; map.width * map.height];
         let mut passes = vec![0u8; map.width * map.height];
         let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
-        for (a, b, t_s) in track(input.plant) {
+        for (a, b, t_s) in track(input.plant).0 {
             let swept = Swept::new(map, a, b, reach);
             for j in swept.rows.0..=swept.rows.1 {
                 for i in swept.cols.0..=swept.cols.1 {

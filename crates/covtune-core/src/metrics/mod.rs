@@ -538,15 +538,60 @@ pub(crate) fn signed_max(values: impl IntoIterator<Item = f64>) -> f64 {
     iter.next().map_or(0.0, |first| iter.fold(first, nan_max))
 }
 
-/// Nearest-rank percentile `pct` of unsorted values (0 for none).
-pub(crate) fn percentile(mut values: Vec<f64>, pct: f64) -> f64 {
+/// Nearest-rank percentile `pct` of unsorted values (0 for none), in [`f64::total_cmp`]'s
+/// order.
+///
+/// The values' order as unsigned integers (`total_cmp`'s key), and a radix selection: a count
+/// of the keys by their top 16 bits finds the bucket holding the rank, and only the keys in
+/// it are selected among (a run's hundreds of thousands of samples: a tenth of the time of a
+/// selection among all of them).
+pub(crate) fn percentile(values: Vec<f64>, pct: f64) -> f64 {
     if values.is_empty() {
         return 0.0;
     }
     let rank = ((pct / 100.0) * values.len() as f64).ceil() as usize;
     let k = rank.clamp(1, values.len()) - 1;
-    let (_, v, _) = values.select_nth_unstable_by(k, f64::total_cmp);
-    *v
+    let keys: Vec<u64> = values.into_iter().map(order_key).collect();
+    const SHIFT: u32 = 48;
+    let mut counts = vec![0u32; 1 << (64 - SHIFT)];
+    for &key in &keys {
+        counts[(key >> SHIFT) as usize] += 1;
+    }
+    // The bucket of the k-th key, and how many keys lie in the buckets below it.
+    let (mut bucket, mut below) = (0usize, 0usize);
+    for (b, &count) in counts.iter().enumerate() {
+        if below + count as usize > k {
+            bucket = b;
+            break;
+        }
+        below += count as usize;
+    }
+    let mut inside: Vec<u64> = keys
+        .into_iter()
+        .filter(|&key| (key >> SHIFT) as usize == bucket)
+        .collect();
+    let (_, key, _) = inside.select_nth_unstable(k - below);
+    from_order_key(*key)
+}
+
+/// `v`'s place in [`f64::total_cmp`]'s order as an unsigned integer: the bits of a negative
+/// value but its sign flipped, those of a positive one with the sign bit set.
+fn order_key(v: f64) -> u64 {
+    let bits = v.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
+    }
+}
+
+/// The value of an [`order_key`].
+fn from_order_key(key: u64) -> f64 {
+    f64::from_bits(if key >> 63 == 1 {
+        key & !(1 << 63)
+    } else {
+        !key
+    })
 }
 
 /// `100 * n / of` (0 when `of` is 0).
@@ -688,13 +733,11 @@ fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
         rayon::join(coverage, || rayon::join(along_the_path, of_the_motion));
     let t = turns::summary(&turn_list);
     let plant = &trace.plant;
-    let driven = plant
-        .windows(2)
-        .map(|w| {
-            let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
-            (b.x - a.x).hypot(b.y - a.y)
-        })
-        .sum();
+    // Coverage finds the track's length on its way along the track.
+    let driven = match input.map {
+        Some(_) => cov.driven_m,
+        None => coverage::driven_length(plant),
+    };
     let (diverged_at_s, diverged_reason) = trace
         .diverged
         .as_ref()

@@ -238,10 +238,24 @@ fn jerk_of(plant: &[PlantSample], value: impl Fn(&PlantSample) -> f64) -> Vec<f6
         return Vec::new();
     }
     let h = (plant[plant.len() - 1].t_s - plant[0].t_s) / (plant.len() - 1) as f64;
-    let smooth: Vec<f64> = plant
-        .windows(n)
-        .map(|w| w.iter().map(&value).sum::<f64>() / n as f64)
-        .collect();
+    // Each window's sum in the order of its samples, as `w.iter().sum()` adds them (from the
+    // first sample: `sum` starts at -0, which adds nothing), a block of windows a sample at a
+    // time: the same sums, in loops the compiler vectorises, on a block that stays in cache.
+    const BLOCK: usize = 512;
+    let values: Vec<f64> = plant.iter().map(value).collect();
+    let windows = values.len() + 1 - n;
+    let mut smooth = values[..windows].to_vec();
+    for (b, block) in smooth.chunks_mut(BLOCK).enumerate() {
+        let first = b * BLOCK;
+        for shift in 1..n {
+            for (sum, v) in block.iter_mut().zip(&values[first + shift..]) {
+                *sum += v;
+            }
+        }
+        for sum in block {
+            *sum /= n as f64;
+        }
+    }
     smooth
         .windows(3)
         .map(|w| (w[2] - 2.0 * w[1] + w[0]) / (h * h))

@@ -118,13 +118,17 @@ pub fn follow(line: &PathLine, plant: &[PlantSample], look_ahead: f64) -> Vec<Pr
             let lo = (s_prev - seg.s0).max(0.0);
             let hi = (s_prev + look_ahead - seg.s0).min(seg.len).max(lo);
             let t = along.clamp(lo, hi);
+            (along, t, cross)
+        };
+        // The projection's progress and its distance from the path.
+        let progress = |k: usize, (along, t, cross): (f64, f64, f64)| {
             let deviation = if t == along {
                 cross
             } else {
                 (along - t).hypot(cross).copysign(cross)
             };
             let progress = Progress {
-                s: seg.s0 + t,
+                s: segs[k].s0 + t,
                 segment: k,
                 deviation,
             };
@@ -132,12 +136,17 @@ pub fn follow(line: &PathLine, plant: &[PlantSample], look_ahead: f64) -> Vec<Pr
         };
         // The previous progress's segment is always in the window; later ones while they
         // start inside it.
-        let mut best = project(k_prev);
+        let mut best = progress(k_prev, project(k_prev));
         let mut k = k_prev + 1;
         while k < segs.len() && segs[k].s0 <= s_prev + look_ahead {
-            let candidate = project(k);
-            if candidate.0 < best.0 {
-                best = candidate;
+            let (along, t, cross) = project(k);
+            // The distance is at least either leg (so is `hypot`'s, rounded): a candidate
+            // no nearer by a leg cannot be nearer, and its `hypot` is skipped.
+            if (along - t).abs().max(cross.abs()) < best.0 {
+                let candidate = progress(k, (along, t, cross));
+                if candidate.0 < best.0 {
+                    best = candidate;
+                }
             }
             k += 1;
         }
@@ -280,6 +289,12 @@ pub fn path_metrics(
     let (mut all, mut lanes, mut transits, mut heading) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let flip = if l < 0.0 { std::f64::consts::PI } else { 0.0 };
+    // Each segment's tangent, once.
+    let tangents: Vec<f64> = line
+        .segments
+        .iter()
+        .map(|seg| seg.dir[1].atan2(seg.dir[0]) + flip)
+        .collect();
     for ((progress, phase), sample) in along.iter().zip(phases).zip(plant) {
         if phase.carrot != CarrotPhase::Translate {
             continue;
@@ -291,7 +306,7 @@ pub fn path_metrics(
         } else {
             transits.push(progress.deviation);
         }
-        let tangent = seg.dir[1].atan2(seg.dir[0]) + flip;
+        let tangent = tangents[progress.segment];
         heading.push(normalize_angle(sample.world_from_robot.yaw - tangent).abs());
     }
     let length = line.length();

@@ -843,6 +843,47 @@ fn percentile_is_the_nearest_rank() {
 }
 
 #[test]
+fn percentile_by_radix_selection_is_the_sorted_values_nearest_rank() {
+    use rand::{Rng, SeedableRng};
+    // Signed and absolute values over many magnitudes, clustered ones (one bucket of the
+    // radix), ties, signed zeros, infinities and NaNs of either sign: the k-th of the values
+    // sorted by `total_cmp`, to the bit.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for n in [1usize, 2, 3, 10, 100, 5000] {
+        for kind in 0..4 {
+            let values: Vec<f64> = (0..n)
+                .map(|_| match kind {
+                    0 => rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-12..4)),
+                    1 => 0.25 + rng.random_range(0.0..1e-9),
+                    2 => f64::from(rng.random_range(-3..3)) * 0.5,
+                    _ => [
+                        0.0,
+                        -0.0,
+                        f64::INFINITY,
+                        f64::NEG_INFINITY,
+                        f64::NAN,
+                        -f64::NAN,
+                        1.0,
+                    ][rng.random_range(0..7)],
+                })
+                .collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            for pct in [0.0, 1.0, 50.0, 95.0, 99.0, 100.0] {
+                let rank = ((pct / 100.0) * n as f64).ceil() as usize;
+                let expected = sorted[rank.clamp(1, n) - 1];
+                let got = percentile(values.clone(), pct);
+                assert_eq!(
+                    got.to_bits(),
+                    expected.to_bits(),
+                    "n {n}, kind {kind}, {pct} %"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn path_length_sums_the_segments_and_driven_length_the_samples() {
     let path = [
         Pose2::new(0.0, 0.0, 0.0),
