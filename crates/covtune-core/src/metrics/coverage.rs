@@ -248,10 +248,35 @@ impl<'a> Swept<'a> {
         // The columns whose centres lie in the extent, then each end moved by the exact test
         // (rounding can put an end cell on the other side of the extent's edge).
         let column = |x: f64| (x - map.origin_x) / map.resolution - 0.5;
-        let (mut first, mut last) = (
+        self.settle(
             (column(x_lo).ceil() as i64).max(self.cols.0),
             (column(x_hi).floor() as i64).min(self.cols.1),
-        );
+            cy,
+        )
+    }
+
+    /// The columns reached on row `j`, as [`Swept::row`] finds them, found from `near` (the
+    /// columns the previous piece reached on the row, which the track has moved a column or
+    /// so from) instead of the row's extent, on a row an end's disc reaches (where the extent
+    /// exists: [`Capsule::row`] is never `None` there). The reached columns are contiguous,
+    /// so the exact test moves any first guess that overlaps or touches them onto them, as
+    /// it moves the extent's; a guess that does not gives none, and the extent is used.
+    fn row_near(&self, j: i64, near: (i64, i64)) -> Option<(i64, i64)> {
+        if j < self.rows.0 || j > self.rows.1 {
+            return None;
+        }
+        let (_, cy) = self.map.cell_center(0, j as usize);
+        if !self.capsule.an_end_reaches(cy) {
+            return self.row(j);
+        }
+        self.settle(near.0.max(self.cols.0), near.1.min(self.cols.1), cy)
+            .or_else(|| self.row(j))
+    }
+
+    /// The reached columns of the row whose centres' y is `cy` \[m\], from a first guess
+    /// (`first`, `last`): each end moved by the exact test, outwards while the next column is
+    /// reached, inwards while the end is not.
+    fn settle(&self, mut first: i64, mut last: i64, cy: f64) -> Option<(i64, i64)> {
         while first > self.cols.0 && self.reaches(first - 1, cy) {
             first -= 1;
         }
@@ -320,8 +345,11 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
             swept.rows
         };
         for j in rows.0..=rows.1 {
-            let now = swept.row(j);
             let before = previous[j as usize];
+            let now = match before {
+                Some(near) => swept.row_near(j, near),
+                None => swept.row(j),
+            };
             let index = |i: i64| j as usize * map.width + i as usize;
             for (first, last) in minus(before, now).into_iter().flatten() {
                 for i in first..=last {
@@ -388,6 +416,12 @@ impl Capsule {
         };
         let (px, py) = (a.0 + along * dx, a.1 + along * dy);
         (x - px).powi(2) + (y - py).powi(2) <= self.r * self.r
+    }
+
+    /// Whether the disc at either end reaches the line y = `y` \[m\] (then [`Capsule::row`]
+    /// has an extent: the same test as its own).
+    fn an_end_reaches(&self, y: f64) -> bool {
+        (y - self.a.1).abs() <= self.r || (y - self.b.1).abs() <= self.r
     }
 
     /// The x extent \[m\] of the swept disc on the line y = `y` (`None` if the line misses it):

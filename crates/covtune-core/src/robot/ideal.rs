@@ -1,7 +1,7 @@
 //! mobile_robot_simulator's plant: each command integrated on arrival, no dynamics.
 
-use super::{Plant, Twist};
-use crate::geom::Pose2;
+use super::{Plant, Samples, Twist, escaped};
+use crate::geom::{Bounds, Pose2};
 use crate::rostime::roscpp_to_sec;
 
 /// Explicit Euler with the heading from before the step, as mobile_robot_simulator.
@@ -78,6 +78,51 @@ impl Plant for IdealPlant {
         }
     }
 
+    /// The steps of [`Plant::advance_steps`]'s default, only those at which anything
+    /// happens: between commands the pose does not move and the velocity changes once at
+    /// most (zeroed at the first step 0.5 s after the last command), so only the first step
+    /// (a state that has not escaped there cannot later: the same pose, a finite velocity),
+    /// the step that zeroes the velocity and the steps before which a sample is due are
+    /// taken; the others would change nothing.
+    fn advance_steps(
+        &mut self,
+        first_us: i64,
+        step_us: i64,
+        last_us: i64,
+        bounds: Option<&Bounds>,
+        samples: &mut Samples,
+    ) -> Option<i64> {
+        // The first step at or after `at_us`.
+        let step_from = |at_us: i64| {
+            if at_us <= first_us {
+                first_us
+            } else {
+                let steps = (at_us - first_us).saturating_add(step_us - 1) / step_us;
+                first_us.saturating_add(steps.saturating_mul(step_us))
+            }
+        };
+        let zero_from = self
+            .last_command_us
+            .map_or(i64::MIN, |last| last.saturating_add(LONG_GAP_US));
+        let mut t = first_us;
+        while t <= last_us {
+            if samples.next_us < t {
+                samples.record_before(t, self.pose, self.velocity, false);
+            }
+            self.advance(t);
+            if t == first_us && escaped(&self.pose, &self.velocity, bounds) {
+                return Some(t);
+            }
+            // The next step before which a sample is due, or that zeroes the velocity.
+            let mut next = step_from(samples.next_us.saturating_add(1));
+            if zero_from > t {
+                next = next.min(step_from(zero_from));
+            }
+            t = next.max(t.saturating_add(step_us));
+        }
+        None
+    }
+
     fn true_pose(&self) -> Pose2 {
         self.pose
     }
@@ -150,6 +195,79 @@ mod tests {
         plant.advance(60_000_000);
         assert_eq!(plant.velocity(), Twist::default());
         assert_eq!(plant.odom_twist(), turn);
+    }
+
+    /// An ideal plant stepped by [`Plant::advance_steps`]'s default, one step at a time.
+    struct StepByStep(IdealPlant);
+
+    impl Plant for StepByStep {
+        fn command(&mut self, t_us: i64, cmd: Twist) {
+            self.0.command(t_us, cmd);
+        }
+        fn advance(&mut self, t_us: i64) {
+            self.0.advance(t_us);
+        }
+        fn true_pose(&self) -> Pose2 {
+            self.0.true_pose()
+        }
+        fn odom_pose(&self) -> Pose2 {
+            self.0.odom_pose()
+        }
+        fn velocity(&self) -> Twist {
+            self.0.velocity()
+        }
+    }
+
+    #[test]
+    fn the_steps_at_which_something_happens_are_every_steps_samples_state_and_escape() {
+        use rand::{Rng, SeedableRng};
+        // Commands at random gaps (some over 0.5 s, so the velocity drops), calls of
+        // random spans on 1 ms and 3 ms steps, samples every 10 ms, bounds the pose leaves:
+        // the same samples, state and escape as stepping every step.
+        for seed in 0..20u64 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let step = if seed % 2 == 0 { 1000 } else { 3000 };
+            let bounds = Bounds {
+                min_x: -1.0,
+                min_y: -1.0,
+                max_x: 3.0,
+                max_y: 3.0,
+            };
+            let mut fast = IdealPlant::new(Pose2::new(0.1, 0.2, 0.3));
+            let mut slow = StepByStep(fast.clone());
+            let new_samples = || Samples {
+                next_us: 0,
+                period_us: 10_000,
+                out: Vec::new(),
+            };
+            let (mut fast_samples, mut slow_samples) = (new_samples(), new_samples());
+            let (mut t, mut seen) = (step, 0);
+            for _ in 0..200 {
+                if rng.random_range(0..3) == 0 {
+                    let cmd = Twist {
+                        v: rng.random_range(-0.5..1.0),
+                        vy: 0.0,
+                        w: rng.random_range(-1.0..1.0),
+                    };
+                    fast.command(t - step, cmd);
+                    slow.command(t - step, cmd);
+                }
+                let last = t + step * rng.random_range(0..400);
+                let a = fast.advance_steps(t, step, last, Some(&bounds), &mut fast_samples);
+                let b = slow.advance_steps(t, step, last, Some(&bounds), &mut slow_samples);
+                assert_eq!(a, b, "seed {seed}");
+                assert_eq!(fast_samples.next_us, slow_samples.next_us);
+                // The samples this call took, to the bit.
+                let (new_fast, new_slow) = (&fast_samples.out[seen..], &slow_samples.out[seen..]);
+                assert_eq!(format!("{new_fast:?}"), format!("{new_slow:?}"));
+                seen = fast_samples.out.len();
+                assert_eq!(format!("{fast:?}"), format!("{:?}", slow.0));
+                if a.is_some() {
+                    break;
+                }
+                t = last + step;
+            }
+        }
     }
 
     #[test]
