@@ -36,10 +36,12 @@ impl Args {
         }
     }
 
-    /// Times `runs` whole runs: map and plan, simulation, metrics; prints their medians.
+    /// Times `runs` whole runs: map and plan, simulation, metrics (alone, and with what the
+    /// runs of a sweep share, worked out once beforehand as a sweep does); prints their
+    /// medians.
     fn runs(&self, threads: &Threads) -> Result<()> {
-        let (mut setup_times, mut run_times, mut metric_times) =
-            (Vec::new(), Vec::new(), Vec::new());
+        let (mut setup_times, mut run_times, mut metric_times, mut shared_times) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut simulated = 0.0;
         let mut name = String::new();
         for _ in 0..self.runs.max(1) {
@@ -53,6 +55,11 @@ impl Args {
             let metrics = setup.metrics(&trace);
             metric_times.push(start.elapsed().as_secs_f64());
             std::hint::black_box(metrics);
+            let shared = setup.shared_metrics();
+            let start = std::time::Instant::now();
+            let metrics = setup.metrics_shared(&trace, &shared);
+            shared_times.push(start.elapsed().as_secs_f64());
+            std::hint::black_box(metrics);
             simulated = trace.end_s;
             name = setup.preset.name();
         }
@@ -63,13 +70,15 @@ impl Args {
         let setup_median = median(&mut setup_times);
         let run_median = median(&mut run_times);
         let metrics_median = median(&mut metric_times);
+        let shared_median = median(&mut shared_times);
         println!(
-            "{name}: {} runs on {threads}; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
+            "{name}: {} runs on {threads}; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation), in a sweep (what its runs share worked out once) {shared_median:.4} s ({:.0} %)",
             run_times.len(),
             run_times[0],
             run_times[run_times.len() - 1],
             simulated / run_median,
-            100.0 * metrics_median / run_median
+            100.0 * metrics_median / run_median,
+            100.0 * shared_median / run_median
         );
         Ok(())
     }
