@@ -256,12 +256,12 @@ impl<'a> Swept<'a> {
     }
 
     /// The columns reached on row `j`, as [`Swept::row`] finds them, found from `near` (the
-    /// columns the previous piece reached on the row, which the track has moved a column or
-    /// so from) instead of the row's extent, on a row an end's disc reaches (where the extent
+    /// columns the previous piece reached on the row, moved by `shift` columns, as far as the
+    /// track moved along x from the previous piece) instead of the row's extent, on a row an end's disc reaches (where the extent
     /// exists: [`Capsule::row`] is never `None` there). The reached columns are contiguous,
     /// so the exact test moves any first guess that overlaps or touches them onto them, as
     /// it moves the extent's; a guess that does not gives none, and the extent is used.
-    fn row_near(&self, j: i64, near: (i64, i64)) -> Option<(i64, i64)> {
+    fn row_near(&self, j: i64, near: (i64, i64), shift: i64) -> Option<(i64, i64)> {
         if j < self.rows.0 || j > self.rows.1 {
             return None;
         }
@@ -269,14 +269,33 @@ impl<'a> Swept<'a> {
         if !self.capsule.an_end_reaches(cy) {
             return self.row(j);
         }
-        self.settle(near.0.max(self.cols.0), near.1.min(self.cols.1), cy)
+        let (first, last) = (near.0.saturating_add(shift), near.1.saturating_add(shift));
+        self.settle(first.max(self.cols.0), last.min(self.cols.1), cy)
             .or_else(|| self.row(j))
     }
 
     /// The reached columns of the row whose centres' y is `cy` \[m\], from a first guess
     /// (`first`, `last`): each end moved by the exact test, outwards while the next column is
     /// reached, inwards while the end is not.
-    fn settle(&self, mut first: i64, mut last: i64, cy: f64) -> Option<(i64, i64)> {
+    ///
+    /// Nearly always the guess is the answer (its ends reached, the columns beyond them not):
+    /// those four tests, which do not depend on one another, come first, together (the
+    /// loops would make them one after the other), and the loops run only where they fail.
+    fn settle(&self, first: i64, last: i64, cy: f64) -> Option<(i64, i64)> {
+        if first > self.cols.0 && first <= last && last < self.cols.1 {
+            let beyond_first = self.reaches(first - 1, cy);
+            let at_first = self.reaches(first, cy);
+            let at_last = self.reaches(last, cy);
+            let beyond_last = self.reaches(last + 1, cy);
+            if !beyond_first & at_first & at_last & !beyond_last {
+                return Some((first, last));
+            }
+        }
+        self.settle_step_by_step(first, last, cy)
+    }
+
+    /// [`Swept::settle`], one test after the other.
+    fn settle_step_by_step(&self, mut first: i64, mut last: i64, cy: f64) -> Option<(i64, i64)> {
         while first > self.cols.0 && self.reaches(first - 1, cy) {
             first -= 1;
         }
@@ -333,8 +352,13 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
     let mut previous: Vec<Option<(i64, i64)>> = vec![None; map.height];
     let mut previous_rows = (0i64, -1i64);
     let mut previous_t = f64::NEG_INFINITY;
+    let mut previous_end_x = f64::NAN;
     for &(a, b, t_s) in pieces {
         let swept = Swept::new(map, a, b, reach);
+        // How many columns the track moved along x since the previous piece: a row's
+        // columns move about as much (a first guess only: 0 if it is not a number).
+        let shift = ((b.0 - previous_end_x) / map.resolution).round() as i64;
+        previous_end_x = b.0;
         let long_gap = t_s - previous_t >= OVERLAP_GAP_S;
         let rows = if previous_rows.0 <= previous_rows.1 {
             (
@@ -347,7 +371,7 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
         for j in rows.0..=rows.1 {
             let before = previous[j as usize];
             let now = match before {
-                Some(near) => swept.row_near(j, near),
+                Some(near) => swept.row_near(j, near, shift),
                 None => swept.row(j),
             };
             let index = |i: i64| j as usize * map.width + i as usize;

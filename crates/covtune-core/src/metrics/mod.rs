@@ -727,10 +727,16 @@ fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
         let tracking = motion::tracking(&trace.ticks, input.l, input.track_base_link);
         let jerk = motion::jerk(&trace.plant);
         let turn_list = turns::turns(trace);
-        (tracking, jerk, turn_list)
+        // The top speed and the samples at a limit, in one pass (`max_of`'s fold).
+        let (speed_max, at_limit) = trace.plant.iter().fold((0.0, 0usize), |(max, n), s| {
+            (nan_max(max, s.v), n + usize::from(s.at_limit))
+        });
+        (tracking, jerk, turn_list, speed_max, at_limit)
     };
-    let (cov, ((path_length, p, speed, reversing), (tracking, jerk, turn_list))) =
-        rayon::join(coverage, || rayon::join(along_the_path, of_the_motion));
+    let (
+        cov,
+        ((path_length, p, speed, reversing), (tracking, jerk, turn_list, speed_max, at_limit)),
+    ) = rayon::join(coverage, || rayon::join(along_the_path, of_the_motion));
     let t = turns::summary(&turn_list);
     let plant = &trace.plant;
     // Coverage finds the track's length on its way along the track.
@@ -773,7 +779,7 @@ fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
         turn_drift_max_m: t.drift_max,
         turn_drift_mean_m: t.drift_mean,
         target_speed_max_mps: max_of(trace.carrot.iter().map(|c| c.v)),
-        speed_max_mps: max_of(plant.iter().map(|s| s.v)),
+        speed_max_mps: speed_max,
         speed_over_target_max_mps: speed.over_target_max,
         speed_over_target_p99_mps: speed.over_target_p99,
         speed_above_target_s: speed.above_target_s,
@@ -791,7 +797,7 @@ fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
         jerk_max_mps3: jerk.linear_max,
         angular_jerk_rms_radps3: jerk.angular_rms,
         angular_jerk_max_radps3: jerk.angular_max,
-        plant_limit_pct: pct(plant.iter().filter(|s| s.at_limit).count(), plant.len()),
+        plant_limit_pct: pct(at_limit, plant.len()),
         floor_coverage_pct: cov.floor_pct,
         floor_overlap_pct: cov.floor_overlap_pct,
         plan_coverage_pct: cov.plan_pct,

@@ -222,8 +222,7 @@ pub struct Jerk {
 /// sample interval. A cubic speed profile (constant jerk) gives its jerk exactly: the moving
 /// average of a quadratic is the same quadratic shifted by a constant.
 pub fn jerk(plant: &[PlantSample]) -> Jerk {
-    let linear = jerk_of(plant, |s| s.v);
-    let angular = jerk_of(plant, |s| s.w);
+    let (linear, angular) = jerk_of(plant);
     Jerk {
         linear_rms: super::rms(linear.iter().copied()),
         linear_max: max_of(linear.iter().map(|j| j.abs())),
@@ -232,32 +231,25 @@ pub fn jerk(plant: &[PlantSample]) -> Jerk {
     }
 }
 
-fn jerk_of(plant: &[PlantSample], value: impl Fn(&PlantSample) -> f64) -> Vec<f64> {
+/// The jerk of the speed and of the yaw rate, in one pass over the samples (a run's trace is
+/// larger than the cache: each pass costs its reading).
+fn jerk_of(plant: &[PlantSample]) -> (Vec<f64>, Vec<f64>) {
     let n = JERK_SMOOTHING_SAMPLES;
     if plant.len() < n + 2 {
-        return Vec::new();
+        return (Vec::new(), Vec::new());
     }
     let h = (plant[plant.len() - 1].t_s - plant[0].t_s) / (plant.len() - 1) as f64;
-    // Each window's sum in the order of its samples, as `w.iter().sum()` adds them (from the
-    // first sample: `sum` starts at -0, which adds nothing), a block of windows a sample at a
-    // time: the same sums, in loops the compiler vectorises, on a block that stays in cache.
-    const BLOCK: usize = 512;
-    let values: Vec<f64> = plant.iter().map(value).collect();
-    let windows = values.len() + 1 - n;
-    let mut smooth = values[..windows].to_vec();
-    for (b, block) in smooth.chunks_mut(BLOCK).enumerate() {
-        let first = b * BLOCK;
-        for shift in 1..n {
-            for (sum, v) in block.iter_mut().zip(&values[first + shift..]) {
-                *sum += v;
-            }
-        }
-        for sum in block {
-            *sum /= n as f64;
-        }
+    let windows = plant.len() + 1 - n;
+    let (mut v, mut w) = (Vec::with_capacity(windows), Vec::with_capacity(windows));
+    for window in plant.windows(n) {
+        v.push(window.iter().map(|s| s.v).sum::<f64>() / n as f64);
+        w.push(window.iter().map(|s| s.w).sum::<f64>() / n as f64);
     }
-    smooth
-        .windows(3)
-        .map(|w| (w[2] - 2.0 * w[1] + w[0]) / (h * h))
-        .collect()
+    let second_difference = |smooth: Vec<f64>| -> Vec<f64> {
+        smooth
+            .windows(3)
+            .map(|w| (w[2] - 2.0 * w[1] + w[0]) / (h * h))
+            .collect()
+    };
+    (second_difference(v), second_difference(w))
 }
