@@ -222,34 +222,60 @@ pub struct Jerk {
 /// sample interval. A cubic speed profile (constant jerk) gives its jerk exactly: the moving
 /// average of a quadratic is the same quadratic shifted by a constant.
 pub fn jerk(plant: &[PlantSample]) -> Jerk {
-    let (linear, angular) = jerk_of(plant);
+    let n = JERK_SMOOTHING_SAMPLES;
+    let (mut linear, mut angular) = (Streamed::default(), Streamed::default());
+    if plant.len() >= n + 2 {
+        let h = (plant[plant.len() - 1].t_s - plant[0].t_s) / (plant.len() - 1) as f64;
+        // One pass over the samples (a run's trace is larger than the cache: each pass costs
+        // its reading), the last three averages of each channel kept for the difference.
+        let (mut v, mut w) = ([0.0; 3], [0.0; 3]);
+        for (k, window) in plant.windows(n).enumerate() {
+            v = [
+                v[1],
+                v[2],
+                window.iter().map(|s| s.v).sum::<f64>() / n as f64,
+            ];
+            w = [
+                w[1],
+                w[2],
+                window.iter().map(|s| s.w).sum::<f64>() / n as f64,
+            ];
+            if k >= 2 {
+                linear.add((v[2] - 2.0 * v[1] + v[0]) / (h * h));
+                angular.add((w[2] - 2.0 * w[1] + w[0]) / (h * h));
+            }
+        }
+    }
     Jerk {
-        linear_rms: super::rms(linear.iter().copied()),
-        linear_max: max_of(linear.iter().map(|j| j.abs())),
-        angular_rms: super::rms(angular.iter().copied()),
-        angular_max: max_of(angular.iter().map(|j| j.abs())),
+        linear_rms: linear.rms(),
+        linear_max: linear.max,
+        angular_rms: angular.rms(),
+        angular_max: angular.max,
     }
 }
 
-/// The jerk of the speed and of the yaw rate, in one pass over the samples (a run's trace is
-/// larger than the cache: each pass costs its reading).
-fn jerk_of(plant: &[PlantSample]) -> (Vec<f64>, Vec<f64>) {
-    let n = JERK_SMOOTHING_SAMPLES;
-    if plant.len() < n + 2 {
-        return (Vec::new(), Vec::new());
+/// The root mean square and the largest absolute value of values seen one at a time: the
+/// same sums, in the same order, as [`super::rms`] and [`max_of`] of them all.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Streamed {
+    squares: f64,
+    count: usize,
+    /// Largest absolute value so far (0 for none; NaN once one is NaN).
+    pub(super) max: f64,
+}
+
+impl Streamed {
+    pub(super) fn add(&mut self, v: f64) {
+        self.squares += v * v;
+        self.count += 1;
+        self.max = nan_max(self.max, v.abs());
     }
-    let h = (plant[plant.len() - 1].t_s - plant[0].t_s) / (plant.len() - 1) as f64;
-    let windows = plant.len() + 1 - n;
-    let (mut v, mut w) = (Vec::with_capacity(windows), Vec::with_capacity(windows));
-    for window in plant.windows(n) {
-        v.push(window.iter().map(|s| s.v).sum::<f64>() / n as f64);
-        w.push(window.iter().map(|s| s.w).sum::<f64>() / n as f64);
+
+    pub(super) fn rms(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            (self.squares / self.count as f64).sqrt()
+        }
     }
-    let second_difference = |smooth: Vec<f64>| -> Vec<f64> {
-        smooth
-            .windows(3)
-            .map(|w| (w[2] - 2.0 * w[1] + w[0]) / (h * h))
-            .collect()
-    };
-    (second_difference(v), second_difference(w))
 }

@@ -286,8 +286,8 @@ pub fn path_metrics(
     plant: &[PlantSample],
     l: f64,
 ) -> PathMetrics {
-    let (mut all, mut lanes, mut transits, mut heading) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut all, mut lanes, mut transits) = (Vec::new(), Vec::new(), Vec::new());
+    let mut heading = super::motion::Streamed::default();
     let flip = if l < 0.0 { std::f64::consts::PI } else { 0.0 };
     // Each segment's tangent, once.
     let tangents: Vec<f64> = line
@@ -307,15 +307,15 @@ pub fn path_metrics(
             transits.push(progress.deviation);
         }
         let tangent = tangents[progress.segment];
-        heading.push(normalize_angle(sample.world_from_robot.yaw - tangent).abs());
+        heading.add(normalize_angle(sample.world_from_robot.yaw - tangent).abs());
     }
     let length = line.length();
     PathMetrics {
         all: Spread::of(all),
         lanes: Spread::of(lanes),
         transits: Spread::of(transits),
-        heading_rms: rms(heading.iter().copied()),
-        heading_max: max_of(heading),
+        heading_rms: heading.rms(),
+        heading_max: heading.max,
         progress_pct: match along.last() {
             Some(p) if length > 0.0 => 100.0 * p.s / length,
             _ => 0.0,
