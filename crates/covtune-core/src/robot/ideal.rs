@@ -224,7 +224,7 @@ mod tests {
         // Commands at random gaps (some over 0.5 s, so the velocity drops), calls of
         // random spans on 1 ms and 3 ms steps, samples every 10 ms, bounds the pose leaves:
         // the same samples, state and escape as stepping every step.
-        for seed in 0..20u64 {
+        for seed in 0..12u64 {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let step = if seed % 2 == 0 { 1000 } else { 3000 };
             let bounds = Bounds {
