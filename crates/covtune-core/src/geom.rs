@@ -312,7 +312,8 @@ mod tests {
     #[test]
     fn normalize_angle_without_fmod_for_small_angles_is_fmods_to_the_bit() {
         // Angles over eight turns either way, and the floats next to the fast path's edges
-        // (the shifted angle at +-2 pi: the angle at pi and at -3 pi): the same bits as Noetic's formula with fmod always.
+        // (the shifted angle at +-2 pi: the angle at pi and at -3 pi): the same bits as
+        // Noetic's formula with fmod always.
         let noetic = |a: f64| {
             let r = (a + PI) % (2.0 * PI);
             if r <= 0.0 { r + PI } else { r - PI }

@@ -257,10 +257,11 @@ impl<'a> Swept<'a> {
 
     /// The columns reached on row `j`, as [`Swept::row`] finds them, found from `near` (the
     /// columns the previous piece reached on the row, moved by `shift` columns, as far as the
-    /// track moved along x from the previous piece) instead of the row's extent, on a row an end's disc reaches (where the extent
-    /// exists: [`Capsule::row`] is never `None` there). The reached columns are contiguous,
-    /// so the exact test moves any first guess that overlaps or touches them onto them, as
-    /// it moves the extent's; a guess that does not gives none, and the extent is used.
+    /// track moved along x from the previous piece) instead of the row's extent, on a row an
+    /// end's disc reaches (where the extent exists: [`Capsule::row`] is never `None` there).
+    /// The reached columns are contiguous, so the exact test moves any first guess that
+    /// overlaps or touches them onto them, as it moves the extent's; a guess that does not
+    /// gives none, and the extent is used.
     fn row_near(&self, j: i64, near: (i64, i64), shift: i64) -> Option<(i64, i64)> {
         if j < self.rows.0 || j > self.rows.1 {
             return None;
