@@ -50,6 +50,20 @@ pub struct Coverage {
     pub floor_overlap_pct: f64,
     /// Share of the plan's area passed over; `None` without a plan.
     pub plan_pct: Option<f64>,
+    /// The length of base_link's track \[m\], found on the way ([`driven_length`]).
+    pub driven_m: f64,
+}
+
+/// The length of base_link's track: the sum of the distances between consecutive plant
+/// samples, in their order \[m\].
+pub fn driven_length(plant: &[PlantSample]) -> f64 {
+    plant
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
+            (b.x - a.x).hypot(b.y - a.y)
+        })
+        .sum()
 }
 
 /// Whether a map cell value is free floor: not blocking, by the planner's own rule.
@@ -155,18 +169,23 @@ pub fn plan_area(input: &CoverageInput, grid: &TileGrid, start: (f64, f64)) -> V
 type Piece = ((f64, f64), (f64, f64), f64);
 
 /// The straight pieces of base_link's track the tool is swept along: from the first sample to
-/// itself, then to each sample after [`STAMP_SPACING_M`] of travel, then to the last sample.
-fn track(plant: &[PlantSample]) -> Vec<Piece> {
+/// itself, then to each sample after [`STAMP_SPACING_M`] of travel, then to the last sample;
+/// and the track's length, [`driven_length`] (the same sum of the same distances).
+fn track(plant: &[PlantSample]) -> (Vec<Piece>, f64) {
     let Some(first) = plant.first() else {
-        return Vec::new();
+        return (Vec::new(), driven_length(plant));
     };
     let at = |p: &PlantSample| (p.world_from_robot.x, p.world_from_robot.y);
     let mut pieces = vec![(at(first), at(first), first.t_s)];
     let mut last = at(first);
     let mut travelled = 0.0;
+    // `Iterator::sum`'s start: adding it changes nothing, as `driven_length`.
+    let mut driven = -0.0;
     for w in plant.windows(2) {
         let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
-        travelled += (b.x - a.x).hypot(b.y - a.y);
+        let step = (b.x - a.x).hypot(b.y - a.y);
+        driven += step;
+        travelled += step;
         if travelled >= STAMP_SPACING_M - ROUNDING_TOLERANCE_M {
             pieces.push((last, at(&w[1]), w[1].t_s));
             last = at(&w[1]);
@@ -176,7 +195,7 @@ fn track(plant: &[PlantSample]) -> Vec<Piece> {
     if let [_, .., end] = plant {
         pieces.push((last, at(end), end.t_s));
     }
-    pieces
+    (pieces, driven)
 }
 
 /// The map cells the disc of radius `reach` swept from `a` to `b` reaches (centre within
@@ -229,10 +248,55 @@ impl<'a> Swept<'a> {
         // The columns whose centres lie in the extent, then each end moved by the exact test
         // (rounding can put an end cell on the other side of the extent's edge).
         let column = |x: f64| (x - map.origin_x) / map.resolution - 0.5;
-        let (mut first, mut last) = (
+        self.settle(
             (column(x_lo).ceil() as i64).max(self.cols.0),
             (column(x_hi).floor() as i64).min(self.cols.1),
-        );
+            cy,
+        )
+    }
+
+    /// The columns reached on row `j`, as [`Swept::row`] finds them, found from `near` (the
+    /// columns the previous piece reached on the row, moved by `shift` columns, as far as the
+    /// track moved along x from the previous piece) instead of the row's extent, on a row an
+    /// end's disc reaches (where the extent exists: [`Capsule::row`] is never `None` there).
+    /// The reached columns are contiguous, so the exact test moves any first guess that
+    /// overlaps or touches them onto them, as it moves the extent's; a guess that does not
+    /// gives none, and the extent is used.
+    fn row_near(&self, j: i64, near: (i64, i64), shift: i64) -> Option<(i64, i64)> {
+        if j < self.rows.0 || j > self.rows.1 {
+            return None;
+        }
+        let (_, cy) = self.map.cell_center(0, j as usize);
+        if !self.capsule.an_end_reaches(cy) {
+            return self.row(j);
+        }
+        let (first, last) = (near.0.saturating_add(shift), near.1.saturating_add(shift));
+        self.settle(first.max(self.cols.0), last.min(self.cols.1), cy)
+            .or_else(|| self.row(j))
+    }
+
+    /// The reached columns of the row whose centres' y is `cy` \[m\], from a first guess
+    /// (`first`, `last`): each end moved by the exact test, outwards while the next column is
+    /// reached, inwards while the end is not.
+    ///
+    /// Nearly always the guess is the answer (its ends reached, the columns beyond them not):
+    /// those four tests, which do not depend on one another, come first, together (the
+    /// loops would make them one after the other), and the loops run only where they fail.
+    fn settle(&self, first: i64, last: i64, cy: f64) -> Option<(i64, i64)> {
+        if first > self.cols.0 && first <= last && last < self.cols.1 {
+            let beyond_first = self.reaches(first - 1, cy);
+            let at_first = self.reaches(first, cy);
+            let at_last = self.reaches(last, cy);
+            let beyond_last = self.reaches(last + 1, cy);
+            if !beyond_first & at_first & at_last & !beyond_last {
+                return Some((first, last));
+            }
+        }
+        self.settle_step_by_step(first, last, cy)
+    }
+
+    /// [`Swept::settle`], one test after the other.
+    fn settle_step_by_step(&self, mut first: i64, mut last: i64, cy: f64) -> Option<(i64, i64)> {
         while first > self.cols.0 && self.reaches(first - 1, cy) {
             first -= 1;
         }
@@ -274,6 +338,11 @@ fn minus(a: Option<(i64, i64)>, b: Option<(i64, i64)>) -> [Option<(i64, i64)>; 2
 /// both are reached again less than the gap after the piece before, which changes nothing
 /// until they leave, unless the pieces are the gap apart (then each counts a pass).
 pub fn passes(input: &CoverageInput) -> Vec<u8> {
+    passes_along(input, &track(input.plant).0)
+}
+
+/// [`passes`] of the track's `pieces`.
+fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
     let map = input.map;
     let n = map.width * map.height;
     let mut last_seen = vec![f64::NEG_INFINITY; n];
@@ -284,8 +353,13 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
     let mut previous: Vec<Option<(i64, i64)>> = vec![None; map.height];
     let mut previous_rows = (0i64, -1i64);
     let mut previous_t = f64::NEG_INFINITY;
-    for (a, b, t_s) in track(input.plant) {
+    let mut previous_end_x = f64::NAN;
+    for &(a, b, t_s) in pieces {
         let swept = Swept::new(map, a, b, reach);
+        // How many columns the track moved along x since the previous piece: a row's
+        // columns move about as much (a first guess only: 0 if it is not a number).
+        let shift = ((b.0 - previous_end_x) / map.resolution).round() as i64;
+        previous_end_x = b.0;
         let long_gap = t_s - previous_t >= OVERLAP_GAP_S;
         let rows = if previous_rows.0 <= previous_rows.1 {
             (
@@ -296,8 +370,11 @@ pub fn passes(input: &CoverageInput) -> Vec<u8> {
             swept.rows
         };
         for j in rows.0..=rows.1 {
-            let now = swept.row(j);
             let before = previous[j as usize];
+            let now = match before {
+                Some(near) => swept.row_near(j, near, shift),
+                None => swept.row(j),
+            };
             let index = |i: i64| j as usize * map.width + i as usize;
             for (first, last) in minus(before, now).into_iter().flatten() {
                 for i in first..=last {
@@ -366,6 +443,12 @@ impl Capsule {
         (x - px).powi(2) + (y - py).powi(2) <= self.r * self.r
     }
 
+    /// Whether the disc at either end reaches the line y = `y` \[m\] (then [`Capsule::row`]
+    /// has an extent: the same test as its own).
+    fn an_end_reaches(&self, y: f64) -> bool {
+        (y - self.a.1).abs() <= self.r || (y - self.b.1).abs() <= self.r
+    }
+
     /// The x extent \[m\] of the swept disc on the line y = `y` (`None` if the line misses it):
     /// the union of the two end discs' chords and the band between them, one interval since
     /// the swept disc is convex.
@@ -404,33 +487,113 @@ impl Capsule {
     }
 }
 
+/// The areas a run's coverage is measured against: the reachable floor and the plan's area,
+/// with their sizes in cells. They depend on the map, the plan's tiles, the radii and the
+/// start alone, not on how the robot drove: the runs of a sweep on one map and plan all start
+/// on the plan's first pose, so a sweep works them out once ([`super::Shared`]) instead of
+/// once per run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Areas {
+    /// What they were worked out from: the map, the tiles, the radii \[m\], whether unknown
+    /// cells are free and the start \[m\].
+    map: OccupancyGrid,
+    grid: Option<TileGrid>,
+    robot_radius: f64,
+    tool_radius: f64,
+    unknown_is_free: bool,
+    start: (f64, f64),
+    /// The reachable floor ([`reachable_floor`]) and how many cells it has.
+    floor: Vec<bool>,
+    floor_cells: usize,
+    /// The plan's area ([`plan_area`]) and how many cells it has, if there is a plan.
+    plan: Option<(Vec<bool>, usize)>,
+}
+
+impl Areas {
+    /// The areas of runs of `input`'s map, tiles and radii (its plant samples are not read)
+    /// that start at `start` \[m\].
+    pub fn new(input: &CoverageInput, start: (f64, f64)) -> Self {
+        let count = |area: &[bool]| area.iter().filter(|&&a| a).count();
+        let floor = reachable_floor(input, start);
+        let plan = input.grid.map(|grid| {
+            let area = plan_area(input, grid, start);
+            let cells = count(&area);
+            (area, cells)
+        });
+        Self {
+            map: input.map.clone(),
+            grid: input.grid.cloned(),
+            robot_radius: input.robot_radius,
+            tool_radius: input.tool_radius,
+            unknown_is_free: input.unknown_is_free,
+            start,
+            floor_cells: count(&floor),
+            floor,
+            plan,
+        }
+    }
+
+    /// Whether these are the areas of a run of `input` that starts at `start`: the same map,
+    /// tiles, radii and rule for unknown cells, and the same start to the bit.
+    pub fn fit(&self, input: &CoverageInput, start: (f64, f64)) -> bool {
+        self.start.0.to_bits() == start.0.to_bits()
+            && self.start.1.to_bits() == start.1.to_bits()
+            && self.robot_radius.to_bits() == input.robot_radius.to_bits()
+            && self.tool_radius.to_bits() == input.tool_radius.to_bits()
+            && self.unknown_is_free == input.unknown_is_free
+            && self.grid.as_ref() == input.grid
+            && self.map == *input.map
+    }
+}
+
+/// The start of a run's track: base_link at its first plant sample \[m\].
+fn track_start(plant: &[PlantSample]) -> Option<(f64, f64)> {
+    plant
+        .first()
+        .map(|s| (s.world_from_robot.x, s.world_from_robot.y))
+}
+
 /// Floor coverage, overlap and plan coverage of a run.
 pub fn coverage(input: &CoverageInput) -> Coverage {
-    let Some(first) = input.plant.first() else {
-        return Coverage::default();
+    coverage_with(input, None)
+}
+
+/// [`coverage`], with the areas of `shared` where they are the run's ([`Areas::fit`]); worked
+/// out for the run otherwise. The same figures either way.
+pub fn coverage_with(input: &CoverageInput, shared: Option<&Areas>) -> Coverage {
+    let Some(start) = track_start(input.plant) else {
+        return Coverage {
+            driven_m: driven_length(input.plant),
+            ..Coverage::default()
+        };
     };
-    let start = (first.world_from_robot.x, first.world_from_robot.y);
-    let (passes, (floor, plan)) = rayon::join(
-        || passes(input),
-        || {
-            let floor = reachable_floor(input, start);
-            let plan = input.grid.map(|grid| plan_area(input, grid, start));
-            (floor, plan)
-        },
-    );
-    let share = |area: &[bool], min_passes: u8| {
-        let total = area.iter().filter(|&&a| a).count();
-        let hit = area
-            .iter()
+    let swept = || {
+        let (pieces, driven) = track(input.plant);
+        (passes_along(input, &pieces), driven)
+    };
+    let fresh;
+    let ((passes, driven_m), areas) = match shared.filter(|a| a.fit(input, start)) {
+        Some(areas) => (swept(), areas),
+        None => {
+            let (swept, areas) = rayon::join(swept, || Areas::new(input, start));
+            fresh = areas;
+            (swept, &fresh)
+        }
+    };
+    let hit = |area: &[bool], min_passes: u8| {
+        area.iter()
             .zip(&passes)
             .filter(|&(&a, &p)| a && p >= min_passes)
-            .count();
-        super::pct(hit, total)
+            .count()
     };
     Coverage {
-        floor_pct: share(&floor, 1),
-        floor_overlap_pct: share(&floor, 2),
-        plan_pct: plan.map(|area| share(&area, 1)),
+        floor_pct: super::pct(hit(&areas.floor, 1), areas.floor_cells),
+        floor_overlap_pct: super::pct(hit(&areas.floor, 2), areas.floor_cells),
+        plan_pct: areas
+            .plan
+            .as_ref()
+            .map(|(area, cells)| super::pct(hit(area, 1), *cells)),
+        driven_m,
     }
 }
 
@@ -456,7 +619,7 @@ mod tests {
         let mut last_seen = vec![f64::NEG_INFINITY; map.width * map.height];
         let mut passes = vec![0u8; map.width * map.height];
         let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
-        for (a, b, t_s) in track(input.plant) {
+        for (a, b, t_s) in track(input.plant).0 {
             let swept = Swept::new(map, a, b, reach);
             for j in swept.rows.0..=swept.rows.1 {
                 for i in swept.cols.0..=swept.cols.1 {

@@ -692,15 +692,60 @@ pub(crate) fn signed_max(values: impl IntoIterator<Item = f64>) -> f64 {
     iter.next().map_or(0.0, |first| iter.fold(first, nan_max))
 }
 
-/// Nearest-rank percentile `pct` of unsorted values (0 for none).
-pub(crate) fn percentile(mut values: Vec<f64>, pct: f64) -> f64 {
+/// Nearest-rank percentile `pct` of unsorted values (0 for none), in [`f64::total_cmp`]'s
+/// order.
+///
+/// The values' order as unsigned integers (`total_cmp`'s key), and a radix selection: a count
+/// of the keys by their top 16 bits finds the bucket holding the rank, and only the keys in
+/// it are selected among (a run's hundreds of thousands of samples: a tenth of the time of a
+/// selection among all of them).
+pub(crate) fn percentile(values: Vec<f64>, pct: f64) -> f64 {
     if values.is_empty() {
         return 0.0;
     }
     let rank = ((pct / 100.0) * values.len() as f64).ceil() as usize;
     let k = rank.clamp(1, values.len()) - 1;
-    let (_, v, _) = values.select_nth_unstable_by(k, f64::total_cmp);
-    *v
+    let keys: Vec<u64> = values.into_iter().map(order_key).collect();
+    const SHIFT: u32 = 48;
+    let mut counts = vec![0u32; 1 << (64 - SHIFT)];
+    for &key in &keys {
+        counts[(key >> SHIFT) as usize] += 1;
+    }
+    // The bucket of the k-th key, and how many keys lie in the buckets below it.
+    let (mut bucket, mut below) = (0usize, 0usize);
+    for (b, &count) in counts.iter().enumerate() {
+        if below + count as usize > k {
+            bucket = b;
+            break;
+        }
+        below += count as usize;
+    }
+    let mut inside: Vec<u64> = keys
+        .into_iter()
+        .filter(|&key| (key >> SHIFT) as usize == bucket)
+        .collect();
+    let (_, key, _) = inside.select_nth_unstable(k - below);
+    from_order_key(*key)
+}
+
+/// `v`'s place in [`f64::total_cmp`]'s order as an unsigned integer: the bits of a negative
+/// value but its sign flipped, those of a positive one with the sign bit set.
+fn order_key(v: f64) -> u64 {
+    let bits = v.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
+    }
+}
+
+/// The value of an [`order_key`].
+fn from_order_key(key: u64) -> f64 {
+    f64::from_bits(if key >> 63 == 1 {
+        key & !(1 << 63)
+    } else {
+        !key
+    })
 }
 
 /// `100 * n / of` (0 when `of` is 0).
@@ -712,48 +757,147 @@ pub(crate) fn pct(n: usize, of: usize) -> f64 {
     }
 }
 
+/// What the metrics of runs on one map, plan and path share, worked out once: the coverage's
+/// areas (the reachable floor, with the free space eroded by the robot radius it is grown
+/// from, and the plan's area) and the path's segments. A sweep builds it once for all its
+/// points ([`crate::setup::Setup::shared_metrics`]). [`compute_shared`] uses each part only
+/// for a run it is the part of (the same map, tiles, radii, path and start) and works it out
+/// for the run otherwise, so the metrics are [`compute`]'s either way.
+#[derive(Clone, Debug)]
+pub struct Shared {
+    /// The coverage's areas for runs starting on the path's first pose (`None` without a map
+    /// or a path).
+    areas: Option<coverage::Areas>,
+    /// The path, the shortest lane \[m\] and the path's segments.
+    path: Vec<Pose2>,
+    lane_min: f64,
+    line: path::PathLine,
+}
+
+impl Shared {
+    /// What runs of `input`'s map, plan, path and settings share, for runs that start on the
+    /// path's first pose (as every run of a [`crate::sim::Sim`] does). `input.trace` is not
+    /// read.
+    pub fn new(input: &MetricsInput) -> Self {
+        let lane_min = lane_min(input.tool_radius);
+        let areas = match (input.map, input.path.first()) {
+            (Some(map), Some(start)) => Some(coverage::Areas::new(
+                &coverage_input(input, map),
+                (start.x, start.y),
+            )),
+            _ => None,
+        };
+        Self {
+            areas,
+            path: input.path.to_vec(),
+            lane_min,
+            line: path::PathLine::new(input.path, lane_min),
+        }
+    }
+
+    /// Whether every part of this is the run's own, so that [`compute_shared`] works out
+    /// none of them again for it.
+    pub fn covers(&self, input: &MetricsInput) -> bool {
+        let areas = match (&self.areas, input.map, input.trace.plant.first()) {
+            (Some(areas), Some(map), Some(first)) => areas.fit(
+                &coverage_input(input, map),
+                (first.world_from_robot.x, first.world_from_robot.y),
+            ),
+            _ => false,
+        };
+        areas && matches!(self.line(input), std::borrow::Cow::Borrowed(_))
+    }
+
+    /// The path's segments for `input`: the shared ones if they are its own.
+    fn line(&self, input: &MetricsInput) -> std::borrow::Cow<'_, path::PathLine> {
+        let lane_min = lane_min(input.tool_radius);
+        if lane_min.to_bits() == self.lane_min.to_bits() && self.path == input.path {
+            std::borrow::Cow::Borrowed(&self.line)
+        } else {
+            std::borrow::Cow::Owned(path::PathLine::new(input.path, lane_min))
+        }
+    }
+}
+
+/// The shortest translating segment that counts as a lane, for a tool of radius `tool_radius`
+/// \[m\]: four tool radii.
+fn lane_min(tool_radius: f64) -> f64 {
+    4.0 * tool_radius
+}
+
+/// What coverage is computed from, for a run with a map.
+fn coverage_input<'a>(
+    input: &MetricsInput<'a>,
+    map: &'a OccupancyGrid,
+) -> coverage::CoverageInput<'a> {
+    coverage::CoverageInput {
+        map,
+        grid: input.grid,
+        plant: &input.trace.plant,
+        robot_radius: input.robot_radius,
+        tool_radius: input.tool_radius,
+        unknown_is_free: input.unknown_is_free,
+    }
+}
+
 /// Computes every metric of a run.
 pub fn compute(input: &MetricsInput) -> Metrics {
+    compute_with(input, None)
+}
+
+/// Computes every metric of a run with what it shares with other runs (a sweep's): the same
+/// metrics as [`compute`], without working out again what `shared` holds for the run.
+pub fn compute_shared(input: &MetricsInput, shared: &Shared) -> Metrics {
+    compute_with(input, Some(shared))
+}
+
+fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
     let trace = input.trace;
     // Coverage works on the map, the rest on the trace: on two threads when there are two.
     let coverage = || match input.map {
-        Some(map) => coverage::coverage(&coverage::CoverageInput {
-            map,
-            grid: input.grid,
-            plant: &trace.plant,
-            robot_radius: input.robot_radius,
-            tool_radius: input.tool_radius,
-            unknown_is_free: input.unknown_is_free,
-        }),
+        Some(map) => coverage::coverage_with(
+            &coverage_input(input, map),
+            shared.and_then(|s| s.areas.as_ref()),
+        ),
         None => coverage::Coverage::default(),
     };
     let along_the_path = || {
-        let lane_min = 4.0 * input.tool_radius;
-        let line = path::PathLine::new(input.path, lane_min);
-        let along = path::follow(&line, &trace.plant, path::look_ahead(input.l));
+        let line = match shared {
+            Some(shared) => shared.line(input),
+            None => std::borrow::Cow::Owned(path::PathLine::new(
+                input.path,
+                lane_min(input.tool_radius),
+            )),
+        };
+        let line = &*line;
+        let along = path::follow(line, &trace.plant, path::look_ahead(input.l));
         let phases = path::phases(trace);
-        let p = path::path_metrics(&line, &along, &phases, &trace.plant, input.l);
-        let speed = motion::speed(trace, &line, &along, &phases);
-        let reversing = motion::reversing(&trace.plant, &line, &along, &phases);
+        let p = path::path_metrics(line, &along, &phases, &trace.plant, input.l);
+        let speed = motion::speed(trace, line, &along, &phases);
+        let reversing = motion::reversing(&trace.plant, line, &along, &phases);
         (line.length(), p, speed, reversing)
     };
     let of_the_motion = || {
         let tracking = motion::tracking(&trace.ticks, input.l, input.track_base_link);
         let jerk = motion::jerk(&trace.plant);
         let turn_list = turns::turns(trace);
-        (tracking, jerk, turn_list)
+        // The top speed and the samples at a limit, in one pass (`max_of`'s fold).
+        let (speed_max, at_limit) = trace.plant.iter().fold((0.0, 0usize), |(max, n), s| {
+            (nan_max(max, s.v), n + usize::from(s.at_limit))
+        });
+        (tracking, jerk, turn_list, speed_max, at_limit)
     };
-    let (cov, ((path_length, p, speed, reversing), (tracking, jerk, turn_list))) =
-        rayon::join(coverage, || rayon::join(along_the_path, of_the_motion));
+    let (
+        cov,
+        ((path_length, p, speed, reversing), (tracking, jerk, turn_list, speed_max, at_limit)),
+    ) = rayon::join(coverage, || rayon::join(along_the_path, of_the_motion));
     let t = turns::summary(&turn_list);
     let plant = &trace.plant;
-    let driven = plant
-        .windows(2)
-        .map(|w| {
-            let (a, b) = (w[0].world_from_robot, w[1].world_from_robot);
-            (b.x - a.x).hypot(b.y - a.y)
-        })
-        .sum();
+    // Coverage finds the track's length on its way along the track.
+    let driven = match input.map {
+        Some(_) => cov.driven_m,
+        None => coverage::driven_length(plant),
+    };
     let (diverged_at_s, diverged_reason) = trace
         .diverged
         .as_ref()
@@ -789,7 +933,7 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         turn_drift_max_m: t.drift_max,
         turn_drift_mean_m: t.drift_mean,
         target_speed_max_mps: max_of(trace.carrot.iter().map(|c| c.v)),
-        speed_max_mps: max_of(plant.iter().map(|s| s.v)),
+        speed_max_mps: speed_max,
         speed_over_target_max_mps: speed.over_target_max,
         speed_over_target_p99_mps: speed.over_target_p99,
         speed_above_target_s: speed.above_target_s,
@@ -807,7 +951,7 @@ pub fn compute(input: &MetricsInput) -> Metrics {
         jerk_max_mps3: jerk.linear_max,
         angular_jerk_rms_radps3: jerk.angular_rms,
         angular_jerk_max_radps3: jerk.angular_max,
-        plant_limit_pct: pct(plant.iter().filter(|s| s.at_limit).count(), plant.len()),
+        plant_limit_pct: pct(at_limit, plant.len()),
         floor_coverage_pct: cov.floor_pct,
         floor_overlap_pct: cov.floor_overlap_pct,
         plan_coverage_pct: cov.plan_pct,
