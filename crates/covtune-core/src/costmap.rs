@@ -3,7 +3,9 @@
 //! 71a1d84f49dc48e226c96619188ee12054824ff3: `plugins/static_layer.cpp`,
 //! `plugins/inflation_layer.cpp`, `include/nav2_costmap_2d/inflation_layer.hpp`,
 //! `src/footprint.cpp`). It sits beside the map in the pipeline (`map -> costmap`) and is read
-//! by the controllers that look at obstacles (Nav2's MPPI, [`crate::track::mppi`]).
+//! by the controllers that look at obstacles (Nav2's MPPI, [`crate::track::mppi`], and RPP's cost
+//! regulation and collision detection, [`crate::track::rpp`]). A run builds it once from its map
+//! and `[costmap]` ([`CostmapConfig`], the footprint a circle of `planner.robot_radius`).
 //!
 //! How a cell's cost is made, step by step:
 //!
@@ -112,6 +114,59 @@ impl Default for InflationConfig {
     }
 }
 
+/// `[costmap]`: how the run's costmap is built from its map, as a preset sets it (Nav2's
+/// names and defaults). The footprint is the planner's: a circle of `planner.robot_radius`
+/// ([`CostmapConfig::with_robot_radius`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostmapConfig {
+    /// See [`InflationConfig::footprint_padding`] \[m\].
+    pub footprint_padding: f64,
+    /// See [`InflationConfig::track_unknown_space`].
+    pub track_unknown_space: bool,
+    /// See [`InflationConfig::enabled`].
+    pub enabled: bool,
+    /// See [`InflationConfig::inflation_radius`] \[m\].
+    pub inflation_radius: f64,
+    /// See [`InflationConfig::cost_scaling_factor`] \[1/m\].
+    pub cost_scaling_factor: f64,
+    /// See [`InflationConfig::inflate_unknown`].
+    pub inflate_unknown: bool,
+    /// See [`InflationConfig::inflate_around_unknown`].
+    pub inflate_around_unknown: bool,
+}
+
+impl Default for CostmapConfig {
+    /// [`InflationConfig`]'s defaults (Nav2's).
+    fn default() -> Self {
+        let d = InflationConfig::default();
+        Self {
+            footprint_padding: d.footprint_padding,
+            track_unknown_space: d.track_unknown_space,
+            enabled: d.enabled,
+            inflation_radius: d.inflation_radius,
+            cost_scaling_factor: d.cost_scaling_factor,
+            inflate_unknown: d.inflate_unknown,
+            inflate_around_unknown: d.inflate_around_unknown,
+        }
+    }
+}
+
+impl CostmapConfig {
+    /// The settings for a circular robot of `robot_radius` \[m\].
+    pub fn with_robot_radius(&self, robot_radius: f64) -> InflationConfig {
+        InflationConfig {
+            robot_radius,
+            footprint_padding: self.footprint_padding,
+            track_unknown_space: self.track_unknown_space,
+            enabled: self.enabled,
+            inflation_radius: self.inflation_radius,
+            cost_scaling_factor: self.cost_scaling_factor,
+            inflate_unknown: self.inflate_unknown,
+            inflate_around_unknown: self.inflate_around_unknown,
+        }
+    }
+}
+
 /// Why a costmap could not be made from given costs.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CostmapError {
@@ -188,6 +243,20 @@ impl Costmap {
             return Err(CostmapError::Resolution(resolution));
         }
         Ok(Self::bare(width, height, resolution, origin, costs, cfg))
+    }
+
+    /// An obstacle-free costmap of `width` x `height` cells of `resolution` \[m\] with cell
+    /// (0, 0)'s lower-left corner at `origin` \[m\], the default footprint.
+    pub fn free(width: usize, height: usize, resolution: f64, origin: (f64, f64)) -> Self {
+        let costs = vec![FREE_SPACE; width * height];
+        Self::bare(
+            width,
+            height,
+            resolution,
+            origin,
+            costs,
+            &InflationConfig::default(),
+        )
     }
 
     fn bare(
@@ -324,6 +393,47 @@ impl Costmap {
     pub fn cost_at(&self, wx: f64, wy: f64) -> Option<u8> {
         self.world_to_map(wx, wy).map(|(mx, my)| self.cost(mx, my))
     }
+
+    /// Nav2's `FootprintCollisionChecker::footprintCostAtPose` for the costmap's own footprint
+    /// (the padded 16-gon of [`footprint`]) at (`x`, `y`) \[m\] heading `theta` \[rad\]: the
+    /// highest cost under the polygon's edges (Bresenham lines between the vertices' cells,
+    /// the last vertex joined to the first), [`LETHAL_OBSTACLE`] as soon as a cell is lethal
+    /// or a vertex is off the map. The inside of the polygon is not looked at, as in Nav2.
+    pub fn footprint_cost_at(&self, x: f64, y: f64, theta: f64) -> u8 {
+        let lethal = LETHAL_OBSTACLE;
+        let (sin, cos) = theta.sin_cos();
+        let mut cells = Vec::with_capacity(16);
+        for (fx, fy) in footprint(self.cfg.robot_radius, self.cfg.footprint_padding) {
+            let (wx, wy) = (x + (fx * cos - fy * sin), y + (fx * sin + fy * cos));
+            let Some((mx, my)) = self.world_to_map(wx, wy) else {
+                return lethal;
+            };
+            cells.push((mx as i64, my as i64));
+        }
+        let line = |a: (i64, i64), b: (i64, i64)| {
+            let mut cost = 0u8;
+            for (cx, cy) in line_cells(a.0, a.1, b.0, b.1) {
+                // Every cell of a line between two cells of the map is on the map.
+                let c = self.cost(cx as usize, cy as usize);
+                if c == lethal {
+                    return lethal;
+                }
+                cost = cost.max(c);
+            }
+            cost
+        };
+        let mut cost = 0u8;
+        for w in cells.windows(2) {
+            cost = cost.max(line(w[0], w[1]));
+            if cost == lethal {
+                return lethal;
+            }
+        }
+        match (cells.first(), cells.last()) {
+            (Some(&first), Some(&last)) => cost.max(line(first, last)),
+            _ => cost,
+        }
+    }
 }
 
 /// `StaticLayer::interpretValue` with `trinary_costmap`, `lethal_cost_threshold` 100 and
@@ -362,10 +472,11 @@ pub fn compute_cost(
     }
 }
 
-/// The inscribed and circumscribed radii \[m\] of Nav2's footprint for a circular robot of
-/// `robot_radius` \[m\] padded by `padding` \[m\] (`makeFootprintFromRadius`, `padFootprint`,
-/// `calculateMinAndMaxDistances`).
-pub fn footprint_radii(robot_radius: f64, padding: f64) -> (f64, f64) {
+/// Nav2's footprint of a circular robot of `robot_radius` \[m\] padded by `padding` \[m\], in
+/// the robot frame: the 16-gon of `makeFootprintFromRadius` (vertex `i` at angle
+/// `i * 2 * pi / 16`), each coordinate moved away from 0 by `padding` (`padFootprint`, with the
+/// sign of the coordinate as computed) \[m\].
+pub fn footprint(robot_radius: f64, padding: f64) -> Vec<(f64, f64)> {
     let sign0 = |x: f64| {
         if x < 0.0 {
             -1.0
@@ -375,14 +486,21 @@ pub fn footprint_radii(robot_radius: f64, padding: f64) -> (f64, f64) {
             0.0
         }
     };
-    let points: Vec<(f64, f64)> = (0..16)
+    (0..16)
         .map(|i| {
             // `i * 2 * M_PI / N`: the integer product first.
             let angle = f64::from(i * 2) * std::f64::consts::PI / 16.0;
             let (x, y) = (angle.cos() * robot_radius, angle.sin() * robot_radius);
             (x + sign0(x) * padding, y + sign0(y) * padding)
         })
-        .collect();
+        .collect()
+}
+
+/// The inscribed and circumscribed radii \[m\] of Nav2's footprint for a circular robot of
+/// `robot_radius` \[m\] padded by `padding` \[m\] ([`footprint`],
+/// `calculateMinAndMaxDistances`).
+pub fn footprint_radii(robot_radius: f64, padding: f64) -> (f64, f64) {
+    let points = footprint(robot_radius, padding);
     let mut min = f64::MAX;
     let mut max = 0.0f64;
     for (i, &a) in points.iter().enumerate() {
@@ -393,6 +511,34 @@ pub fn footprint_radii(robot_radius: f64, padding: f64) -> (f64, f64) {
         max = max.max(vertex.max(edge));
     }
     (min, max)
+}
+
+/// The cells of Nav2's `LineIterator` (Bresenham) from (`x0`, `y0`) to (`x1`, `y1`), both
+/// ends included, in order.
+pub fn line_cells(x0: i64, y0: i64, x1: i64, y1: i64) -> impl Iterator<Item = (i64, i64)> {
+    let (dx, dy) = ((x1 - x0).abs(), (y1 - y0).abs());
+    let (sx, sy) = (if x1 >= x0 { 1 } else { -1 }, if y1 >= y0 { 1 } else { -1 });
+    // (xinc1, yinc1) when the numerator overflows, (xinc2, yinc2) on every step.
+    let (xinc1, yinc1, xinc2, yinc2, den, numadd, pixels) = if dx >= dy {
+        (0, sy, sx, 0, dx, dy, dx)
+    } else {
+        (sx, 0, 0, sy, dy, dx, dy)
+    };
+    let mut num = den / 2;
+    let (mut x, mut y) = (x0, y0);
+    (0..=pixels).map(move |k| {
+        if k > 0 {
+            num += numadd;
+            if num >= den {
+                num -= den;
+                x += xinc1;
+                y += yinc1;
+            }
+            x += xinc2;
+            y += yinc2;
+        }
+        (x, y)
+    })
 }
 
 /// Nav2's `distanceToLine` from the origin to the segment `a`-`b`.
@@ -553,6 +699,47 @@ mod tests {
         assert_eq!(map.cell_distance(0.6), 6);
         assert_eq!(map.cell_distance(0.61), 7);
         assert_eq!(map.cell_distance(-1.0), 0);
+    }
+
+    #[test]
+    fn lines_are_nav2s_bresenham_cells_from_end_to_end() {
+        // By hand (LineIterator): 3 across, 1 up: the y step comes when the numerator,
+        // starting at 3 / 2 = 1 and adding 1 a step, reaches 3.
+        let cells: Vec<(i64, i64)> = line_cells(0, 0, 3, 1).collect();
+        assert_eq!(cells, [(0, 0), (1, 0), (2, 1), (3, 1)]);
+        let down: Vec<(i64, i64)> = line_cells(0, 0, 0, -2).collect();
+        assert_eq!(down, [(0, 0), (0, -1), (0, -2)]);
+        assert_eq!(line_cells(4, 4, 4, 4).collect::<Vec<_>>(), [(4, 4)]);
+    }
+
+    #[test]
+    fn the_footprint_cost_is_the_highest_under_the_polygons_edges() {
+        // 20 x 20 at 0.1 m, robot of radius 0.3 (3 cells) unpadded, centred in cell (10, 10).
+        let cfg = InflationConfig {
+            robot_radius: 0.3,
+            footprint_padding: 0.0,
+            ..InflationConfig::default()
+        };
+        let at = |cells: &[((usize, usize), u8)]| {
+            let mut costs = vec![0u8; 400];
+            for &((x, y), c) in cells {
+                costs[y * 20 + x] = c;
+            }
+            Costmap::from_master(20, 20, 0.1, (0.0, 0.0), costs, &cfg)
+                .unwrap()
+                .footprint_cost_at(1.05, 1.05, 0.0)
+        };
+        assert_eq!(at(&[]), 0);
+        // Vertex 0 is 0.3 m ahead: (1.35, 1.05), cell (13, 10).
+        assert_eq!(at(&[((13, 10), LETHAL_OBSTACLE)]), LETHAL_OBSTACLE);
+        assert_eq!(at(&[((13, 10), 100), ((7, 10), 200)]), 200);
+        // Inside the polygon, not under an edge: not looked at (Nav2's footprintCost).
+        assert_eq!(at(&[((10, 10), LETHAL_OBSTACLE)]), 0);
+        // Beyond it: nothing either.
+        assert_eq!(at(&[((14, 10), LETHAL_OBSTACLE)]), 0);
+        // A vertex off the map is a collision.
+        let edge = Costmap::from_master(20, 20, 0.1, (0.0, 0.0), vec![0; 400], &cfg).unwrap();
+        assert_eq!(edge.footprint_cost_at(0.2, 1.0, 0.0), LETHAL_OBSTACLE);
     }
 
     #[test]

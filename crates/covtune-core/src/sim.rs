@@ -26,17 +26,24 @@
 //! from a preset.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 use crate::control::{ControlInput, PidConfig, TrackingPid};
+use crate::costmap::Costmap;
 pub use crate::geom::Bounds;
 use crate::geom::{Pose2, normalize_angle};
 use crate::interp::{InterpConfig, Interpolator, Setpoint, TickOutcome};
 use crate::robot::{Plant, PlantConfig, Samples, Twist};
 use crate::rostime::roscpp_to_sec;
-use crate::trace::{CarrotSample, Divergence, SectionRecord, TickRecord, Trace};
+use crate::trace::{
+    CarrotSample, Divergence, MPPI_POINT_STEP, MPPI_ROLLOUTS, MPPI_ROLLOUTS_EVERY, MppiCycle,
+    SectionRecord, TickRecord, Trace,
+};
+use crate::track::mppi::Mppi;
+use crate::track::mppi::critics::CRITICS;
 use crate::track::{
     ControllerKind, GoalChecker, PathTracker, ProgressChecker, TrackerConfig, TrackerInput,
-    TrackerOutput,
+    TrackerOutput, TrackerWorld,
 };
 
 /// The scheduler's own settings (`[sim]`).
@@ -95,7 +102,7 @@ pub struct RunConfig {
     pub interp: InterpConfig,
     /// `[controller]`.
     pub controller: ControllerConfig,
-    /// `[regulated_pure_pursuit]`, `[pure_pursuit]`, `[graceful]`, `[goal_checker]`,
+    /// `[regulated_pure_pursuit]`, `[pure_pursuit]`, `[graceful]`, `[mppi]`, `[goal_checker]`,
     /// `[progress_checker]`.
     pub trackers: TrackerConfig,
     /// `[robot]`: the plant and its pose feedback.
@@ -113,6 +120,11 @@ pub struct Scenario {
     pub run: RunConfig,
     /// The map's extent: a robot that leaves it has diverged. `None`: no bound.
     pub bounds: Option<Bounds>,
+    /// The map's costmap, for the path trackers that read one
+    /// ([`ControllerKind::reads_costmap`]); shared, not copied, between the runs of a setup.
+    /// `None`: MPPI on an obstacle-free costmap around the path, RPP without its cost
+    /// regulation and collision detection.
+    pub costmap: Option<Arc<Costmap>>,
 }
 
 /// A robot farther than this from every segment of its path has diverged \[m\].
@@ -263,7 +275,13 @@ impl Sim {
         let loop_us = period_us(run.controller.node.loop_rate);
         let feedback_us = period_us(run.plant.feedback.rate);
         let plant_us = period_us(run.sim.plant_rate);
-        let drive = match crate::track::build(run.controller.kind, &scenario.path, &run.trackers) {
+        let world = TrackerWorld {
+            costmap: scenario.costmap.clone(),
+            // Nav2's controllers use the nominal period (`1 / controller_frequency`).
+            period_s: roscpp_to_sec(loop_us * 1000),
+        };
+        let kind = run.controller.kind;
+        let drive = match crate::track::build(kind, &scenario.path, &run.trackers, &world) {
             Some(tracker) => Drive::Tracker(TrackerDrive {
                 tracker,
                 goal_checker: GoalChecker::default(),
@@ -653,6 +671,12 @@ impl Sim {
             out.path_index,
         );
         record_tracker_tick(&mut self.trace, &*self.plant, t, dt, world_from_robot, &out);
+        if let Some(mppi) = d.tracker.as_mppi() {
+            let tick = self.trace.ticks.len() - 1;
+            self.trace.ticks[tick].critics = critic_costs(mppi);
+            let cycle = mppi_cycle(mppi, t as f64 / 1e6, self.trace.mppi.len());
+            self.trace.mppi.push(cycle);
+        }
         let goal = self.scenario.path.last().copied().unwrap_or_default();
         if d.goal_checker.is_reached(
             &self.scenario.run.trackers.goal,
@@ -805,7 +829,50 @@ impl Sim {
             curvature: f64::NAN,
             regulated_v: f64::NAN,
             mode: None,
+            critics: [f64::NAN; CRITICS],
         });
+    }
+}
+
+/// Each critic's cost of MPPI's optimal trajectory on its last cycle, NaN for a disabled
+/// critic (0 for one that is enabled but did not score: out of its range from the goal).
+fn critic_costs(mppi: &Mppi) -> [f64; CRITICS] {
+    let enabled = &mppi.config().critics;
+    mppi.critic_costs().map(|(critic, cost)| {
+        if enabled.enabled(critic) {
+            f64::from(cost)
+        } else {
+            f64::NAN
+        }
+    })
+}
+
+/// What MPPI's cycle number `index` at `t_s` \[s\] leaves for the recording: its optimal
+/// trajectory and, every [`MPPI_ROLLOUTS_EVERY`]-th cycle, [`MPPI_ROLLOUTS`] of its sampled
+/// trajectories spread over the batch, each thinned to every [`MPPI_POINT_STEP`]-th point and
+/// its last.
+fn mppi_cycle(mppi: &Mppi, t_s: f64, index: usize) -> MppiCycle {
+    let thin = |poses: &[Pose2]| -> Vec<[f32; 2]> {
+        let n = poses.len();
+        (0..n)
+            .filter(|&j| j % MPPI_POINT_STEP == 0 || j + 1 == n)
+            .map(|j| [poses[j].x as f32, poses[j].y as f32])
+            .collect()
+    };
+    let rollouts = if index % MPPI_ROLLOUTS_EVERY == 0 {
+        let every = (mppi.config().batch_size / MPPI_ROLLOUTS).max(1);
+        mppi.rollouts(every)
+            .iter()
+            .take(MPPI_ROLLOUTS)
+            .map(|r| thin(r))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    MppiCycle {
+        t_s,
+        optimal: thin(mppi.optimal_trajectory()),
+        rollouts,
     }
 }
 
@@ -898,6 +965,7 @@ mod tests {
             path: vec![Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)],
             run,
             bounds: None,
+            costmap: None,
         }
     }
 
@@ -908,6 +976,7 @@ mod tests {
             ControllerKind::RegulatedPurePursuit,
             ControllerKind::PurePursuit,
             ControllerKind::Graceful,
+            ControllerKind::Mppi,
         ] {
             let mut scenario = straight(PlantModel::Ideal);
             scenario.run.controller.kind = kind;
@@ -950,6 +1019,92 @@ mod tests {
                     .all(|t| t.e_long.is_nan() && t.mode.is_some())
             );
         }
+    }
+
+    fn mppi_straight() -> Scenario {
+        let mut scenario = straight(PlantModel::Realistic);
+        scenario.run.controller.kind = ControllerKind::Mppi;
+        scenario.run.trackers.mppi.batch_size = 300;
+        scenario
+    }
+
+    #[test]
+    fn an_mppi_run_repeats_bit_for_bit_at_one_and_two_threads() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = Sim::new(mppi_straight());
+                sim.run(&mut |_| {});
+                sim.into_trace()
+            })
+        };
+        let one = run(1);
+        assert!(
+            one.completed && one.diverged.is_none(),
+            "{:?}",
+            one.diverged
+        );
+        assert_eq!(one, run(1), "repeat");
+        assert_eq!(one, run(2), "two threads");
+        // Bit for bit: the trace's equality reads floats by value; their bits too.
+        let bits = |t: &Trace| -> Vec<u64> {
+            t.ticks
+                .iter()
+                .flat_map(|k| [k.v_cmd.to_bits(), k.w_cmd.to_bits(), k.critics[5].to_bits()])
+                .collect()
+        };
+        assert_eq!(bits(&one), bits(&run(2)));
+    }
+
+    #[test]
+    fn an_mppi_run_records_its_trajectories_and_critic_costs_on_every_tick() {
+        use crate::trace::{MPPI_POINT_STEP, MPPI_ROLLOUTS, MPPI_ROLLOUTS_EVERY};
+        use crate::track::mppi::critics::Critic;
+        let mut sim = Sim::new(mppi_straight());
+        sim.run(&mut |_| {});
+        let trace = sim.into_trace();
+        assert_eq!(trace.mppi.len(), trace.ticks.len());
+        let points = 56usize.div_ceil(MPPI_POINT_STEP);
+        for (k, (cycle, tick)) in trace.mppi.iter().zip(&trace.ticks).enumerate() {
+            assert_eq!(cycle.t_s, tick.t_s);
+            // Every 4th of the 56 points and the last.
+            assert_eq!(cycle.optimal.len(), points + 1, "{k}");
+            let expected = if k % MPPI_ROLLOUTS_EVERY == 0 {
+                MPPI_ROLLOUTS
+            } else {
+                0
+            };
+            assert_eq!(cycle.rollouts.len(), expected, "{k}");
+            // The target is the optimal trajectory's end.
+            let end = cycle.optimal[cycle.optimal.len() - 1];
+            assert_eq!(
+                end,
+                [tick.world_from_goal.x as f32, tick.world_from_goal.y as f32]
+            );
+            // The enabled critics have a cost; ObstaclesCritic and TwirlingCritic are off.
+            for (i, critic) in Critic::ALL.iter().enumerate() {
+                let off = matches!(critic, Critic::Obstacles | Critic::Twirling);
+                assert_eq!(tick.critics[i].is_nan(), off, "{k} {critic:?}");
+            }
+        }
+        // Far from the goal the path critics score, near it the goal critic.
+        assert!(trace.ticks[20].critics[Critic::PathFollow as usize] > 0.0);
+        assert_eq!(trace.ticks[20].critics[Critic::Goal as usize], 0.0);
+        let last = trace.ticks.last().unwrap();
+        assert!(last.critics[Critic::Goal as usize] > 0.0);
+        // Other controllers record none.
+        let mut pid = Sim::new(straight(PlantModel::Ideal));
+        pid.run(&mut |_| {});
+        let pid = pid.into_trace();
+        assert!(pid.mppi.is_empty());
+        assert!(
+            pid.ticks
+                .iter()
+                .all(|t| t.critics.iter().all(|c| c.is_nan()))
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@
 
 use crate::geom::{Point2, Pose2};
 use crate::track::Mode;
+use crate::track::mppi::critics::CRITICS;
 
 /// One controller tick that computed a command (the CSV row). All terms are after their gains.
 /// A number that does not apply to the run's controller is NaN (an empty CSV cell): the PID's
@@ -76,6 +77,10 @@ pub struct TickRecord {
     pub regulated_v: f64,
     /// Path trackers: what the tracker was doing (`None` on a PID tick).
     pub mode: Option<Mode>,
+    /// MPPI: each critic's cost of the optimal trajectory, in scoring order
+    /// ([`crate::track::mppi::critics::Critic::ALL`]); NaN for a disabled critic and on
+    /// another controller's tick; 0 for a critic out of its range from the goal \[cost units\].
+    pub critics: [f64; CRITICS],
 }
 
 impl PartialEq for TickRecord {
@@ -142,8 +147,33 @@ impl TickRecord {
             curvature: na,
             regulated_v: na,
             mode: None,
+            critics: [na; CRITICS],
         }
     }
+}
+
+/// MPPI cycles between two that keep a sample of the rollouts ([`MppiCycle::rollouts`]): at
+/// 20 Hz, two a second.
+pub const MPPI_ROLLOUTS_EVERY: usize = 10;
+/// Rollouts kept on such a cycle, spread evenly over the batch.
+pub const MPPI_ROLLOUTS: usize = 16;
+/// A kept trajectory keeps every this many of its points (and its last): 15 of Nav2's 56.
+pub const MPPI_POINT_STEP: usize = 4;
+
+/// What one MPPI cycle leaves for the recording: its optimal trajectory and a thinned sample of
+/// the trajectories it sampled, map frame \[m\] (positions only, single precision as MPPI
+/// computes them). A run of an hour at 20 Hz keeps 72 000 optimal trajectories of 15 points
+/// and 7 200 samples of 16 rollouts: about 8.6 + 13.8 MB.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MppiCycle {
+    /// Simulated time of the cycle (its controller tick) \[s\].
+    pub t_s: f64,
+    /// The optimal trajectory (the sequence rolled out from the robot), every
+    /// [`MPPI_POINT_STEP`]-th point and the last \[m\].
+    pub optimal: Vec<[f32; 2]>,
+    /// [`MPPI_ROLLOUTS`] sampled trajectories, thinned as `optimal`, every
+    /// [`MPPI_ROLLOUTS_EVERY`]-th cycle; empty on the others \[m\].
+    pub rollouts: Vec<Vec<[f32; 2]>>,
 }
 
 /// The plant's true state, sampled every 10 ms (100 Hz).
@@ -209,6 +239,8 @@ pub struct Trace {
     pub carrot: Vec<CarrotSample>,
     /// Sections in the order they started.
     pub sections: Vec<SectionRecord>,
+    /// MPPI: one record per controller tick ([`MppiCycle`]); empty for other controllers.
+    pub mppi: Vec<MppiCycle>,
     /// Simulated time at which the run stopped \[s\].
     pub end_s: f64,
     /// Whether the path was finished and the robot settled before `max_time`.
@@ -231,7 +263,7 @@ pub type CsvColumn = (&'static str, fn(&TickRecord) -> f64);
 
 /// The per-controller-tick CSV's numeric columns, in order (the header and every row are made
 /// from this one list; `mode` follows them).
-pub const CSV_COLUMNS: [CsvColumn; 33] = [
+pub const CSV_COLUMNS: [CsvColumn; 43] = [
     ("t_s", |t| t.t_s),
     ("dt_s", |t| t.dt_s),
     ("x", |t| t.world_from_robot_feedback.x),
@@ -265,6 +297,16 @@ pub const CSV_COLUMNS: [CsvColumn; 33] = [
     ("w", |t| t.w),
     ("curvature", |t| t.curvature),
     ("regulated_v", |t| t.regulated_v),
+    ("constraint_critic", |t| t.critics[0]),
+    ("cost_critic", |t| t.critics[1]),
+    ("obstacles_critic", |t| t.critics[2]),
+    ("goal_critic", |t| t.critics[3]),
+    ("goal_angle_critic", |t| t.critics[4]),
+    ("path_align_critic", |t| t.critics[5]),
+    ("path_follow_critic", |t| t.critics[6]),
+    ("path_angle_critic", |t| t.critics[7]),
+    ("prefer_forward_critic", |t| t.critics[8]),
+    ("twirling_critic", |t| t.critics[9]),
 ];
 
 /// The per-controller-tick CSV's header: the columns of [`CSV_COLUMNS`], then `mode`.
@@ -311,7 +353,9 @@ mod tests {
             csv_header(),
             "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,\
              e_lat,e_ang,p_long,i_long,d_long,p_lat,i_lat,d_lat,p_ang,i_ang,d_ang,scale_long,\
-             v_cmd,vy_cmd,w_cmd,v,w,curvature,regulated_v,mode"
+             v_cmd,vy_cmd,w_cmd,v,w,curvature,regulated_v,constraint_critic,cost_critic,\
+             obstacles_critic,goal_critic,goal_angle_critic,path_align_critic,\
+             path_follow_critic,path_angle_critic,prefer_forward_critic,twirling_critic,mode"
         );
         // Each column reads its own field: a tick whose fields are all different numbers
         // comes out as those numbers, in the header's order.
@@ -344,6 +388,7 @@ mod tests {
             curvature: 32.0,
             regulated_v: 33.0,
             mode: Some(Mode::Track),
+            critics: std::array::from_fn(|k| 34.0 + k as f64),
             ..TickRecord::path_tracker(
                 0.0,
                 0.0,
@@ -360,7 +405,7 @@ mod tests {
         trace.write_csv(&mut out).unwrap();
         let text = String::from_utf8(out).unwrap();
         let row = text.lines().nth(1).unwrap();
-        let expected: Vec<String> = (1..=33).map(|k| k.to_string()).collect();
+        let expected: Vec<String> = (1..=43).map(|k| k.to_string()).collect();
         assert_eq!(row, format!("{},track", expected.join(",")));
     }
 }

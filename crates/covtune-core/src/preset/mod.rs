@@ -19,6 +19,7 @@ pub use schema::{
     Acts, Apply, CUTOFF_UNSET, Group, Kind, Origin, Param, SCHEMA, Section, Value, find,
 };
 
+use crate::costmap::CostmapConfig;
 use crate::plan::PlannerConfig;
 use crate::sim::RunConfig;
 #[cfg(doc)]
@@ -56,6 +57,8 @@ pub struct Settings {
     pub map: MapConfig,
     /// `[planner]`: the coverage planner and the start pose.
     pub planner: PlannerConfig,
+    /// `[costmap]`: the costmap built from the map for the path trackers that read one.
+    pub costmap: CostmapConfig,
     /// Every other section: the stages a run wires.
     pub run: RunConfig,
 }

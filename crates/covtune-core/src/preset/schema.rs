@@ -13,6 +13,7 @@ use super::Settings;
 use crate::plan::{Algorithm, LaneAxis};
 use crate::robot::PlantModel;
 use crate::track::ControllerKind;
+use crate::track::mppi::critics::PathAngleMode;
 
 /// A TOML section (table) of a preset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,6 +22,8 @@ pub enum Section {
     Map,
     /// `[planner]`: the coverage planner and the robot's start.
     Planner,
+    /// `[costmap]`: Nav2's costmap of the map (static and inflation layers), for MPPI and RPP.
+    Costmap,
     /// `[interpolator]`: tracking_pid's path interpolator.
     Interpolator,
     /// `[controller]`: tracking_pid's controller and its node.
@@ -31,6 +34,8 @@ pub enum Section {
     PurePursuit,
     /// `[graceful]`: Nav2's Graceful controller.
     Graceful,
+    /// `[mppi]`: Nav2's MPPI controller and its critics.
+    Mppi,
     /// `[goal_checker]`: Nav2's SimpleGoalChecker, for the path trackers.
     GoalChecker,
     /// `[progress_checker]`: Nav2's SimpleProgressChecker, for the path trackers.
@@ -43,14 +48,16 @@ pub enum Section {
 
 impl Section {
     /// Every section, in file order.
-    pub const ALL: [Section; 11] = [
+    pub const ALL: [Section; 13] = [
         Section::Map,
         Section::Planner,
+        Section::Costmap,
         Section::Interpolator,
         Section::Controller,
         Section::RegulatedPurePursuit,
         Section::PurePursuit,
         Section::Graceful,
+        Section::Mppi,
         Section::GoalChecker,
         Section::ProgressChecker,
         Section::Robot,
@@ -62,11 +69,13 @@ impl Section {
         match self {
             Section::Map => "map",
             Section::Planner => "planner",
+            Section::Costmap => "costmap",
             Section::Interpolator => "interpolator",
             Section::Controller => "controller",
             Section::RegulatedPurePursuit => "regulated_pure_pursuit",
             Section::PurePursuit => "pure_pursuit",
             Section::Graceful => "graceful",
+            Section::Mppi => "mppi",
             Section::GoalChecker => "goal_checker",
             Section::ProgressChecker => "progress_checker",
             Section::Robot => "robot",
@@ -105,6 +114,30 @@ pub enum Group {
     PurePursuit,
     /// Nav2's Graceful controller.
     Graceful,
+    /// Nav2's MPPI controller: sampling, limits, path handling.
+    Mppi,
+    /// MPPI's ConstraintCritic.
+    MppiConstraintCritic,
+    /// MPPI's CostCritic.
+    MppiCostCritic,
+    /// MPPI's ObstaclesCritic.
+    MppiObstaclesCritic,
+    /// MPPI's GoalCritic.
+    MppiGoalCritic,
+    /// MPPI's GoalAngleCritic.
+    MppiGoalAngleCritic,
+    /// MPPI's PathAlignCritic.
+    MppiPathAlignCritic,
+    /// MPPI's PathFollowCritic.
+    MppiPathFollowCritic,
+    /// MPPI's PathAngleCritic.
+    MppiPathAngleCritic,
+    /// MPPI's PreferForwardCritic.
+    MppiPreferForwardCritic,
+    /// MPPI's TwirlingCritic.
+    MppiTwirlingCritic,
+    /// Nav2's costmap of the map (for MPPI and RPP).
+    Costmap,
     /// The path trackers' goal and progress checkers.
     GoalChecker,
     /// The simulated base and its pose feedback.
@@ -117,7 +150,7 @@ pub enum Group {
 
 impl Group {
     /// Every group, in display order.
-    pub const ALL: [Group; 15] = [
+    pub const ALL: [Group; 27] = [
         Group::Interpolator,
         Group::LongitudinalLoop,
         Group::LateralLoop,
@@ -129,6 +162,18 @@ impl Group {
         Group::RegulatedPurePursuit,
         Group::PurePursuit,
         Group::Graceful,
+        Group::Mppi,
+        Group::MppiConstraintCritic,
+        Group::MppiCostCritic,
+        Group::MppiObstaclesCritic,
+        Group::MppiGoalCritic,
+        Group::MppiGoalAngleCritic,
+        Group::MppiPathAlignCritic,
+        Group::MppiPathFollowCritic,
+        Group::MppiPathAngleCritic,
+        Group::MppiPreferForwardCritic,
+        Group::MppiTwirlingCritic,
+        Group::Costmap,
         Group::GoalChecker,
         Group::RobotPlant,
         Group::PlannerAndMap,
@@ -149,6 +194,18 @@ impl Group {
             Group::RegulatedPurePursuit => "Regulated Pure Pursuit (Nav2)",
             Group::PurePursuit => "Pure pursuit",
             Group::Graceful => "Graceful (Nav2)",
+            Group::Mppi => "MPPI (Nav2)",
+            Group::MppiConstraintCritic => "MPPI: ConstraintCritic",
+            Group::MppiCostCritic => "MPPI: CostCritic",
+            Group::MppiObstaclesCritic => "MPPI: ObstaclesCritic",
+            Group::MppiGoalCritic => "MPPI: GoalCritic",
+            Group::MppiGoalAngleCritic => "MPPI: GoalAngleCritic",
+            Group::MppiPathAlignCritic => "MPPI: PathAlignCritic",
+            Group::MppiPathFollowCritic => "MPPI: PathFollowCritic",
+            Group::MppiPathAngleCritic => "MPPI: PathAngleCritic",
+            Group::MppiPreferForwardCritic => "MPPI: PreferForwardCritic",
+            Group::MppiTwirlingCritic => "MPPI: TwirlingCritic",
+            Group::Costmap => "Costmap (Nav2)",
             Group::GoalChecker => "Goal and progress checkers (Nav2)",
             Group::RobotPlant => "Robot plant",
             Group::PlannerAndMap => "Planner and map",
@@ -241,6 +298,27 @@ fn rpp(s: &Settings) -> bool {
     kind_is(s, ControllerKind::RegulatedPurePursuit)
 }
 
+fn mppi(s: &Settings) -> bool {
+    kind_is(s, ControllerKind::Mppi)
+}
+
+fn rpp_cost_regulated(s: &Settings) -> bool {
+    rpp(s)
+        && s.run
+            .trackers
+            .rpp
+            .use_cost_regulated_linear_velocity_scaling
+}
+
+fn rpp_collision(s: &Settings) -> bool {
+    rpp(s) && s.run.trackers.rpp.use_collision_detection
+}
+
+/// Whether the run reads its costmap.
+fn costmap(s: &Settings) -> bool {
+    mppi(s) || rpp_cost_regulated(s) || rpp_collision(s)
+}
+
 fn model_is(s: &Settings, models: &[PlantModel]) -> bool {
     models.contains(&s.run.plant.model)
 }
@@ -300,6 +378,16 @@ const RPP_ROTATE: Acts = Acts {
            regulated_pure_pursuit.use_rotate_to_heading = true",
     holds: |s| rpp(s) && s.run.trackers.rpp.use_rotate_to_heading,
 };
+const RPP_COST_REGULATED: Acts = Acts {
+    when: "controller.kind = regulated_pure_pursuit and \
+           regulated_pure_pursuit.use_cost_regulated_linear_velocity_scaling = true",
+    holds: rpp_cost_regulated,
+};
+const RPP_COLLISION: Acts = Acts {
+    when: "controller.kind = regulated_pure_pursuit and \
+           regulated_pure_pursuit.use_collision_detection = true",
+    holds: rpp_collision,
+};
 const PURE_PURSUIT: Acts = Acts {
     when: "controller.kind = pure_pursuit",
     holds: |s| kind_is(s, ControllerKind::PurePursuit),
@@ -316,6 +404,37 @@ const GRACEFUL_BACKWARD: Acts = Acts {
     when: "controller.kind = graceful and graceful.initial_rotation = false (Nav2 refuses \
            allow_backward together with initial_rotation)",
     holds: |s| kind_is(s, ControllerKind::Graceful) && !s.run.trackers.graceful.initial_rotation,
+};
+const MPPI: Acts = Acts {
+    when: "controller.kind = mppi",
+    holds: mppi,
+};
+const MPPI_VY: Acts = Acts {
+    when: "controller.kind = mppi and mppi.constraint_critic_enabled = true (vy_max widens \
+           ConstraintCritic's speed bound; a differential drive has no lateral speed)",
+    holds: |s| mppi(s) && s.run.trackers.mppi.critics.constraint.enabled,
+};
+const NEVER_MPPI_RETRY: Acts = Acts {
+    when: "never: once every trajectory collides, Nav2's soft resets cannot succeed (the \
+           failure flag stays set), so the run aborts whatever the limit; only the error's \
+           count of resets changes",
+    holds: |_| false,
+};
+const COSTMAP: Acts = Acts {
+    when: "controller.kind = mppi, or regulated_pure_pursuit with \
+           use_cost_regulated_linear_velocity_scaling or use_collision_detection",
+    holds: costmap,
+};
+const COSTMAP_INFLATION: Acts = Acts {
+    when: "the costmap is read (controller.kind = mppi, or regulated_pure_pursuit with its \
+           cost regulation or collision detection) and costmap.enabled = true",
+    holds: |s| costmap(s) && s.costmap.enabled,
+};
+const COSTMAP_UNKNOWN: Acts = Acts {
+    when: "the costmap is read (controller.kind = mppi, or regulated_pure_pursuit with its \
+           cost regulation or collision detection), costmap.enabled = true and \
+           costmap.track_unknown_space = true (otherwise no cell is unknown)",
+    holds: |s| costmap(s) && s.costmap.enabled && s.costmap.track_unknown_space,
 };
 const TRACKER: Acts = Acts {
     when: "controller.kind is a path tracker (not tracking_pid)",
@@ -483,6 +602,23 @@ macro_rules! choice_field {
     };
 }
 
+/// The reader and writer of a whole-number field of any unsigned type: a value outside the
+/// type is refused.
+macro_rules! int_field {
+    ($($path:tt)+) => {
+        Field::Int(
+            |s| i64::try_from(s.$($path)+).unwrap_or(i64::MAX),
+            |s, v| match v.try_into() {
+                Ok(v) => {
+                    s.$($path)+ = v;
+                    true
+                }
+                Err(_) => false,
+            },
+        )
+    };
+}
+
 /// The reader and writer of a cutoff field: `None` reads and writes as -1.
 macro_rules! cutoff_field {
     ($($path:tt)+) => {
@@ -544,6 +680,8 @@ impl Param {
             Section::RegulatedPurePursuit => kind == ControllerKind::RegulatedPurePursuit,
             Section::PurePursuit => kind == ControllerKind::PurePursuit,
             Section::Graceful => kind == ControllerKind::Graceful,
+            Section::Mppi => kind == ControllerKind::Mppi,
+            Section::Costmap => kind.reads_costmap(),
             Section::GoalChecker | Section::ProgressChecker => kind.is_path_tracker(),
             Section::Map | Section::Planner | Section::Robot | Section::Sim => true,
         }
@@ -643,6 +781,19 @@ impl Choice for PlantModel {
 impl Choice for ControllerKind {
     const ALL: &'static [Self] = &ControllerKind::ALL;
     const NAMES: &'static [&'static str] = &ControllerKind::NAMES;
+}
+
+impl Choice for PathAngleMode {
+    const ALL: &'static [Self] = &[
+        PathAngleMode::ForwardPreference,
+        PathAngleMode::NoDirectionalPreference,
+        PathAngleMode::ConsiderFeasiblePathOrientations,
+    ];
+    const NAMES: &'static [&'static str] = &[
+        "forward_preference",
+        "no_directional_preference",
+        "consider_feasible_path_orientations",
+    ];
 }
 
 /// The rows of one of tracking_pid's three loops.
@@ -750,10 +901,61 @@ const LOOPS: [LoopRows; 3] = [
 
 use Apply::{Live, Restart};
 
-/// Every setting covtune knows, grouped by section in file order. (3.1416 is upstream's cfg
-/// limit, not pi.)
+/// Every setting covtune knows, grouped by section in file order: the rows up to `[graceful]`,
+/// then `[mppi]`'s (its own and each critic's, written once per critic by [`critic!`]), then
+/// the rest.
+pub static SCHEMA: &[Param] = &join::<ROW_COUNT>(&[
+    HEAD,
+    MPPI_ROWS,
+    &CONSTRAINT_CRITIC,
+    &COST_CRITIC,
+    &OBSTACLES_CRITIC,
+    &GOAL_CRITIC,
+    &GOAL_ANGLE_CRITIC,
+    &PATH_ALIGN_CRITIC,
+    &PATH_FOLLOW_CRITIC,
+    &PATH_ANGLE_CRITIC,
+    &PREFER_FORWARD_CRITIC,
+    &TWIRLING_CRITIC,
+    TAIL,
+]);
+
+/// The number of rows of [`SCHEMA`].
+const ROW_COUNT: usize = HEAD.len()
+    + MPPI_ROWS.len()
+    + CONSTRAINT_CRITIC.len()
+    + COST_CRITIC.len()
+    + OBSTACLES_CRITIC.len()
+    + GOAL_CRITIC.len()
+    + GOAL_ANGLE_CRITIC.len()
+    + PATH_ALIGN_CRITIC.len()
+    + PATH_FOLLOW_CRITIC.len()
+    + PATH_ANGLE_CRITIC.len()
+    + PREFER_FORWARD_CRITIC.len()
+    + TWIRLING_CRITIC.len()
+    + TAIL.len();
+
+/// `parts` one after the other; `N` is their total length (checked when the schema is
+/// compiled).
+const fn join<const N: usize>(parts: &[&[Param]]) -> [Param; N] {
+    let mut out = [parts[0][0]; N];
+    let (mut k, mut i) = (0, 0);
+    while i < parts.len() {
+        let mut j = 0;
+        while j < parts[i].len() {
+            out[k] = parts[i][j];
+            k += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    assert!(k == N, "ROW_COUNT is not the number of rows");
+    out
+}
+
+/// The rows from `[map]` to `[graceful]`. (3.1416 is upstream's cfg limit, not pi.)
 #[allow(clippy::approx_constant)]
-pub static SCHEMA: &[Param] = &[
+const HEAD: &[Param] = &[
     // [map]
     Param {
         section: Section::Map,
@@ -881,6 +1083,91 @@ pub static SCHEMA: &[Param] = &[
         acts: LANES,
         doc: "map axis the boustrophedon lanes run along",
         field: choice_field!(planner.lane_axis),
+    },
+    // [costmap]
+    Param {
+        section: Section::Costmap,
+        key: "footprint_padding",
+        kind: Kind::float(0.0, 1.0),
+        unit: "m",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP,
+        doc: "added to each coordinate of the footprint, Nav2's 16-gon of planner.robot_radius",
+        field: field!(Float: costmap.footprint_padding),
+    },
+    Param {
+        section: Section::Costmap,
+        key: "track_unknown_space",
+        kind: Kind::Bool,
+        unit: "",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP,
+        doc: "unknown map cells stay unknown (255) instead of free",
+        field: field!(Bool: costmap.track_unknown_space),
+    },
+    Param {
+        section: Section::Costmap,
+        key: "enabled",
+        kind: Kind::Bool,
+        unit: "",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP,
+        doc: "whether the inflation layer runs (off: only the map's obstacles cost)",
+        field: field!(Bool: costmap.enabled),
+    },
+    Param {
+        section: Section::Costmap,
+        key: "inflation_radius",
+        kind: Kind::float(0.0, 10.0),
+        unit: "m",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_INFLATION,
+        doc: "distance from an obstacle up to which the inflation layer adds cost",
+        field: field!(Float: costmap.inflation_radius),
+    },
+    Param {
+        section: Section::Costmap,
+        key: "cost_scaling_factor",
+        kind: Kind::float(0.01, 100.0),
+        unit: "1/m",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_INFLATION,
+        doc: "rate of the exponential decay of the cost beyond the inscribed radius",
+        field: field!(Float: costmap.cost_scaling_factor),
+    },
+    Param {
+        section: Section::Costmap,
+        key: "inflate_unknown",
+        kind: Kind::Bool,
+        unit: "",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_UNKNOWN,
+        doc: "inflated cost may be written over unknown cells whatever its value",
+        field: field!(Bool: costmap.inflate_unknown),
+    },
+    Param {
+        section: Section::Costmap,
+        key: "inflate_around_unknown",
+        kind: Kind::Bool,
+        unit: "",
+        apply: Restart,
+        group: Group::Costmap,
+        origin: Origin::Upstream,
+        acts: COSTMAP_UNKNOWN,
+        doc: "unknown cells are inflated from like obstacles",
+        field: field!(Bool: costmap.inflate_around_unknown),
     },
     // [interpolator]
     Param {
@@ -1361,6 +1648,91 @@ pub static SCHEMA: &[Param] = &[
         doc: "the plan is densified to a pose at most this far apart (Nav2's planners give one per 0.05 m costmap cell)",
         field: field!(Float: run.trackers.rpp.path_spacing),
     },
+    // [regulated_pure_pursuit]: the costmap's rows
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "use_cost_regulated_linear_velocity_scaling",
+        kind: Kind::Bool,
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP,
+        doc: "slow down near obstacles, by the distance to the nearest one read back from the costmap's cost under the robot",
+        field: field!(Bool: run.trackers.rpp.use_cost_regulated_linear_velocity_scaling),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "cost_scaling_dist",
+        kind: Kind::float(0.0, 10.0),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP_COST_REGULATED,
+        doc: "distance to the nearest obstacle below which the speed is scaled by cost_scaling_gain times the distance over this",
+        field: field!(Float: run.trackers.rpp.cost_scaling_dist),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "cost_scaling_gain",
+        kind: Kind::float(0.0, 1.0),
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP_COST_REGULATED,
+        doc: "factor on the cost regulation's distance ratio (at most 1)",
+        field: field!(Float: run.trackers.rpp.cost_scaling_gain),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "inflation_cost_scaling_factor",
+        kind: Kind::float(0.01, 100.0),
+        unit: "1/m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP_COST_REGULATED,
+        doc: "the inflation layer's decay rate the distance is read back with (Nav2: should equal costmap.cost_scaling_factor; its defaults 3 and 10 differ)",
+        field: field!(Float: run.trackers.rpp.inflation_cost_scaling_factor),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "use_collision_detection",
+        kind: Kind::Bool,
+        unit: "",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP,
+        doc: "refuse a command whose arc makes the footprint touch an obstacle before the carrot (the run aborts, as Nav2's task)",
+        field: field!(Bool: run.trackers.rpp.use_collision_detection),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "max_allowed_time_to_collision_up_to_carrot",
+        kind: Kind::float(0.0, 10.0),
+        unit: "s",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP_COLLISION,
+        doc: "how far ahead in time the commanded arc is checked for collisions (up to the carrot)",
+        field: field!(Float: run.trackers.rpp.max_allowed_time_to_collision_up_to_carrot),
+    },
+    Param {
+        section: Section::RegulatedPurePursuit,
+        key: "min_distance_to_obstacle",
+        kind: Kind::float(-1.0, 10.0),
+        unit: "m",
+        apply: Live,
+        group: Group::RegulatedPurePursuit,
+        origin: Origin::Upstream,
+        acts: RPP_COLLISION,
+        doc: "when positive, the arc is checked at least this far ahead at the command's speed; -1 = off",
+        field: field!(Float: run.trackers.rpp.min_distance_to_obstacle),
+    },
     // [pure_pursuit]
     Param {
         section: Section::PurePursuit,
@@ -1651,6 +2023,259 @@ pub static SCHEMA: &[Param] = &[
         doc: "the local plan ends at the first pose farther than this from the robot (Nav2: half the local costmap's larger side; its local costmaps are a few metres)",
         field: field!(Float: run.trackers.graceful.local_plan_extent),
     },
+];
+
+/// An `[mppi]` row of MPPI's own (not a critic's), Nav2's parameter unless `$origin` says.
+macro_rules! mppi {
+    ($key:literal, $kind:expr, $unit:literal, $apply:ident, $origin:ident, $acts:expr, $doc:literal,
+     $variant:ident: $($path:tt)+) => {
+        Param {
+            section: Section::Mppi,
+            key: $key,
+            kind: $kind,
+            unit: $unit,
+            apply: $apply,
+            group: Group::Mppi,
+            origin: Origin::$origin,
+            acts: $acts,
+            doc: $doc,
+            field: typed_field!($variant: run.trackers.mppi.$($path)+),
+        }
+    };
+}
+
+/// The reader and writer of a field by the row's type: `Float`, `Bool`, `Int` (any unsigned
+/// type) or `Choice`.
+macro_rules! typed_field {
+    (Float: $($path:tt)+) => { field!(Float: $($path)+) };
+    (Bool: $($path:tt)+) => { field!(Bool: $($path)+) };
+    (Int: $($path:tt)+) => { int_field!($($path)+) };
+    (Choice: $($path:tt)+) => { choice_field!($($path)+) };
+}
+
+/// MPPI's own rows: sampling, limits, path handling, covtune's keys. Nav2's dynamic
+/// parameters are live; those it reads only at configure restart the run.
+const MPPI_ROWS: &[Param] = &[
+    mppi!("batch_size", Kind::Int { min: 1, max: 10_000 }, "", Live, Upstream, MPPI,
+        "trajectories sampled per iteration (nav2_params.yaml 2000; the time per cycle grows with it)",
+        Int: batch_size),
+    mppi!("time_steps", Kind::Int { min: 2, max: 500 }, "", Live, Upstream, MPPI,
+        "steps per trajectory, each one controller period (56 at 20 Hz: a 2.8 s horizon)",
+        Int: time_steps),
+    mppi!("iteration_count", Kind::Int { min: 1, max: 10 }, "", Live, Upstream, MPPI,
+        "optimisation iterations per cycle",
+        Int: iteration_count),
+    mppi!("temperature", Kind::log_float(0.001, 10.0), "", Live, Upstream, MPPI,
+        "softmax temperature of the trajectory weights: lower follows the best trajectories more sharply",
+        Float: temperature),
+    mppi!("gamma", Kind::log_float(0.0, 1.0), "", Live, Upstream, MPPI,
+        "weight of the control cost (smoothness against energy)",
+        Float: gamma),
+    mppi!("vx_max", Kind::float(0.01, 5.0), "m/s", Live, Upstream, MPPI,
+        "largest forward speed",
+        Float: vx_max),
+    mppi!("vx_min", Kind::float(-5.0, 0.0), "m/s", Live, Upstream, MPPI,
+        "smallest forward speed; negative lets the robot reverse",
+        Float: vx_min),
+    mppi!("vy_max", Kind::float(0.0, 5.0), "m/s", Restart, Upstream, MPPI_VY,
+        "lateral speed limit; on a differential drive it only widens ConstraintCritic's bound sqrt(vx_max^2 + vy_max^2), read at the start",
+        Float: vy_max),
+    mppi!("wz_max", Kind::float(0.01, 10.0), "rad/s", Live, Upstream, MPPI,
+        "largest yaw rate",
+        Float: wz_max),
+    mppi!("ax_max", Kind::float(0.01, 100.0), "m/s^2", Live, Upstream, MPPI,
+        "largest forward acceleration of the sampled controls",
+        Float: ax_max),
+    mppi!("ax_min", Kind::float(-100.0, -0.01), "m/s^2", Live, Upstream, MPPI,
+        "largest deceleration of the sampled controls (negative)",
+        Float: ax_min),
+    mppi!("az_max", Kind::float(0.01, 100.0), "rad/s^2", Live, Upstream, MPPI,
+        "largest angular acceleration of the sampled controls",
+        Float: az_max),
+    mppi!("vx_std", Kind::float(0.001, 5.0), "m/s", Restart, Upstream, MPPI,
+        "standard deviation of the forward-speed noise (Nav2 samples with the value of the start)",
+        Float: vx_std),
+    mppi!("wz_std", Kind::float(0.0, 10.0), "rad/s", Restart, Upstream, MPPI,
+        "standard deviation of the yaw-rate noise (Nav2 samples with the value of the start)",
+        Float: wz_std),
+    mppi!("retry_attempt_limit", Kind::Int { min: 0, max: 100 }, "", Live, Upstream, NEVER_MPPI_RETRY,
+        "soft resets before a cycle on which every trajectory collides fails the run",
+        Int: retry_attempt_limit),
+    mppi!("regenerate_noises", Kind::Bool, "", Restart, Upstream, MPPI,
+        "new noise every iteration (nav2_params.yaml true) rather than only at resets",
+        Bool: regenerate_noises),
+    mppi!("max_robot_pose_search_dist", Kind::float(0.1, 20.0), "m", Live, Upstream, MPPI,
+        "integrated plan length searched for the closest pose (Nav2: half the local costmap; 1.5 for its default 3 m)",
+        Float: max_robot_pose_search_dist),
+    mppi!("prune_distance", Kind::float(0.1, 20.0), "m", Live, Upstream, MPPI,
+        "length of plan ahead of the closest pose that the critics see",
+        Float: prune_distance),
+    mppi!("path_spacing", Kind::float(0.0, 1.0), "m", Restart, Extension, MPPI,
+        "the plan is densified to a pose at most this far apart (the critics count path points, as from a planner at 0.05 m); 0 leaves it",
+        Float: path_spacing),
+    mppi!("seed", Kind::Int { min: 0, max: 9_007_199_254_740_992 }, "", Restart, Extension, MPPI,
+        "seed of the sampling noise (Nav2's is not seeded; covtune's runs repeat bit for bit)",
+        Int: seed),
+    mppi!("goal_distance_along_path", Kind::Bool, "", Live, Extension, MPPI,
+        "extension: the critics' near-goal switches also wait for the plan left to be shorter than their thresholds (Nav2 measures the straight distance, and a coverage plan's lane can pass near its end)",
+        Bool: critics.goal_distance_along_path),
+];
+
+/// The rows of MPPI's critic `$critic` (`CriticsConfig::$critic`, Nav2's `$name`): keys
+/// `$prefix_<param>` in `$group`; `_enabled` acts whenever MPPI drives, the critic's
+/// parameters (`_cost_power`, then each `$key`) only while it is enabled. Nav2's critic
+/// parameters are dynamic: live unless `$apply` says otherwise.
+macro_rules! critic {
+    ($critic:ident, $prefix:literal, $name:literal, $group:ident,
+     [$($key:ident: $variant:ident, $kind:expr, $unit:literal, $apply:ident, $doc:literal;)*]) => {
+        [
+            Param {
+                section: Section::Mppi,
+                key: concat!($prefix, "_enabled"),
+                kind: Kind::Bool,
+                unit: "",
+                apply: Live,
+                group: Group::$group,
+                origin: Origin::Upstream,
+                acts: MPPI,
+                doc: concat!("whether ", $name, " scores the trajectories"),
+                field: field!(Bool: run.trackers.mppi.critics.$critic.enabled),
+            },
+            Param {
+                section: Section::Mppi,
+                key: concat!($prefix, "_cost_power"),
+                kind: Kind::Int { min: 1, max: 4 },
+                unit: "",
+                apply: Live,
+                group: Group::$group,
+                origin: Origin::Upstream,
+                acts: Acts {
+                    when: concat!("controller.kind = mppi and mppi.", $prefix, "_enabled = true"),
+                    holds: |s| mppi(s) && s.run.trackers.mppi.critics.$critic.enabled,
+                },
+                doc: concat!("exponent of ", $name, "'s weighted term"),
+                field: int_field!(run.trackers.mppi.critics.$critic.cost_power),
+            },
+            $(Param {
+                section: Section::Mppi,
+                key: concat!($prefix, "_", stringify!($key)),
+                kind: $kind,
+                unit: $unit,
+                apply: $apply,
+                group: Group::$group,
+                origin: Origin::Upstream,
+                acts: Acts {
+                    when: concat!("controller.kind = mppi and mppi.", $prefix, "_enabled = true"),
+                    holds: |s| mppi(s) && s.run.trackers.mppi.critics.$critic.enabled,
+                },
+                doc: $doc,
+                field: typed_field!($variant: run.trackers.mppi.critics.$critic.$key),
+            },)*
+        ]
+    };
+}
+
+const CONSTRAINT_CRITIC: [Param; 3] = critic!(constraint, "constraint_critic", "ConstraintCritic",
+    MppiConstraintCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/m", Live,
+        "weight of the speeds outside the limits, times their duration";
+]);
+const COST_CRITIC: [Param; 8] = critic!(cost, "cost_critic", "CostCritic", MppiCostCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "", Live,
+        "weight of the costmap's cost along the trajectory (divided by 254)";
+    critical_cost: Float, Kind::log_float(0.0, 10_000.0), "", Live,
+        "added per trajectory point at or above near_collision_cost";
+    near_collision_cost: Int, Kind::Int { min: 0, max: 255 }, "", Live,
+        "costmap cost from which a point counts as near a collision";
+    collision_cost: Float, Kind::log_float(0.0, 1e7), "", Live,
+        "a colliding trajectory's whole cost";
+    near_goal_distance: Float, Kind::float(0.0, 20.0), "m", Live,
+        "within this distance of the goal the plain cost of the points is not added";
+    trajectory_point_step: Int, Kind::Int { min: 1, max: 50 }, "", Live,
+        "every this many trajectory points is checked";
+]);
+const OBSTACLES_CRITIC: [Param; 7] = critic!(obstacles, "obstacles_critic", "ObstaclesCritic",
+    MppiObstaclesCritic, [
+    repulsion_weight: Float, Kind::log_float(0.0, 100.0), "1/m", Live,
+        "weight of the preference for distance from obstacles (within the inflation radius)";
+    critical_weight: Float, Kind::log_float(0.0, 1000.0), "1/m", Live,
+        "weight of the near-collision and collision term";
+    collision_cost: Float, Kind::log_float(0.0, 1e7), "m", Live,
+        "a colliding trajectory's raw cost";
+    collision_margin_distance: Float, Kind::float(0.0, 2.0), "m", Live,
+        "distance to an obstacle under which points are punished severely";
+    near_goal_distance: Float, Kind::float(0.0, 20.0), "m", Live,
+        "within this distance of the goal the repulsion is not added";
+]);
+const GOAL_CRITIC: [Param; 4] = critic!(goal, "goal_critic", "GoalCritic", MppiGoalCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/m", Live,
+        "weight of the trajectory's mean distance to the goal";
+    threshold_to_consider: Float, Kind::float(0.0, 20.0), "m", Live,
+        "it scores only when the robot is closer than this to the goal";
+]);
+const GOAL_ANGLE_CRITIC: [Param; 5] = critic!(goal_angle, "goal_angle_critic", "GoalAngleCritic",
+    MppiGoalAngleCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/rad", Live,
+        "weight of the heading error to the goal's heading";
+    threshold_to_consider: Float, Kind::float(0.0, 20.0), "m", Live,
+        "it scores only when the robot is closer than this to the goal";
+    symmetric_yaw_tolerance: Bool, Kind::Bool, "", Live,
+        "the goal's heading reversed counts as well";
+]);
+const PATH_ALIGN_CRITIC: [Param; 8] = critic!(path_align, "path_align_critic", "PathAlignCritic",
+    MppiPathAlignCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/m", Live,
+        "weight of the trajectory points' distance to the path";
+    max_path_occupancy_ratio: Float, Kind::float(0.0, 1.0), "", Live,
+        "it stops scoring when more than this share of the path up to the furthest reached point is blocked";
+    offset_from_furthest: Int, Kind::Int { min: 0, max: 500 }, "", Live,
+        "it scores only once the furthest reached path point is at least this many points along";
+    trajectory_point_step: Int, Kind::Int { min: 1, max: 50 }, "", Live,
+        "every this many trajectory points is compared";
+    threshold_to_consider: Float, Kind::float(0.0, 20.0), "m", Live,
+        "it does not score within this distance of the goal";
+    use_path_orientations: Bool, Kind::Bool, "", Live,
+        "include the heading difference to the path point";
+]);
+const PATH_FOLLOW_CRITIC: [Param; 5] = critic!(path_follow, "path_follow_critic",
+    "PathFollowCritic", MppiPathFollowCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/m", Live,
+        "weight of the trajectory end's distance to a path point ahead";
+    offset_from_furthest: Int, Kind::Int { min: 0, max: 500 }, "", Live,
+        "the point driven to is this many path points past the furthest reached one";
+    threshold_to_consider: Float, Kind::float(0.0, 20.0), "m", Live,
+        "it does not score within this distance of the goal";
+]);
+#[allow(clippy::approx_constant)]
+const PATH_ANGLE_CRITIC: [Param; 7] = critic!(path_angle, "path_angle_critic", "PathAngleCritic",
+    MppiPathAngleCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/rad", Live,
+        "weight of the trajectory end's heading error toward a path point ahead";
+    offset_from_furthest: Int, Kind::Int { min: 0, max: 500 }, "", Live,
+        "the path point aimed at is this many points past the furthest reached one";
+    threshold_to_consider: Float, Kind::float(0.0, 20.0), "m", Live,
+        "it does not score within this distance of the goal";
+    max_angle_to_furthest: Float, Kind::float(0.0, 3.1416), "rad", Live,
+        "it scores only when the robot's heading is at least this far from the point";
+    mode: Choice, Kind::Choice(PathAngleMode::NAMES), "", Restart,
+        "which headings count: toward the point, toward it or away, or as the path's orientation asks (Nav2 reads it once)";
+]);
+const PREFER_FORWARD_CRITIC: [Param; 4] = critic!(prefer_forward, "prefer_forward_critic",
+    "PreferForwardCritic", MppiPreferForwardCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "1/m", Live,
+        "weight of the distance driven backwards";
+    threshold_to_consider: Float, Kind::float(0.0, 20.0), "m", Live,
+        "it does not score within this distance of the goal";
+]);
+const TWIRLING_CRITIC: [Param; 3] = critic!(twirling, "twirling_critic", "TwirlingCritic",
+    MppiTwirlingCritic, [
+    cost_weight: Float, Kind::log_float(0.0, 100.0), "s/rad", Live,
+        "weight of the mean yaw rate";
+]);
+
+/// The rows from `[goal_checker]` to `[sim]`.
+#[allow(clippy::approx_constant)]
+const TAIL: &[Param] = &[
     // [goal_checker]
     Param {
         section: Section::GoalChecker,
@@ -2075,6 +2700,7 @@ mod tests {
             (RegulatedPurePursuit, "regulated_pure_pursuit."),
             (PurePursuit, "pure_pursuit."),
             (Graceful, "graceful."),
+            (Mppi, "mppi."),
         ] {
             let names = shown(kind);
             assert!(names.iter().any(|n| n.starts_with(own)), "{kind:?}");
@@ -2084,7 +2710,18 @@ mod tests {
             assert!(names.contains(&"robot.max_vel".to_owned()));
             assert!(!names.contains(&"controller.Kp_ang".to_owned()), "{kind:?}");
             assert!(!names.contains(&"interpolator.target_x_vel".to_owned()));
-            let others = ["regulated_pure_pursuit.", "pure_pursuit.", "graceful."];
+            // The costmap is MPPI's and RPP's only.
+            assert_eq!(
+                names.contains(&"costmap.inflation_radius".to_owned()),
+                kind.reads_costmap(),
+                "{kind:?}"
+            );
+            let others = [
+                "regulated_pure_pursuit.",
+                "pure_pursuit.",
+                "graceful.",
+                "mppi.",
+            ];
             for other in others.iter().filter(|o| **o != own) {
                 assert!(
                     !names.iter().any(|n| n.starts_with(other)),
@@ -2168,6 +2805,54 @@ mod tests {
         check::<LaneAxis>();
         check::<PlantModel>();
         check::<ControllerKind>();
+        check::<PathAngleMode>();
+    }
+
+    #[test]
+    fn every_critic_has_its_switch_power_and_parameters_acting_while_it_is_enabled() {
+        use crate::preset::Preset;
+        use crate::track::mppi::critics::Critic;
+        let mut enabled = Preset::default();
+        enabled.set_from_str("controller.kind=mppi").unwrap();
+        for critic in Critic::ALL {
+            // ConstraintCritic -> constraint_critic, PathAlignCritic -> path_align_critic.
+            let mut prefix = String::new();
+            for (i, c) in critic.name().trim_end_matches("Critic").chars().enumerate() {
+                if c.is_uppercase() && i > 0 {
+                    prefix.push('_');
+                }
+                prefix.push(c.to_ascii_lowercase());
+            }
+            let rows: Vec<&Param> = SCHEMA
+                .iter()
+                .filter(|p| {
+                    p.section == Section::Mppi && p.key.starts_with(&format!("{prefix}_critic_"))
+                })
+                .collect();
+            let switch = format!("{prefix}_critic_enabled");
+            assert!(rows.iter().any(|p| p.key == switch), "{critic:?}");
+            assert!(
+                rows.iter()
+                    .any(|p| p.key == format!("{prefix}_critic_cost_power")),
+                "{critic:?}"
+            );
+            // Each row's switch is its own critic's: off, every other row of it is inactive.
+            let mut off = enabled.clone();
+            off.set_from_str(&format!("mppi.{switch}=false")).unwrap();
+            let mut on = enabled.clone();
+            on.set_from_str(&format!("mppi.{switch}=true")).unwrap();
+            for p in rows.iter().filter(|p| p.key != switch) {
+                assert!(p.acts.holds(&on.settings), "{}", p.name());
+                assert!(!p.acts.holds(&off.settings), "{}", p.name());
+                assert!(p.acts.when.contains(&switch), "{}", p.name());
+            }
+            let groups: Vec<Group> = rows.iter().map(|p| p.group).collect();
+            assert!(
+                groups.windows(2).all(|w| w[0] == w[1]),
+                "{critic:?}: one group"
+            );
+            assert!(groups[0].title().contains(critic.name()), "{critic:?}");
+        }
     }
 
     #[test]

@@ -62,6 +62,36 @@ fn bases() -> Vec<Preset> {
             "regulated_pure_pursuit.use_fixed_curvature_lookahead=true",
             "regulated_pure_pursuit.use_rotate_to_heading=false",
             "regulated_pure_pursuit.use_regulated_linear_velocity_scaling=false",
+            "regulated_pure_pursuit.use_cost_regulated_linear_velocity_scaling=false",
+            "regulated_pure_pursuit.use_collision_detection=false",
+            "robot.model=realistic",
+        ]),
+        // RPP near the walls: a costmap whose cost reaches the path and a slowdown that
+        // reaches the robot there, and a robot that drives off toward the wall behind it.
+        base(&[
+            "controller.kind=regulated_pure_pursuit",
+            "regulated_pure_pursuit.use_rotate_to_heading=false",
+            "planner.robot_radius=0.2",
+            "costmap.inflation_radius=2",
+            "regulated_pure_pursuit.cost_scaling_dist=2",
+        ]),
+        // MPPI, on few short trajectories (the tests run it many times): Nav2's critics, and
+        // the ones it leaves off with covtune's option and the other modes.
+        base(&[
+            "controller.kind=mppi",
+            "mppi.batch_size=24",
+            "mppi.time_steps=20",
+        ]),
+        base(&[
+            "controller.kind=mppi",
+            "mppi.batch_size=24",
+            "mppi.time_steps=20",
+            "mppi.obstacles_critic_enabled=true",
+            "mppi.twirling_critic_enabled=true",
+            "mppi.goal_distance_along_path=true",
+            "mppi.path_angle_critic_mode=no_directional_preference",
+            "mppi.path_align_critic_use_path_orientations=true",
+            "costmap.track_unknown_space=true",
             "robot.model=realistic",
         ]),
         base(&["controller.kind=pure_pursuit"]),
@@ -91,6 +121,7 @@ fn setup(preset: Preset, map: &OccupancyGrid) -> Setup {
         path: path.clone(),
         run: preset.settings.run,
         bounds: None,
+        costmap: super::costmap_for(&preset, map),
     };
     Setup {
         preset,
@@ -198,13 +229,15 @@ fn run_with_change(setup: &Setup, change: Option<(&Preset, i64)>) -> Trace {
 fn every_live_setting_reaches_a_running_simulation() {
     let map = room();
     let bases = bases();
+    // Each configuration's run without a change, made once.
+    let setups: Vec<Setup> = bases.iter().map(|b| setup(b.clone(), &map)).collect();
+    let befores: Vec<Trace> = setups.iter().map(|s| run_with_change(s, None)).collect();
     let mut missed = Vec::new();
     for param in SCHEMA.iter().filter(|p| p.apply == Apply::Live) {
         // Every configuration in which the setting acts at all; the change arrives half a
         // second into the run, after the first commands.
-        let acting: Vec<&Preset> = bases
-            .iter()
-            .filter(|b| param.acts.holds(&b.settings))
+        let acting: Vec<usize> = (0..bases.len())
+            .filter(|&i| param.acts.holds(&bases[i].settings))
             .collect();
         if acting.is_empty() {
             // A setting that never acts is said so (its condition starts with "never"), and
@@ -212,13 +245,13 @@ fn every_live_setting_reaches_a_running_simulation() {
             assert!(param.acts.when.starts_with("never"), "{}", param.name());
             continue;
         }
-        let reached = acting.iter().any(|base| {
-            let setup = setup((*base).clone(), &map);
-            let before = outcome(&setup, run_with_change(&setup, None));
+        let reached = acting.iter().any(|&i| {
+            let (base, setup) = (&bases[i], &setups[i]);
+            let before = outcome(setup, befores[i].clone());
             other_values(param, base).into_iter().any(|value| {
                 let changed = with(base, param, value);
-                let after = run_with_change(&setup, Some((&changed, 500_000)));
-                !outcome(&setup, after).same_as(&before)
+                let after = run_with_change(setup, Some((&changed, 500_000)));
+                !outcome(setup, after).same_as(&before)
             })
         });
         if !reached {

@@ -4,7 +4,9 @@
 //! alike.
 
 use std::path::Path;
+use std::sync::Arc;
 
+use crate::costmap::Costmap;
 use crate::geom::Pose2;
 use crate::interp::schedule;
 use crate::map::{MapError, OccupancyGrid};
@@ -86,6 +88,7 @@ impl Setup {
             path: path.clone(),
             run: preset.settings.run,
             bounds: on_map.then_some(extent),
+            costmap: costmap_for(&preset, &map),
         };
         Ok(Self {
             preset,
@@ -145,6 +148,20 @@ impl Setup {
             .map(|s| s.duration_s() + tick)
             .sum()
     }
+}
+
+/// The costmap of `map` for a run of `preset` (`[costmap]`, the footprint a circle of
+/// `planner.robot_radius`), when its controller reads one
+/// ([`crate::track::ControllerKind::reads_costmap`]); built once per setup, shared by the runs
+/// of its scenario.
+pub fn costmap_for(preset: &Preset, map: &OccupancyGrid) -> Option<Arc<Costmap>> {
+    let settings = &preset.settings;
+    settings.run.controller.kind.reads_costmap().then(|| {
+        let cfg = settings
+            .costmap
+            .with_robot_radius(settings.planner.robot_radius);
+        Arc::new(Costmap::from_grid(map, &cfg))
+    })
 }
 
 #[cfg(test)]

@@ -5,14 +5,17 @@
 //! - [`pursuit`]: plain pure pursuit as the seed describes it (fixed look-ahead, fixed speed).
 //! - [`graceful`]: Nav2's Graceful controller, point stabilisation on motion targets taken
 //!   from the densified path (Park and Kuipers, ICRA 2011).
+//! - [`mppi`]: Nav2's Model Predictive Path Integral controller, sampled trajectories scored
+//!   by critics on the map's [`Costmap`].
 //!
 //! Each is given the whole plan at construction and, on every controller tick, the robot's
 //! pose feedback and its measured velocity (Nav2's `computeVelocityCommands(pose, velocity)`).
 //! The plan is kept and pruned as Nav2 kilted's `PathHandler` does ([`PathHandler`]); the run
 //! ends when the goal checker ([`GoalChecker`], Nav2's `SimpleGoalChecker`) says the last pose
-//! is reached, not when a carrot arrives. What Nav2 does with its costmap (collision checks,
-//! the cost regulation of RPP, footprint checks of Graceful) is left out: covtune's maps have
-//! no costmap layer, and the coverage plan keeps clear of the obstacles by construction.
+//! is reached, not when a carrot arrives. The trackers that read Nav2's costmap get the run's
+//! ([`crate::costmap`], built from the map once per run): MPPI's critics, RPP's cost regulation
+//! and collision detection. Graceful's footprint checks are left out (the coverage plan keeps
+//! clear of the obstacles by construction).
 //!
 //! Frames: `robot` is base_link (x forward, y left); the plan is transformed into it on every
 //! tick, as Nav2 does, so the formulas read as in Nav2's code.
@@ -22,6 +25,9 @@ pub mod mppi;
 pub mod pursuit;
 pub mod rpp;
 
+use std::sync::Arc;
+
+use crate::costmap::Costmap;
 use crate::geom::{Pose2, normalize_angle};
 
 /// Which controller drives the robot (`controller.kind`).
@@ -36,22 +42,26 @@ pub enum ControllerKind {
     PurePursuit,
     /// Nav2's Graceful controller (point stabilisation).
     Graceful,
+    /// Nav2's MPPI controller (sampled trajectories scored by critics on the costmap).
+    Mppi,
 }
 
 impl ControllerKind {
     /// Every kind, in the order of [`ControllerKind::NAMES`].
-    pub const ALL: [ControllerKind; 4] = [
+    pub const ALL: [ControllerKind; 5] = [
         ControllerKind::TrackingPid,
         ControllerKind::RegulatedPurePursuit,
         ControllerKind::PurePursuit,
         ControllerKind::Graceful,
+        ControllerKind::Mppi,
     ];
     /// The kinds' names in a preset, in the order of [`ControllerKind::ALL`].
-    pub const NAMES: [&'static str; 4] = [
+    pub const NAMES: [&'static str; 5] = [
         "tracking_pid",
         "regulated_pure_pursuit",
         "pure_pursuit",
         "graceful",
+        "mppi",
     ];
 
     /// The kind's name in a preset.
@@ -63,6 +73,15 @@ impl ControllerKind {
     /// Whether the kind follows the plan itself (everything but tracking_pid).
     pub fn is_path_tracker(self) -> bool {
         self != ControllerKind::TrackingPid
+    }
+
+    /// Whether the kind reads the run's costmap (MPPI's critics, RPP's cost regulation and
+    /// collision detection): the run builds one from its map only then.
+    pub fn reads_costmap(self) -> bool {
+        matches!(
+            self,
+            ControllerKind::RegulatedPurePursuit | ControllerKind::Mppi
+        )
     }
 }
 
@@ -193,6 +212,34 @@ pub enum TrackerError {
         /// Robot y \[m\].
         y: f64,
     },
+    /// RPP: the robot is off the costmap (Nav2's ControllerException in `costAtPose`).
+    #[error(
+        "the robot at ({x:.3}, {y:.3}) m is off the costmap (Nav2 RPP's ControllerException: \
+         the costmap is too small to encapsulate the robot footprint)"
+    )]
+    OffCostmap {
+        /// Robot x \[m\].
+        x: f64,
+        /// Robot y \[m\].
+        y: f64,
+    },
+    /// RPP: the footprint collides now or on the commanded arc before the carrot
+    /// (`use_collision_detection`).
+    #[error(
+        "collision ahead of the robot at ({x:.3}, {y:.3}) m on the command ({v:.3} m/s, \
+         {w:.3} rad/s) (Nav2 RPP's NoValidControl: detected collision ahead; \
+         regulated_pure_pursuit.use_collision_detection)"
+    )]
+    CollisionAhead {
+        /// Robot x \[m\].
+        x: f64,
+        /// Robot y \[m\].
+        y: f64,
+        /// The forward speed that would collide \[m/s\].
+        v: f64,
+        /// The yaw rate that would collide \[rad/s\].
+        w: f64,
+    },
     /// MPPI: the controller period is longer than the trajectories' time step.
     #[error(
         "controller period {period_s} s is longer than mppi.model_dt {model_dt_s} s: set \
@@ -216,6 +263,11 @@ pub trait PathTracker: Send {
     fn reconfigure(&mut self, cfg: &TrackerConfig);
     /// Short name for logs and recordings.
     fn name(&self) -> &'static str;
+    /// The MPPI controller, for what its cycles leave beyond the command (the optimal
+    /// trajectory, the rollouts, the critics' costs); `None` for the other trackers.
+    fn as_mppi(&self) -> Option<&mppi::Mppi> {
+        None
+    }
 }
 
 /// Nav2's `SimpleGoalChecker` (`[goal_checker]`): the goal is reached once base_link is within
@@ -331,6 +383,8 @@ pub struct TrackerConfig {
     pub pure_pursuit: pursuit::PurePursuitConfig,
     /// `[graceful]`.
     pub graceful: graceful::GracefulConfig,
+    /// `[mppi]`.
+    pub mppi: mppi::MppiConfig,
     /// `[goal_checker]`.
     pub goal: GoalConfig,
     /// `[progress_checker]`.
@@ -345,12 +399,14 @@ impl TrackerConfig {
         self.rpp.goal_dist_tolerance = tol;
         self.pure_pursuit.goal_dist_tolerance = tol;
         self.graceful.goal_dist_tolerance = tol;
+        self.mppi.goal_dist_tolerance = tol;
         self
     }
 
     /// How far ahead of base_link the tracker of `kind` steers at most \[m\] (0 for
     /// tracking_pid): RPP's look-ahead (its largest when speed-scaled, the curvature carrot's
-    /// if farther), pure pursuit's, Graceful's `max_lookahead`. The metrics widen their
+    /// if farther), pure pursuit's, Graceful's `max_lookahead`, MPPI's `prune_distance` (the
+    /// local path its critics pull toward). The metrics widen their
     /// path-matching window by it, as they do by tracking_pid's `l`, since a tracker cuts
     /// corners by up to that much.
     pub fn lookahead_m(&self, kind: ControllerKind) -> f64 {
@@ -371,24 +427,82 @@ impl TrackerConfig {
             }
             ControllerKind::PurePursuit => self.pure_pursuit.lookahead_dist,
             ControllerKind::Graceful => self.graceful.max_lookahead,
+            ControllerKind::Mppi => self.mppi.prune_distance,
         }
     }
 }
 
-/// The tracker of `kind` on `path` (`None` for tracking_pid, which is not a path tracker).
+/// What a path tracker is built on besides its settings and the plan.
+#[derive(Clone, Debug, Default)]
+pub struct TrackerWorld {
+    /// The run's costmap (built from its map), for the trackers that read one
+    /// ([`ControllerKind::reads_costmap`]). Without one RPP regulates and checks nothing by
+    /// cost, and MPPI gets an obstacle-free costmap around the plan ([`free_costmap`]).
+    pub costmap: Option<Arc<Costmap>>,
+    /// The controller period, `1 / controller.loop_rate` \[s\]: MPPI's `model_dt` (see
+    /// [`mppi::MppiConfig::model_dt`]).
+    pub period_s: f64,
+}
+
+/// Margin of [`free_costmap`] around the plan: the distance at which the run counts a robot as
+/// diverged from its path \[m\].
+pub const FREE_COSTMAP_MARGIN_M: f64 = crate::sim::DIVERGED_DISTANCE_M;
+
+/// An obstacle-free costmap at 0.05 m covering `path` and [`FREE_COSTMAP_MARGIN_M`] around it,
+/// for an MPPI run without a map (a scenario made in code).
+pub fn free_costmap(path: &[Pose2]) -> Costmap {
+    const RESOLUTION: f64 = 0.05;
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    );
+    for p in path {
+        lo = (lo.0.min(p.x), lo.1.min(p.y));
+        hi = (hi.0.max(p.x), hi.1.max(p.y));
+    }
+    if path.is_empty() {
+        (lo, hi) = ((0.0, 0.0), (0.0, 0.0));
+    }
+    let m = FREE_COSTMAP_MARGIN_M;
+    let origin = (lo.0 - m, lo.1 - m);
+    let cells = |span: f64| ((span + 2.0 * m) / RESOLUTION).ceil() as usize;
+    let (width, height) = (cells(hi.0 - lo.0), cells(hi.1 - lo.1));
+    Costmap::free(width, height, RESOLUTION, origin)
+}
+
+/// The tracker of `kind` on `path` in `world` (`None` for tracking_pid, which is not a path
+/// tracker).
 pub fn build(
     kind: ControllerKind,
     path: &[Pose2],
     cfg: &TrackerConfig,
+    world: &TrackerWorld,
 ) -> Option<Box<dyn PathTracker>> {
     let cfg = cfg.wired();
     match kind {
         ControllerKind::TrackingPid => None,
-        ControllerKind::RegulatedPurePursuit => Some(Box::new(rpp::Rpp::new(path, cfg.rpp))),
+        ControllerKind::RegulatedPurePursuit => {
+            let rpp = rpp::Rpp::new(path, cfg.rpp);
+            Some(Box::new(match &world.costmap {
+                Some(costmap) => rpp.with_costmap(costmap.clone()),
+                None => rpp,
+            }))
+        }
         ControllerKind::PurePursuit => {
             Some(Box::new(pursuit::PurePursuit::new(path, cfg.pure_pursuit)))
         }
         ControllerKind::Graceful => Some(Box::new(graceful::Graceful::new(path, cfg.graceful))),
+        ControllerKind::Mppi => {
+            let costmap = world
+                .costmap
+                .clone()
+                .unwrap_or_else(|| Arc::new(free_costmap(path)));
+            let mppi_cfg = mppi::MppiConfig {
+                model_dt: world.period_s,
+                ..cfg.mppi
+            };
+            Some(Box::new(mppi::Mppi::new(path, mppi_cfg, costmap)))
+        }
     }
 }
 

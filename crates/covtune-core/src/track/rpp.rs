@@ -7,17 +7,24 @@
 //! `allow_reversing`, the look-ahead stops at a cusp and the carrot behind the robot drives it
 //! backwards.
 //!
-//! Left out, with their parameters: the collision check (`use_collision_detection`,
-//! `max_allowed_time_to_collision_up_to_carrot`, `min_distance_to_obstacle`) and the
-//! costmap-based regulation (`use_cost_regulated_linear_velocity_scaling`, `cost_scaling_*`,
-//! `inflation_cost_scaling_factor`): covtune's maps have no inflation layer, so the cost at the
-//! robot is free space, where Nav2's cost regulation does nothing. Cancel deceleration and the
-//! speed-limit topic have no counterpart in a coverage run.
+//! On the run's costmap ([`Rpp::with_costmap`], the map's static and inflation layers), as
+//! Nav2 does by default: the speed is also regulated down by the cost under the robot
+//! (`use_cost_regulated_linear_velocity_scaling`: the distance to the nearest obstacle backed
+//! out of the cost with `inflation_cost_scaling_factor`, below `cost_scaling_dist` the speed
+//! scaled by `cost_scaling_gain` times that distance over `cost_scaling_dist`, [`cost_constraint`]),
+//! and the command is refused when the footprint collides now or on the commanded arc up to
+//! the carrot within `max_allowed_time_to_collision_up_to_carrot` (`use_collision_detection`,
+//! [`collision_imminent`]; Nav2's NoValidControl, which aborts the run as Nav2's controller
+//! server aborts the task). Without a costmap (a scenario made in code) neither applies.
+//! Cancel deceleration and the speed-limit topic have no counterpart in a coverage run.
 
 use super::{
     LocalPlan, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
     TrackerOutput, cpp_clamp, in_world_frame, path_length,
 };
+use std::sync::Arc;
+
+use crate::costmap::{Costmap, FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION};
 use crate::geom::{Point2, Pose2, normalize_angle};
 
 /// The settings of `[regulated_pure_pursuit]`, with Nav2's names and defaults.
@@ -80,6 +87,28 @@ pub struct RppConfig {
     /// The goal checker's `xy_goal_tolerance`, which Nav2's RPP reads every cycle \[m\]. Set from
     /// `[goal_checker]`.
     pub goal_dist_tolerance: f64,
+    /// Slow down near obstacles by the cost under the robot
+    /// (`use_cost_regulated_linear_velocity_scaling`). Nav2 default true.
+    pub use_cost_regulated_linear_velocity_scaling: bool,
+    /// Distance to the nearest obstacle below which the cost regulation slows the robot
+    /// (`cost_scaling_dist`) \[m\]. Nav2 default 0.6. Typical 0.3..1.
+    pub cost_scaling_dist: f64,
+    /// Factor on the cost regulation's distance ratio (`cost_scaling_gain`) \[dimensionless\].
+    /// Nav2 default 1.0 (at most 1).
+    pub cost_scaling_gain: f64,
+    /// The inflation layer's exponential rate the cost is read back with
+    /// (`inflation_cost_scaling_factor`; should equal `costmap.cost_scaling_factor`) \[1/m\].
+    /// Nav2 default 3.0.
+    pub inflation_cost_scaling_factor: f64,
+    /// Refuse a command whose arc collides before the carrot (`use_collision_detection`).
+    /// Nav2 default true.
+    pub use_collision_detection: bool,
+    /// How far ahead in time the commanded arc is checked for collisions
+    /// (`max_allowed_time_to_collision_up_to_carrot`) \[s\]. Nav2 default 1.0.
+    pub max_allowed_time_to_collision_up_to_carrot: f64,
+    /// Check at least this far ahead, at the command's speed, when positive
+    /// (`min_distance_to_obstacle`) \[m\]. Nav2 default -1 (off).
+    pub min_distance_to_obstacle: f64,
 }
 
 impl Default for RppConfig {
@@ -109,6 +138,13 @@ impl Default for RppConfig {
             path_spacing: 0.05,
             local_plan_extent: 1.5,
             goal_dist_tolerance: 0.25,
+            use_cost_regulated_linear_velocity_scaling: true,
+            cost_scaling_dist: 0.6,
+            cost_scaling_gain: 1.0,
+            inflation_cost_scaling_factor: 3.0,
+            use_collision_detection: true,
+            max_allowed_time_to_collision_up_to_carrot: 1.0,
+            min_distance_to_obstacle: -1.0,
         }
     }
 }
@@ -243,11 +279,48 @@ pub fn approach_factor(poses: &[Pose2], approach_dist: f64) -> f64 {
     }
 }
 
-/// `applyConstraints` (cost regulation left out): the speed \[m/s\] from `linear_vel` on
-/// curvature `kappa` \[1/m\] with the plan `poses` (robot frame) left, signed by `sign`.
+/// `applyConstraints` without a costmap: the speed \[m/s\] from `linear_vel` on curvature
+/// `kappa` \[1/m\] with the plan `poses` (robot frame) left, signed by `sign`.
 pub fn apply_constraints(
     cfg: &RppConfig,
     kappa: f64,
+    poses: &[Pose2],
+    linear_vel: f64,
+    sign: f64,
+) -> f64 {
+    apply_constraints_with_cost(cfg, kappa, linear_vel, poses, linear_vel, sign)
+}
+
+/// `costConstraint`: `raw` \[m/s\] scaled down by the cost `pose_cost` under the robot on a
+/// costmap whose footprint has `inscribed_radius` \[m\]. The distance to the nearest obstacle
+/// is read back from the cost as kilted does, `(k r - ln(cost) + ln(253f)) / k` with `k` =
+/// `inflation_cost_scaling_factor`; below `cost_scaling_dist` the speed is scaled by
+/// `cost_scaling_gain` times that distance over `cost_scaling_dist`. Free and unknown cells
+/// leave `raw` as it is.
+pub fn cost_constraint(cfg: &RppConfig, raw: f64, pose_cost: u8, inscribed_radius: f64) -> f64 {
+    if pose_cost == NO_INFORMATION || pose_cost == FREE_SPACE {
+        return raw;
+    }
+    let k = cfg.inflation_cost_scaling_factor;
+    // `log(253.0f)`: the float overload of std::log.
+    let min_distance =
+        (k * inscribed_radius - f64::from(pose_cost).ln() + f64::from(253.0f32.ln())) / k;
+    if min_distance < cfg.cost_scaling_dist {
+        raw * (cfg.cost_scaling_gain * min_distance / cfg.cost_scaling_dist)
+    } else {
+        raw
+    }
+}
+
+/// `applyConstraints`: the speed \[m/s\] from `linear_vel` on curvature `kappa` \[1/m\], the
+/// lower of the curvature regulation and `cost_vel` (the cost regulation's speed,
+/// [`cost_constraint`], or `linear_vel` without it), at least
+/// `regulated_linear_scaling_min_speed`, then slowed on the approach to the goal with the plan
+/// `poses` (robot frame) left, signed by `sign`.
+pub fn apply_constraints_with_cost(
+    cfg: &RppConfig,
+    kappa: f64,
+    cost_vel: f64,
     poses: &[Pose2],
     linear_vel: f64,
     sign: f64,
@@ -257,11 +330,75 @@ pub fn apply_constraints(
     } else {
         linear_vel
     };
-    let mut v = curvature_vel.max(cfg.regulated_linear_scaling_min_speed);
+    let mut v = cost_vel
+        .min(curvature_vel)
+        .max(cfg.regulated_linear_scaling_min_speed);
     let approach = (v * approach_factor(poses, cfg.approach_velocity_scaling_dist))
         .max(cfg.min_approach_linear_velocity);
     v = v.min(approach);
     sign * cpp_clamp(v.abs(), 0.0, cfg.desired_linear_vel)
+}
+
+/// `CollisionChecker::inCollision`: whether the footprint at (`x`, `y`, `theta`) [m, m, rad]
+/// touches a lethal cell ([`Costmap::footprint_cost_at`]); a centre off the costmap is not a
+/// collision (Nav2 warns and goes on), an unknown footprint cost neither when the costmap
+/// tracks unknown space.
+pub fn in_collision(costmap: &Costmap, x: f64, y: f64, theta: f64) -> bool {
+    if costmap.world_to_map(x, y).is_none() {
+        return false;
+    }
+    let cost = costmap.footprint_cost_at(x, y, theta);
+    if cost == NO_INFORMATION && costmap.tracks_unknown() {
+        return false;
+    }
+    cost >= LETHAL_OBSTACLE
+}
+
+/// `CollisionChecker::isCollisionImminent`: whether the robot at `world_from_robot` collides
+/// now, or on the arc of (`v`, `w`) [m/s, rad/s] projected in steps of one cell's travel
+/// (`resolution / |v|`; turning in place, the angle that moves the circumscribed radius by half
+/// a cell, over `|w|`) while within `max_allowed_time_to_collision_up_to_carrot` (or
+/// `min_distance_to_obstacle` at the speed, when that is positive and longer) and within
+/// `carrot_dist` \[m\] of the robot.
+pub fn collision_imminent(
+    cfg: &RppConfig,
+    costmap: &Costmap,
+    world_from_robot: Pose2,
+    v: f64,
+    w: f64,
+    carrot_dist: f64,
+) -> bool {
+    let robot = world_from_robot;
+    if in_collision(costmap, robot.x, robot.y, robot.yaw) {
+        return true;
+    }
+    let resolution = costmap.resolution();
+    let projection_time = if v.abs() < 0.01 && w.abs() > 0.01 {
+        let max_radius = costmap.circumscribed_radius();
+        2.0 * ((resolution / 2.0) / max_radius).sin() / w.abs()
+    } else {
+        resolution / v.abs()
+    };
+    let mut horizon = cfg.max_allowed_time_to_collision_up_to_carrot;
+    if cfg.min_distance_to_obstacle > 0.0 {
+        horizon = horizon
+            .max(cfg.min_distance_to_obstacle / v.abs().max(cfg.min_approach_linear_velocity));
+    }
+    let (mut x, mut y, mut theta) = (robot.x, robot.y, robot.yaw);
+    let mut i = 1.0;
+    while i * projection_time < horizon {
+        i += 1.0;
+        x += projection_time * (v * theta.cos());
+        y += projection_time * (v * theta.sin());
+        theta += projection_time * w;
+        if (x - robot.x).hypot(y - robot.y) > carrot_dist {
+            break;
+        }
+        if in_collision(costmap, x, y, theta) {
+            return true;
+        }
+    }
+    false
 }
 
 /// Regulated Pure Pursuit on a plan.
@@ -270,6 +407,8 @@ pub struct Rpp {
     cfg: RppConfig,
     handler: PathHandler,
     has_reached_xy_tolerance: bool,
+    /// The costmap the cost regulation and the collision detection read.
+    costmap: Option<Arc<Costmap>>,
 }
 
 impl Rpp {
@@ -279,7 +418,68 @@ impl Rpp {
             cfg,
             handler: PathHandler::densified(path, cfg.path_spacing),
             has_reached_xy_tolerance: false,
+            costmap: None,
         }
+    }
+
+    /// The controller reading `costmap` for its cost regulation and collision detection.
+    pub fn with_costmap(self, costmap: Arc<Costmap>) -> Self {
+        Self {
+            costmap: Some(costmap),
+            ..self
+        }
+    }
+
+    /// The cost regulation's speed from `linear_vel` \[m/s\] for the robot at
+    /// `world_from_robot` (`costAtPose`, then [`cost_constraint`]); `linear_vel` without a
+    /// costmap or with the regulation off.
+    fn cost_regulated(
+        &self,
+        world_from_robot: Pose2,
+        linear_vel: f64,
+    ) -> Result<f64, TrackerError> {
+        let (Some(costmap), true) = (
+            &self.costmap,
+            self.cfg.use_cost_regulated_linear_velocity_scaling,
+        ) else {
+            return Ok(linear_vel);
+        };
+        let pose_cost = costmap
+            .cost_at(world_from_robot.x, world_from_robot.y)
+            .ok_or(TrackerError::OffCostmap {
+                x: world_from_robot.x,
+                y: world_from_robot.y,
+            })?;
+        Ok(cost_constraint(
+            &self.cfg,
+            linear_vel,
+            pose_cost,
+            costmap.inscribed_radius(),
+        ))
+    }
+
+    /// `use_collision_detection`: `Err` when the command (`v`, `w`) collides before the carrot
+    /// (robot frame) ([`collision_imminent`]).
+    fn check_collision(
+        &self,
+        world_from_robot: Pose2,
+        v: f64,
+        w: f64,
+        carrot: Pose2,
+    ) -> Result<(), TrackerError> {
+        let (Some(costmap), true) = (&self.costmap, self.cfg.use_collision_detection) else {
+            return Ok(());
+        };
+        let carrot_dist = carrot.x.hypot(carrot.y);
+        if collision_imminent(&self.cfg, costmap, world_from_robot, v, w, carrot_dist) {
+            return Err(TrackerError::CollisionAhead {
+                x: world_from_robot.x,
+                y: world_from_robot.y,
+                v,
+                w,
+            });
+        }
+        Ok(())
     }
 
     /// `shouldRotateToGoalHeading`: whether the carrot (robot frame) is within the goal
@@ -298,7 +498,11 @@ impl Rpp {
 
     /// One cycle on an already transformed plan (`computeVelocityCommands` after
     /// `transformGlobalPlan`); `path_index` is filled in by the caller.
-    fn command(&mut self, local: &LocalPlan, input: &TrackerInput) -> TrackerOutput {
+    fn command(
+        &mut self,
+        local: &LocalPlan,
+        input: &TrackerInput,
+    ) -> Result<TrackerOutput, TrackerError> {
         let remaining_m = self.handler.remaining_from(local.first);
         let cfg = self.cfg;
         let poses = &local.poses;
@@ -334,10 +538,19 @@ impl Rpp {
             let w = rotate_to_heading(&cfg, angle_to_path, input.w, input.dt);
             (0.0, w, 0.0, Mode::RotateToPath)
         } else {
-            let v = apply_constraints(&cfg, kappa, poses, cfg.desired_linear_vel, sign);
+            let cost_vel = self.cost_regulated(input.world_from_robot, cfg.desired_linear_vel)?;
+            let v = apply_constraints_with_cost(
+                &cfg,
+                kappa,
+                cost_vel,
+                poses,
+                cfg.desired_linear_vel,
+                sign,
+            );
             (v, v * kappa, v, Mode::Track)
         };
-        TrackerOutput {
+        self.check_collision(input.world_from_robot, v, w, carrot)?;
+        Ok(TrackerOutput {
             v,
             w,
             world_from_target: in_world_frame(input.world_from_robot, carrot),
@@ -347,7 +560,7 @@ impl Rpp {
             mode,
             path_index: self.handler.source_index(local.first),
             remaining_m,
-        }
+        })
     }
 }
 
@@ -359,7 +572,7 @@ impl PathTracker for Rpp {
             self.cfg.local_plan_extent,
             true,
         )?;
-        Ok(self.command(&local, input))
+        self.command(&local, input)
     }
 
     fn reconfigure(&mut self, cfg: &TrackerConfig) {
@@ -512,6 +725,128 @@ mod tests {
         // Halfway into the approach distance, half the speed; reversing keeps the sign.
         let half = [Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.3, 0.0, 0.0)];
         assert!((apply_constraints(&cfg, 0.0, &half, 0.5, -1.0) + 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_cost_regulation_reads_the_distance_back_from_the_cost() {
+        let cfg = RppConfig::default();
+        // By hand, inscribed radius 0.5, k = 3: cost 100 -> 0.5 + ln(253 / 100) / 3 = 0.8094 m,
+        // beyond cost_scaling_dist 0.6: no slowdown. Cost 253 -> 0.5 m: 0.5 / 0.6 of the speed.
+        assert_eq!(cost_constraint(&cfg, 0.5, 100, 0.5), 0.5);
+        let v = cost_constraint(&cfg, 0.5, 253, 0.5);
+        assert!((v - 0.5 * 0.5 / 0.6).abs() < 1e-6, "{v}");
+        // Cost 200 -> 0.5 + ln(1.265) / 3 = 0.5784 m.
+        let d = 0.5 + (253.0f64 / 200.0).ln() / 3.0;
+        assert!((cost_constraint(&cfg, 0.5, 200, 0.5) - 0.5 * d / 0.6).abs() < 1e-6);
+        // Free and unknown cells leave the speed.
+        assert_eq!(cost_constraint(&cfg, 0.5, FREE_SPACE, 0.5), 0.5);
+        assert_eq!(cost_constraint(&cfg, 0.5, NO_INFORMATION, 0.5), 0.5);
+        // The lower of cost and curvature, floored at regulated_linear_scaling_min_speed.
+        let path = [Pose2::new(0.0, 0.0, 0.0), Pose2::new(5.0, 0.0, 0.0)];
+        assert_eq!(
+            apply_constraints_with_cost(&cfg, 0.0, 0.3, &path, 0.5, 1.0),
+            0.3
+        );
+        assert_eq!(
+            apply_constraints_with_cost(&cfg, 0.0, 0.1, &path, 0.5, 1.0),
+            0.25
+        );
+    }
+
+    /// A 10 x 4 m room at 0.05 m with a wall row at y = 0 (cells y < 0.1 m) and at x >= 9.5.
+    fn walled(robot_radius: f64) -> Arc<Costmap> {
+        let (w, h) = (200, 80);
+        let mut data = vec![0i8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                if y < 2 || x >= 190 {
+                    data[y * w + x] = 100;
+                }
+            }
+        }
+        let grid = crate::map::OccupancyGrid {
+            width: w,
+            height: h,
+            resolution: 0.05,
+            origin_x: 0.0,
+            origin_y: 0.0,
+            data,
+        };
+        let cfg = crate::costmap::InflationConfig {
+            robot_radius,
+            ..crate::costmap::InflationConfig::default()
+        };
+        Arc::new(Costmap::from_grid(&grid, &cfg))
+    }
+
+    fn along(y: f64, x_end: f64) -> Vec<Pose2> {
+        along_from(1.0, y, x_end)
+    }
+
+    /// A plan along y from `x_start` to `x_end` heading +x.
+    fn along_from(x_start: f64, y: f64, x_end: f64) -> Vec<Pose2> {
+        vec![Pose2::new(x_start, y, 0.0), Pose2::new(x_end, y, 0.0)]
+    }
+
+    fn cruising(x: f64, y: f64) -> TrackerInput {
+        TrackerInput {
+            world_from_robot: Pose2::new(x, y, 0.0),
+            v: 0.5,
+            w: 0.0,
+            dt: 0.05,
+        }
+    }
+
+    #[test]
+    fn near_a_wall_the_cost_regulation_slows_the_robot() {
+        // 0.23 m off the wall's face (0.1 m) with a 0.2 m robot (padded: 0.21 m): its cell is 5
+        // cells from the wall, cost 162, read back as 0.36 m (< 0.6); 2 m away the cost is 0.
+        let near = 0.33;
+        let mut rpp = Rpp::new(&along(near, 8.0), RppConfig::default()).with_costmap(walled(0.2));
+        let out = rpp.update(&cruising(2.0, near)).unwrap();
+        assert!(out.v < 0.5 && out.v >= 0.25, "{}", out.v);
+        let mut far = Rpp::new(&along(2.0, 8.0), RppConfig::default()).with_costmap(walled(0.2));
+        assert_eq!(far.update(&cruising(2.0, 2.0)).unwrap().v, 0.5);
+        // Off: full speed by the wall too.
+        let off = RppConfig {
+            use_cost_regulated_linear_velocity_scaling: false,
+            ..RppConfig::default()
+        };
+        let mut rpp = Rpp::new(&along(near, 8.0), off).with_costmap(walled(0.2));
+        assert_eq!(rpp.update(&cruising(2.0, near)).unwrap().v, 0.5);
+    }
+
+    #[test]
+    fn a_wall_ahead_within_the_time_to_collision_is_nav2s_no_valid_control() {
+        // Heading for the wall at x = 9.5 along y = 2: the arc is checked 0.45 m ahead (nine
+        // steps of a cell within 1 s at 0.5 m/s, inside the carrot's 0.6 m), so the footprint
+        // (0.21 m) meets the wall from 0.66 m away. The plan starts within the pruning's
+        // search distance of both robot poses.
+        let mut rpp =
+            Rpp::new(&along_from(7.5, 2.0, 9.8), RppConfig::default()).with_costmap(walled(0.2));
+        assert!(rpp.update(&cruising(8.0, 2.0)).is_ok(), "1.5 m away");
+        let err = rpp.update(&cruising(8.9, 2.0)).unwrap_err();
+        assert!(
+            matches!(err, TrackerError::CollisionAhead { .. }),
+            "0.6 m away: {err}"
+        );
+        assert!(err.to_string().contains("use_collision_detection"), "{err}");
+        // Without the check, or without a costmap, the command stands.
+        let off = RppConfig {
+            use_collision_detection: false,
+            ..RppConfig::default()
+        };
+        let mut rpp = Rpp::new(&along_from(7.5, 2.0, 9.8), off).with_costmap(walled(0.2));
+        assert!(rpp.update(&cruising(8.9, 2.0)).is_ok());
+        assert!(
+            Rpp::new(&along_from(7.5, 2.0, 9.8), RppConfig::default())
+                .update(&cruising(8.9, 2.0))
+                .is_ok()
+        );
+        // A footprint over the wall now is a collision whatever the command.
+        let mut touching =
+            Rpp::new(&along(0.25, 8.0), RppConfig::default()).with_costmap(walled(0.2));
+        assert!(touching.update(&cruising(2.0, 0.25)).is_err());
     }
 
     #[test]

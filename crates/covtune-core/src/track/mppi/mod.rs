@@ -99,6 +99,9 @@ pub struct MppiConfig {
     pub time_steps: usize,
     /// Time step of the trajectories (`model_dt`) \[s\]. Nav2 default 0.05. Should equal the
     /// controller period (then the sequence shifts each cycle); it may be longer, not shorter.
+    /// A run sets it to the controller period, `1 / controller.loop_rate`
+    /// ([`crate::track::build`]; not a preset key): Nav2's README asks for exactly that, and
+    /// one key derived from the other cannot disagree with it.
     pub model_dt: f64,
     /// Optimisation iterations per cycle (`iteration_count`) \[count\]. Nav2 default 1.
     pub iteration_count: usize,
@@ -484,21 +487,34 @@ impl PathTracker for Mppi {
         })
     }
 
-    /// The goal checker's tolerance (TwirlingCritic's); the `[mppi]` settings come through
-    /// [`Mppi::set_config`] (`TrackerConfig` has no MPPI section yet).
+    /// The `[mppi]` settings through [`Mppi::set_config`] (Nav2's dynamic parameters and the
+    /// optimizer's reset), `model_dt` kept (the controller period, which restarts a run); a
+    /// change of the goal checker's tolerance alone (TwirlingCritic's, not a parameter of
+    /// Nav2's controller) without a reset.
     fn reconfigure(&mut self, cfg: &TrackerConfig) {
         let next = MppiConfig {
-            goal_dist_tolerance: cfg.goal.xy_goal_tolerance,
-            ..self.cfg
+            model_dt: self.cfg.model_dt,
+            ..cfg.mppi
         };
-        // Not a parameter of Nav2's controller: no reset.
-        self.cfg = next;
-        self.critics
-            .reconfigure(next.critics, next.goal_dist_tolerance);
+        let tolerance_only = MppiConfig {
+            goal_dist_tolerance: self.cfg.goal_dist_tolerance,
+            ..next
+        };
+        if tolerance_only == self.cfg {
+            self.cfg.goal_dist_tolerance = next.goal_dist_tolerance;
+            self.critics
+                .reconfigure(self.cfg.critics, next.goal_dist_tolerance);
+        } else {
+            self.set_config(next);
+        }
     }
 
     fn name(&self) -> &'static str {
         "mppi"
+    }
+
+    fn as_mppi(&self) -> Option<&Mppi> {
+        Some(self)
     }
 }
 
