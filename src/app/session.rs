@@ -175,8 +175,9 @@ pub struct Session {
     sink: Sink,
     /// The current run's recordings: the viewer's, the `--rrd` file's (none without a sink).
     feeds: Vec<Feed>,
-    /// How much of the trace went to the recorder (ticks, plant samples, sections).
-    logged: (usize, usize, usize),
+    /// How much of the trace went to the recorder (ticks, plant samples, sections, MPPI
+    /// cycles).
+    logged: (usize, usize, usize, usize),
     run_id: u64,
     pins: Vec<Pinned>,
     /// Pins made so far (names them).
@@ -205,7 +206,7 @@ impl Session {
             budget_us: 0.0,
             sink,
             feeds: Vec::new(),
-            logged: (0, 0, 0),
+            logged: (0, 0, 0, 0),
             run_id: 0,
             pins: Vec::new(),
             pins_made: 0,
@@ -351,7 +352,7 @@ impl Session {
 
     fn open_recording(&mut self) {
         self.run_id += 1;
-        self.logged = (0, 0, 0);
+        self.logged = (0, 0, 0, 0);
         for old in std::mem::take(&mut self.feeds) {
             if let Err(e) = retire(old.recorder) {
                 self.report(Err(e));
@@ -426,11 +427,12 @@ impl Session {
     /// Send what the run produced since the last flush to the viewer.
     pub fn flush(&mut self) {
         let trace = self.sim.trace();
-        let (t0, p0, s0) = self.logged;
-        let (ticks, plant, sections) = (
+        let (t0, p0, s0, m0) = self.logged;
+        let (ticks, plant, sections, mppi) = (
             &trace.ticks[t0..],
             &trace.plant[p0..],
             &trace.sections[s0..],
+            &trace.mppi[m0..],
         );
         if ticks.is_empty() && sections.is_empty() {
             return;
@@ -439,9 +441,16 @@ impl Session {
         let result = self.feeds.iter().try_for_each(|feed| {
             let bucket_s = if feed.viewer { thinning_s } else { 0.0 };
             feed.recorder.log_ticks_thinned(ticks, plant, bucket_s)?;
+            // The viewer's recorder keeps only the newest trajectories (MapHistory::Latest).
+            feed.recorder.log_mppi(mppi)?;
             feed.recorder.log_sections(sections)
         });
-        self.logged = (trace.ticks.len(), trace.plant.len(), trace.sections.len());
+        self.logged = (
+            trace.ticks.len(),
+            trace.plant.len(),
+            trace.sections.len(),
+            trace.mppi.len(),
+        );
         self.report(result);
     }
 

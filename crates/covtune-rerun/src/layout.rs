@@ -50,6 +50,10 @@ pub const SPEED_HEADROOM: f64 = 1.25;
 /// Half span of the errors plot \[m, m, rad\]: a few centimetres, a few degrees.
 pub const ERROR_HALF_SPAN: f64 = 0.1;
 
+/// Top of MPPI's critic costs plot \[cost units\]: the path critics' share of a trajectory a
+/// few centimetres off the path (a file's plot widens to hold the run's values).
+pub const CRITIC_COSTS_SPAN: f64 = 10.0;
+
 /// How much history the time-series plots show, the time cursor at their right edge.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PlotWindow {
@@ -133,7 +137,7 @@ impl PlotScales {
     /// The scales of a run of `scenario` by a robot of `robot_radius` \[m\]: the set speeds of
     /// its controller (tracking_pid: the interpolator's target_x_vel and target_yaw_vel; RPP:
     /// desired_linear_vel and rotate_to_heading_angular_vel; pure pursuit: linear_vel and
-    /// goal_rotation_vel; Graceful: v_linear_max and v_angular_max).
+    /// goal_rotation_vel; Graceful: v_linear_max and v_angular_max; MPPI: vx_max and wz_max).
     pub fn of(scenario: &Scenario, robot_radius: f64) -> Self {
         let t = &scenario.run.trackers;
         let (linear_mps, angular_radps) = match scenario.run.controller.kind {
@@ -152,6 +156,7 @@ impl PlotScales {
                 (p.linear_vel, p.goal_rotation_vel.max(arc))
             }
             ControllerKind::Graceful => (t.graceful.v_linear_max, t.graceful.v_angular_max),
+            ControllerKind::Mppi => (t.mppi.vx_max.max(-t.mppi.vx_min), t.mppi.wz_max),
         };
         let lookahead = t.lookahead_m(scenario.run.controller.kind);
         let reach = if lookahead > 0.0 {
@@ -252,7 +257,8 @@ impl Layout {
     ///
     /// Velocity plots (and the PID outputs, which are velocities) span +-[`SPEED_HEADROOM`]
     /// times the set speed, errors +-[`ERROR_HALF_SPAN`], the coupling scale 0..1, a path
-    /// tracker's curvature +-`scales.curvature_per_m`.
+    /// tracker's curvature +-`scales.curvature_per_m`, MPPI's critic costs 0 to
+    /// [`CRITIC_COSTS_SPAN`].
     pub fn new(
         controller: ControllerKind,
         map: Option<&OccupancyGrid>,
@@ -272,6 +278,16 @@ impl Layout {
                 "plots/tracker",
                 Span::symmetric(scales.curvature_per_m),
             ));
+            if controller == ControllerKind::Mppi {
+                plots.push(plot(
+                    "MPPI: critic costs of the optimal trajectory",
+                    "plots/mppi",
+                    Span {
+                        min: 0.0,
+                        max: CRITIC_COSTS_SPAN,
+                    },
+                ));
+            }
         } else {
             plots.extend([
                 plot(

@@ -53,9 +53,11 @@ use rerun::{
 
 mod layout;
 pub use layout::{
-    ERROR_HALF_SPAN, Layout, MAP_MARGIN, PLOT_MARGIN, Plot, PlotScales, PlotWindow, SPEED_HEADROOM,
-    Span,
+    CRITIC_COSTS_SPAN, ERROR_HALF_SPAN, Layout, MAP_MARGIN, PLOT_MARGIN, Plot, PlotScales,
+    PlotWindow, SPEED_HEADROOM, Span,
 };
+mod mppi;
+pub use mppi::{MPPI_OPTIMAL, MPPI_ROLLOUTS};
 mod simplify;
 pub use simplify::{TRAIL_TOLERANCE_M, simplify};
 mod swath;
@@ -72,6 +74,7 @@ use covtune_core::map::OccupancyGrid;
 use covtune_core::metrics::{METRICS, Metrics};
 use covtune_core::setup::Setup;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use covtune_core::track::mppi::critics::CRITICS;
 use covtune_core::track::ControllerKind;
 
 /// Name of the duration timeline everything temporal is logged on (simulated time).
@@ -337,7 +340,10 @@ const SECTION: Color = rgb(200, 170, 0);
 type Series = (&'static str, &'static str, Color, fn(&TickRecord) -> f64);
 
 /// Every per-tick scalar series. Each plot is one subtree under `plots/`.
-const SERIES: &[Series] = &[
+const SERIES: &[Series] = &mppi::with_critic_series::<{ OWN_SERIES.len() + CRITICS }>(OWN_SERIES);
+
+/// The series of every controller but MPPI's critics ([`mppi::with_critic_series`]).
+const OWN_SERIES: &[Series] = &[
     (
         "plots/linear_velocity/target",
         "goal_v [m/s]",
@@ -597,6 +603,7 @@ impl Recorder {
                 .with_colors([SECTION])
                 .with_radii([-2.0]),
         )?;
+        self.log_mppi_styles()?;
 
         for &(path, name, color, _) in SERIES {
             // One of several runs: the series compared across runs take the run's colour.
@@ -1116,6 +1123,7 @@ pub fn write_rrd(
         recorder.log_layout(&scene.layout().covering(&trace.ticks))?;
         recorder.log_scene(scene)?;
         recorder.log_ticks(&trace.ticks, &trace.plant)?;
+        recorder.log_mppi(&trace.mppi)?;
         recorder.log_sections(&trace.sections)?;
         recorder.log_metrics(metrics, trace.end_s)
     })
@@ -1270,6 +1278,7 @@ pub fn write_compare_rrd(
             let recorder = Recorder::for_run(stream.clone(), &run.name, run_colour(index));
             recorder.log_scene(&run.scene)?;
             recorder.log_ticks(&run.trace.ticks, &run.trace.plant)?;
+            recorder.log_mppi(&run.trace.mppi)?;
             recorder.log_sections(&run.trace.sections)?;
             recorder.log_metrics(run.metrics, run.trace.end_s)?;
         }
