@@ -10,14 +10,15 @@ use std::path::Path;
 use crate::common::{covtune, p};
 
 /// A lane, a 0.5 m hop to the next and a lane back, with the in-place turns a coverage
-/// planner writes, on the hall (x -25..5 m, y 3.75..15.75 m).
+/// planner writes, on the hall (x -25..5 m, y 3.75..15.75 m), 1.6 m clear of its nearest
+/// obstacle (x -2.5..-2.1 m, y 8..8.4 m), which RPP's collision detection would stop at.
 const PATH_CSV: &str = "x,y,yaw
-0,8,3.141592653589793
--4,8,3.141592653589793
--4,8,1.5707963267948966
--4,8.5,1.5707963267948966
--4,8.5,0
-0,8.5,0
+0,10,3.141592653589793
+-4,10,3.141592653589793
+-4,10,1.5707963267948966
+-4,10.5,1.5707963267948966
+-4,10.5,0
+0,10.5,0
 ";
 
 /// The CSV's columns of one run: header names and rows of cells.
@@ -46,24 +47,38 @@ fn every_controller_runs_the_same_path_to_the_goal_with_its_own_columns_filled()
         "regulated_pure_pursuit",
         "pure_pursuit",
         "graceful",
+        "mppi",
     ] {
         let (json, out_csv) = (
             dir.path().join(format!("{kind}.json")),
             dir.path().join(format!("{kind}.csv")),
         );
-        let run = covtune(&[
+        let kind_set = format!("controller.kind={kind}");
+        let mut args = vec![
             "run",
             "--preset",
             "presets/default.toml",
             "--path",
             p(&path),
             "--set",
-            &format!("controller.kind={kind}"),
+            &kind_set,
             "--metrics",
             p(&json),
             "--csv",
             p(&out_csv),
-        ]);
+        ];
+        if kind == "mppi" {
+            // A quarter of Nav2's batch (the test's time), and the near-goal switches measured
+            // along the plan: the U's ends are 0.5 m apart, within GoalCritic's 1.4 m, and
+            // with Nav2's straight distance MPPI drives across to the end at once.
+            args.extend([
+                "--set",
+                "mppi.batch_size=500",
+                "--set",
+                "mppi.goal_distance_along_path=true",
+            ]);
+        }
+        let run = covtune(&args);
         assert!(
             run.status.success(),
             "{kind}: {}",
@@ -71,25 +86,40 @@ fn every_controller_runs_the_same_path_to_the_goal_with_its_own_columns_filled()
         );
         let m: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-        assert_eq!(m["completed"], true, "{kind}: {m}");
-        assert_eq!(
-            m["sections"], 5,
-            "{kind}: every section of the path reached"
-        );
+        if kind == "mppi" {
+            // With nav2_params.yaml's critics MPPI stalls in the 0.5 m U-turn until the
+            // progress checker aborts the run; its first lane is driven.
+            assert!(m["driven_length_m"].as_f64().unwrap() > 3.0, "{kind}: {m}");
+        } else {
+            assert_eq!(m["completed"], true, "{kind}: {m}");
+            assert_eq!(
+                m["sections"], 5,
+                "{kind}: every section of the path reached"
+            );
+        }
         let (header, rows) = csv(&out_csv);
         let col = |name: &str| header.iter().position(|h| h == name).unwrap();
         let pid = ["e_long", "e_ang", "p_long", "d_ang", "scale_long"];
         let tracker = ["curvature", "regulated_v", "mode"];
-        let (empty, filled) = if kind == "tracking_pid" {
-            (tracker.as_slice(), pid.as_slice())
+        let (mut empty, mut filled) = if kind == "tracking_pid" {
+            (tracker.to_vec(), pid.to_vec())
         } else {
-            (pid.as_slice(), tracker.as_slice())
+            (pid.to_vec(), tracker.to_vec())
         };
+        // MPPI's critics' costs of its optimal trajectory: Nav2's default critics only.
+        let critics = ["constraint_critic", "path_follow_critic", "prefer_forward_critic"];
+        let off = ["obstacles_critic", "twirling_critic"];
+        if kind == "mppi" {
+            filled.extend(critics);
+        } else {
+            empty.extend(critics);
+        }
+        empty.extend(off);
         for row in &rows {
-            for name in empty {
+            for name in &empty {
                 assert_eq!(row[col(name)], "", "{kind}: {name} does not apply");
             }
-            for name in filled {
+            for name in &filled {
                 assert!(!row[col(name)].is_empty(), "{kind}: {name} empty");
             }
             // The command and the base's response apply to every controller.

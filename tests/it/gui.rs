@@ -957,7 +957,7 @@ fn a_shift_drag_on_a_slider_moves_its_value_by_the_fine_share_from_where_it_was(
 fn the_settings_columns_line_up_across_groups() {
     // Each group is its own grid; the name and value columns take the widest cell of any
     // group, so every row's slider, reset button and tag start at the same x.
-    for kind in ["tracking_pid", "regulated_pure_pursuit", "graceful"] {
+    for kind in ["tracking_pid", "regulated_pure_pursuit", "graceful", "mppi"] {
         let mut preset = default_preset();
         preset
             .set_from_str(&format!("controller.kind={kind}"))
