@@ -107,7 +107,11 @@ fn every_controller_runs_the_same_path_to_the_goal_with_its_own_columns_filled()
             (pid.to_vec(), tracker.to_vec())
         };
         // MPPI's critics' costs of its optimal trajectory: Nav2's default critics only.
-        let critics = ["constraint_critic", "path_follow_critic", "prefer_forward_critic"];
+        let critics = [
+            "constraint_critic",
+            "path_follow_critic",
+            "prefer_forward_critic",
+        ];
         let off = ["obstacles_critic", "twirling_critic"];
         if kind == "mppi" {
             filled.extend(critics);

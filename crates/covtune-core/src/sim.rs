@@ -859,7 +859,7 @@ fn mppi_cycle(mppi: &Mppi, t_s: f64, index: usize) -> MppiCycle {
             .map(|j| [poses[j].x as f32, poses[j].y as f32])
             .collect()
     };
-    let rollouts = if index % MPPI_ROLLOUTS_EVERY == 0 {
+    let rollouts = if index.is_multiple_of(MPPI_ROLLOUTS_EVERY) {
         let every = (mppi.config().batch_size / MPPI_ROLLOUTS).max(1);
         mppi.rollouts(every)
             .iter()
@@ -1072,7 +1072,7 @@ mod tests {
             assert_eq!(cycle.t_s, tick.t_s);
             // Every 4th of the 56 points and the last.
             assert_eq!(cycle.optimal.len(), points + 1, "{k}");
-            let expected = if k % MPPI_ROLLOUTS_EVERY == 0 {
+            let expected = if k.is_multiple_of(MPPI_ROLLOUTS_EVERY) {
                 MPPI_ROLLOUTS
             } else {
                 0

@@ -74,8 +74,8 @@ use covtune_core::map::OccupancyGrid;
 use covtune_core::metrics::{METRICS, Metrics};
 use covtune_core::setup::Setup;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
-use covtune_core::track::mppi::critics::CRITICS;
 use covtune_core::track::ControllerKind;
+use covtune_core::track::mppi::critics::CRITICS;
 
 /// Name of the duration timeline everything temporal is logged on (simulated time).
 pub const TIMELINE: &str = "sim_time";

@@ -99,7 +99,12 @@ const CRITIC_SERIES: [Series; CRITICS] = [
     critic_series!(5, "path_align", "PathAlignCritic", rgb(31, 119, 180)),
     critic_series!(6, "path_follow", "PathFollowCritic", rgb(255, 127, 14)),
     critic_series!(7, "path_angle", "PathAngleCritic", rgb(148, 103, 189)),
-    critic_series!(8, "prefer_forward", "PreferForwardCritic", rgb(227, 119, 194)),
+    critic_series!(
+        8,
+        "prefer_forward",
+        "PreferForwardCritic",
+        rgb(227, 119, 194)
+    ),
     critic_series!(9, "twirling", "TwirlingCritic", rgb(188, 189, 34)),
 ];
 

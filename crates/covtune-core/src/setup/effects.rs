@@ -263,33 +263,47 @@ fn every_live_setting_reaches_a_running_simulation() {
 
 #[test]
 fn inactive_settings_leave_the_run_bit_identical() {
+    use rayon::prelude::*;
     let map = room();
-    let mut acted = Vec::new();
-    let mut checked = 0;
-    for base in bases() {
-        let reference_setup = setup(base.clone(), &map);
-        let reference = outcome(&reference_setup, reference_setup.run(&mut |_| {}));
+    // Every (configuration, inactive setting, other value) whose change leaves the setting
+    // inactive (a switch that is its own condition makes itself act), run on every core: the
+    // MPPI configurations make this the longest test of the crate.
+    let bases = bases();
+    let mut changes = Vec::new();
+    for (i, base) in bases.iter().enumerate() {
         for param in SCHEMA.iter().filter(|p| !p.acts.holds(&base.settings)) {
-            for value in other_values(param, &base) {
-                let changed = with(&base, param, value.clone());
-                if param.acts.holds(&changed.settings) {
-                    // Changing it made it act (a switch that is its own condition).
-                    continue;
-                }
-                let s = setup(changed, &map);
-                checked += 1;
-                if !outcome(&s, s.run(&mut |_| {})).same_as(&reference) {
-                    acted.push(format!(
-                        "{} = {value} changed the run although it acts only when {}",
-                        param.name(),
-                        param.acts.when
-                    ));
+            for value in other_values(param, base) {
+                let changed = with(base, param, value.clone());
+                if !param.acts.holds(&changed.settings) {
+                    changes.push((i, param, value, changed));
                 }
             }
         }
     }
+    let reference_setups: Vec<Setup> = bases.iter().map(|b| setup(b.clone(), &map)).collect();
+    let references: Vec<Outcome> = reference_setups
+        .par_iter()
+        .map(|s| outcome(s, s.run(&mut |_| {})))
+        .collect();
+    let acted: Vec<String> = changes
+        .par_iter()
+        .filter_map(|(i, param, value, changed)| {
+            let s = setup(changed.clone(), &map);
+            (!outcome(&s, s.run(&mut |_| {})).same_as(&references[*i])).then(|| {
+                format!(
+                    "{} = {value} changed the run although it acts only when {}",
+                    param.name(),
+                    param.acts.when
+                )
+            })
+        })
+        .collect();
     assert!(acted.is_empty(), "{}", acted.join("\n"));
-    assert!(checked > 100, "only {checked} changes checked");
+    assert!(
+        changes.len() > 100,
+        "only {} changes checked",
+        changes.len()
+    );
 }
 
 #[test]
