@@ -35,6 +35,8 @@ impl Args {
         let (mut setup_times, mut run_times, mut metric_times) =
             (Vec::new(), Vec::new(), Vec::new());
         let mut simulated = 0.0;
+        // Controller ticks that computed a command (MPPI's cycles: its cost).
+        let mut ticks = 0;
         let mut name = String::new();
         for _ in 0..self.runs.max(1) {
             let start = std::time::Instant::now();
@@ -48,6 +50,7 @@ impl Args {
             metric_times.push(start.elapsed().as_secs_f64());
             std::hint::black_box(metrics);
             simulated = trace.end_s;
+            ticks = trace.ticks.len();
             name = setup.preset.name();
         }
         let median = |v: &mut Vec<f64>| {
@@ -58,11 +61,12 @@ impl Args {
         let run_median = median(&mut run_times);
         let metrics_median = median(&mut metric_times);
         println!(
-            "{name}: {} runs; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
+            "{name}: {} runs; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time; {ticks} controller ticks, {:.3} ms of simulation each); metrics: median {metrics_median:.4} s ({:.0} % of the simulation)",
             run_times.len(),
             run_times[0],
             run_times[run_times.len() - 1],
             simulated / run_median,
+            1e3 * run_median / ticks.max(1) as f64,
             100.0 * metrics_median / run_median
         );
         Ok(())

@@ -53,7 +53,7 @@ impl Recorder {
             if let Some(last) = cycles.last() {
                 self.static_(MPPI_OPTIMAL, &LineStrips2D::new([last.optimal.clone()]))?;
             }
-            if let Some(last) = sampled().last() {
+            if let Some(last) = sampled().next_back() {
                 self.static_(MPPI_ROLLOUTS, &LineStrips2D::new(last.rollouts.clone()))?;
             }
             return Ok(());

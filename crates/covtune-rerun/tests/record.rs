@@ -109,6 +109,7 @@ fn trace() -> Trace {
         plant,
         carrot: Vec::new(),
         sections,
+        mppi: Vec::new(),
         end_s: TICKS as f64 * DT,
         completed: true,
         diverged: None,
