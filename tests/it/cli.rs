@@ -77,10 +77,10 @@ fn run_writes_metrics_csv_and_recording() {
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), covtune_core::trace::csv_header());
     let cells: Vec<&str> = lines.next().unwrap().split(',').collect();
-    // 31 numbers, then the path trackers' curvature, regulated speed and mode: empty on a
-    // tracking_pid run.
-    assert_eq!(cells.len(), 34);
-    assert_eq!(cells[31..], ["", "", ""]);
+    // 31 numbers, then the path trackers' curvature and regulated speed, MPPI's ten critics'
+    // costs and the mode: empty on a tracking_pid run.
+    assert_eq!(cells.len(), 44);
+    assert!(cells[31..].iter().all(|c| c.is_empty()), "{cells:?}");
     let first: Vec<f64> = cells[..31].iter().map(|v| v.parse().unwrap()).collect();
     assert_eq!(first[0], 0.1, "first command at the third controller tick");
     assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);

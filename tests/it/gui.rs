@@ -184,7 +184,8 @@ fn another_value(p: &'static covtune_core::preset::Param, preset: &Preset) -> Op
             Value::Float(min),
         ],
         (Kind::Cutoff { .. }, _) => vec![Value::Float(2.0), Value::Float(-1.0)],
-        (Kind::Int { min, .. }, _) => vec![Value::Int(min + 1)],
+        // min + 1, or min where that is the default (MPPI's retry_attempt_limit).
+        (Kind::Int { min, .. }, _) => vec![Value::Int(min + 1), Value::Int(min)],
         (Kind::Bool, Value::Bool(b)) => vec![Value::Bool(!b)],
         (Kind::Choice(options), _) => options
             .iter()
