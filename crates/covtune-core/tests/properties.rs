@@ -55,7 +55,15 @@ proptest! {
         // Each key set with probability `share`, so that runs near the defaults are tried too.
         for ((param, &pick), &u) in SCHEMA.iter().zip(&picks).zip(&fractions) {
             // The start is a place on the map, not a tuning value: it stays where the map has room.
-            let fixed = ["sim.max_time", "planner.start_x", "planner.start_y"];
+            // MPPI's batch and horizon set the run's cost, not what can go wrong: kept small
+            // (below), so that the runs end in seconds.
+            let fixed = [
+                "sim.max_time",
+                "planner.start_x",
+                "planner.start_y",
+                "mppi.batch_size",
+                "mppi.time_steps",
+            ];
             if fixed.contains(&param.name().as_str()) || f64::from(pick) / 255.0 > share {
                 continue;
             }
@@ -66,6 +74,8 @@ proptest! {
             }
         }
         preset.set_from_str(&format!("sim.max_time={MAX_TIME_S}")).unwrap();
+        preset.set_from_str("mppi.batch_size=32").unwrap();
+        preset.set_from_str("mppi.time_steps=20").unwrap();
         // Planning may refuse a start in a wall: a clear error, not a panic.
         let Ok(setup) = Setup::build(preset.clone(), None) else {
             return Ok(());
