@@ -3,16 +3,19 @@
 //! file and its `--set` overrides), or with [`Input`] (that, and a path file to run instead of
 //! planning).
 
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
 
 use covtune::app::options::{GuiOptions, ViewOptions};
 use covtune_core::preset::Preset;
 use covtune_core::setup::Setup;
+use covtune_core::threads::Threads;
 
+mod bag;
 mod bench;
 mod check;
 mod compare;
@@ -24,6 +27,7 @@ mod keys;
 mod merge;
 mod plan;
 mod preset;
+mod robot_log;
 mod run;
 mod study;
 mod sweep;
@@ -72,8 +76,12 @@ enum Command {
     Keys,
     /// Write the settings a recording ran with as a preset file (at its end, or at a time).
     Preset(preset::Args),
-    /// Estimate the realistic plant's lags, command latency and limits from a robot's log of
-    /// commanded and measured velocities; print the fit and write a `[robot]` section.
+    /// What a robot's log (ROS 1 bag, ROS 2 bag, MCAP) holds: `covtune bag info FILE` lists
+    /// its topics, types, message counts, rates and duration.
+    Bag(bag::Args),
+    /// Fit a plant (realistic or diff_drive) to a robot's log (a bag or a CSV) of commanded
+    /// and measured velocities, check it on a held-out part of the log, and write a
+    /// `[robot]` section.
     FitPlant(fit_plant::Args),
     /// The seed study: run the seed presets over set speeds, plant lags and latencies and the
     /// settings behind reversing; write the report and its plots.
@@ -104,6 +112,7 @@ impl Cli {
             Some(Command::Merge(args)) => args.run(),
             Some(Command::Keys) => keys::run(),
             Some(Command::Preset(args)) => args.run(),
+            Some(Command::Bag(args)) => args.run(),
             Some(Command::FitPlant(args)) => args.run(),
             Some(Command::Study(args)) => args.run(),
             Some(Command::Bench(args)) => args.run(),
@@ -150,6 +159,35 @@ impl Input {
     /// The run put together: the preset loaded, its map, the plan or the path file.
     pub fn setup(&self) -> Result<Setup> {
         Ok(Setup::build(self.preset.load()?, self.path.as_deref())?)
+    }
+}
+
+/// `--threads N` of the many-run commands: how many threads their runs share.
+#[derive(clap::Args)]
+pub struct ThreadsArg {
+    /// Threads to run on [default: SLURM_CPUS_PER_TASK when set, else the CPUs this process
+    /// may use (its affinity mask, capped by its cgroup's CPU quota)].
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    pub threads: Option<NonZeroUsize>,
+}
+
+/// `--threads`' value: a positive integer.
+fn parse_threads(text: &str) -> Result<NonZeroUsize, String> {
+    text.parse()
+        .map_err(|_| "expected a positive integer (the number of threads)".to_owned())
+}
+
+impl ThreadsArg {
+    /// Sizes rayon's global pool (once, before any run) and says how, for the command's
+    /// first line.
+    pub fn start(&self) -> Result<Threads> {
+        let threads = Threads::of_process(self.threads)?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.count.get())
+            .thread_name(|i| format!("covtune-run-{i}"))
+            .build_global()
+            .context("starting the thread pool")?;
+        Ok(threads)
     }
 }
 

@@ -320,7 +320,7 @@ impl Shard {
             let count = number("JOB_COMPLETIONS")?.ok_or_else(|| {
                 SweepError::Shard(
                     "JOB_COMPLETION_INDEX is set but JOB_COMPLETIONS is not: set it in the Job's \
-                     manifest to the Job's `completions` (see the README)"
+                     manifest to the Job's `completions` (see docs/compare-sweep-tune.md)"
                         .into(),
                 )
             })?;

@@ -348,7 +348,7 @@ mod tests {
 
     #[test]
     fn the_csv_header_and_rows_come_from_one_column_list() {
-        // The header as the README documents it.
+        // The header as docs/recording.md documents it.
         assert_eq!(
             csv_header(),
             "t_s,dt_s,x,y,yaw,true_x,true_y,true_yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w,e_long,\

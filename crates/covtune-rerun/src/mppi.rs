@@ -10,9 +10,11 @@
 
 use covtune_core::trace::MppiCycle;
 use covtune_core::track::mppi::critics::CRITICS;
-use rerun::{LineStrips2D, TimeColumn};
+use rerun::{Color, LineStrips2D, TimeColumn};
 
-use crate::{Color, MapHistory, RecordError, Recorder, Series, TIMELINE, rgb};
+use crate::style::rgb;
+use crate::ticks::Series;
+use crate::{MapHistory, RecordError, Recorder, TIMELINE};
 
 /// Entity of the optimal trajectory (one strip).
 pub const MPPI_OPTIMAL: &str = "world/mppi/optimal";
