@@ -25,7 +25,7 @@
 //!    `padFootprint`, with the sign of the coordinate as computed, so `cos(pi/2) r > 0` pads
 //!    too). The inscribed radius is the smallest distance from the centre to a vertex or an edge
 //!    of that polygon, the circumscribed one the largest (`calculateMinAndMaxDistances`): for
-//!    `r` = 0.5 m and 0.01 m of padding, about 0.5004 m and 0.5141 m.
+//!    `r` = 0.5 m and 0.01 m of padding, about 0.5002 m and 0.5141 m.
 //! 3. **Inflation layer** (`InflationLayer::updateCosts`, defaults `inflation_radius` 0.55 m,
 //!    `cost_scaling_factor` 10.0, `inflate_unknown` false, `inflate_around_unknown` false).
 //!    Distances are in **cells**: the inflation radius in cells is
@@ -475,8 +475,11 @@ pub fn compute_cost(
 /// Nav2's footprint of a circular robot of `robot_radius` \[m\] padded by `padding` \[m\], in
 /// the robot frame: the 16-gon of `makeFootprintFromRadius` (vertex `i` at angle
 /// `i * 2 * pi / 16`), each coordinate moved away from 0 by `padding` (`padFootprint`, with the
-/// sign of the coordinate as computed) \[m\].
+/// sign of the coordinate as computed) \[m\]. The padding goes through single precision
+/// first: `Costmap2DROS` holds `footprint_padding_` as a `float` (declared `0.01f`), so Nav2
+/// pads by 0.009999999776482582 m, not 0.01 m.
 pub fn footprint(robot_radius: f64, padding: f64) -> Vec<(f64, f64)> {
+    let padding = f64::from(padding as f32);
     let sign0 = |x: f64| {
         if x < 0.0 {
             -1.0

@@ -445,7 +445,8 @@ const COSTMAP_UNKNOWN: Acts = Acts {
     holds: |s| costmap(s) && s.costmap.enabled && s.costmap.track_unknown_space,
 };
 /// Whether the run's tracker reads the local costmap's size: RPP or Graceful, with its search
-/// distance (`search`) or its local plan extent (`extent`) left to the costmap.
+/// distance (`search`) or its local plan extent (`extent`) left to the costmap; MPPI, with its
+/// search distance left to it (which reads both sides, `search` or `extent` asked).
 fn reads_costmap(s: &Settings, search: bool, extent: bool) -> bool {
     let t = &s.run.trackers;
     match s.run.controller.kind {
@@ -457,17 +458,19 @@ fn reads_costmap(s: &Settings, search: bool, extent: bool) -> bool {
             (search && t.graceful.max_robot_pose_search_dist.is_none())
                 || (extent && t.graceful.local_plan_extent.is_none())
         }
+        ControllerKind::Mppi => t.mppi.max_robot_pose_search_dist.is_none(),
         _ => false,
     }
 }
 const COSTMAP_X: Acts = Acts {
     when: "controller.kind = regulated_pure_pursuit or graceful, with its \
-           max_robot_pose_search_dist or local_plan_extent left to the costmap",
+           max_robot_pose_search_dist or local_plan_extent left to the costmap, or mppi with \
+           its max_robot_pose_search_dist left to it",
     holds: |s| reads_costmap(s, true, true),
 };
 const COSTMAP_Y: Acts = Acts {
     when: "controller.kind = regulated_pure_pursuit or graceful, with its local_plan_extent \
-           left to the costmap",
+           left to the costmap, or mppi with its max_robot_pose_search_dist left to it",
     holds: |s| reads_costmap(s, false, true),
 };
 const TRACKER: Acts = Acts {
@@ -734,7 +737,9 @@ impl Param {
             Section::GoalChecker | Section::ProgressChecker => kind.is_path_tracker(),
             Section::LocalCostmap => matches!(
                 kind,
-                ControllerKind::RegulatedPurePursuit | ControllerKind::Graceful
+                ControllerKind::RegulatedPurePursuit
+                    | ControllerKind::Graceful
+                    | ControllerKind::Mppi
             ),
             Section::Map | Section::Planner | Section::Robot | Section::Sim => true,
         }
@@ -1434,7 +1439,7 @@ const HEAD: &[Param] = &[
         group: Group::LocalCostmap,
         origin: Origin::Upstream,
         acts: COSTMAP_X,
-        doc: "width of Nav2's rolling local costmap (nav2_params.yaml's 3; Costmap2DROS declares 5): half its getSizeInMetersX, (width / resolution - 0.5) * resolution, is RPP's and Graceful's default max_robot_pose_search_dist, half the larger side their local plan's extent",
+        doc: "width of Nav2's rolling local costmap (nav2_params.yaml's 3; Costmap2DROS declares 5): half its getSizeInMetersX, (width / resolution - 0.5) * resolution, is RPP's and Graceful's default max_robot_pose_search_dist, half the larger side their local plan's extent; half the larger side in whole cells, MPPI's default max_robot_pose_search_dist",
         field: Field::Int(
             |s| s.run.trackers.local_costmap.width,
             |s, v| {
@@ -1452,7 +1457,7 @@ const HEAD: &[Param] = &[
         group: Group::LocalCostmap,
         origin: Origin::Upstream,
         acts: COSTMAP_Y,
-        doc: "height of Nav2's rolling local costmap (nav2_params.yaml's 3): half the larger side is RPP's and Graceful's local plan extent",
+        doc: "height of Nav2's rolling local costmap (nav2_params.yaml's 3): half the larger side is RPP's and Graceful's local plan extent, and (in whole cells) MPPI's default max_robot_pose_search_dist",
         field: Field::Int(
             |s| s.run.trackers.local_costmap.height,
             |s, v| {
@@ -2153,6 +2158,7 @@ macro_rules! typed_field {
     (Bool: $($path:tt)+) => { field!(Bool: $($path)+) };
     (Int: $($path:tt)+) => { int_field!($($path)+) };
     (Choice: $($path:tt)+) => { choice_field!($($path)+) };
+    (OrCostmap: $($path:tt)+) => { or_costmap_field!(max_costmap_dist: $($path)+) };
 }
 
 /// MPPI's own rows: sampling, limits, path handling, covtune's keys. Nav2's dynamic
@@ -2207,8 +2213,8 @@ const MPPI_ROWS: &[Param] = &[
         "new noise every iteration (nav2_params.yaml true) rather than only at resets",
         Bool: regenerate_noises),
     mppi!("max_robot_pose_search_dist", Kind::float(0.1, 20.0), "m", Live, Upstream, MPPI,
-        "integrated plan length searched for the closest pose (Nav2: half the local costmap; 1.5 for its default 3 m)",
-        Float: max_robot_pose_search_dist),
+        "integrated plan length searched for the closest pose; unset, Nav2's default: half the local costmap's larger side in whole cells (local_costmap: 1.5 for its default 3 m)",
+        OrCostmap: max_robot_pose_search_dist),
     mppi!("prune_distance", Kind::float(0.1, 20.0), "m", Live, Upstream, MPPI,
         "length of plan ahead of the closest pose that the critics see",
         Float: prune_distance),
@@ -2894,8 +2900,10 @@ mod tests {
 
     /// The rows that read as a size of the local costmap while unset.
     fn derives_from_costmap(q: &Param) -> bool {
-        matches!(q.section, Section::RegulatedPurePursuit | Section::Graceful)
-            && matches!(q.key, "max_robot_pose_search_dist" | "local_plan_extent")
+        matches!(
+            q.section,
+            Section::RegulatedPurePursuit | Section::Graceful | Section::Mppi
+        ) && matches!(q.key, "max_robot_pose_search_dist" | "local_plan_extent")
     }
 
     #[test]
@@ -2910,6 +2918,8 @@ mod tests {
             assert_eq!(value(&s, section, "max_robot_pose_search_dist"), 1.4875);
             assert_eq!(value(&s, section, "local_plan_extent"), 1.4875);
         }
+        // MPPI's getMaxCostmapDist: 60 whole cells of 0.05 m, halved.
+        assert_eq!(value(&s, "mppi", "max_robot_pose_search_dist"), 1.5);
         // 5 m wide at 0.1 m: 50 cells, 4.95 m, half 2.475 m; 3 m high: 30 cells, 2.95 m.
         assert!(
             find("local_costmap", "width")
@@ -2925,6 +2935,8 @@ mod tests {
             assert_eq!(value(&s, section, "max_robot_pose_search_dist"), 2.475);
             assert_eq!(value(&s, section, "local_plan_extent"), 2.475);
         }
+        // 50 cells of 0.1 m (the larger side), halved.
+        assert_eq!(value(&s, "mppi", "max_robot_pose_search_dist"), 2.5);
         // The larger side is the extent: 7 m high, 70 cells, 6.95 m, half 3.475 m; the search
         // distance stays half the x size.
         assert!(
@@ -2940,6 +2952,8 @@ mod tests {
             value(&s, "regulated_pure_pursuit", "max_robot_pose_search_dist"),
             2.475
         );
+        // MPPI's is the larger side's: 70 cells of 0.1 m, halved.
+        assert_eq!(value(&s, "mppi", "max_robot_pose_search_dist"), 3.5);
         // A distance set to something else stays where it was set.
         let search = find("graceful", "max_robot_pose_search_dist").unwrap();
         assert!(search.put(&mut s, &Value::Float(1.0)));

@@ -398,11 +398,14 @@ impl ProgressChecker {
 }
 
 /// The size of Nav2's local costmap (`[local_costmap]`, Nav2's `local_costmap` node's
-/// `width`, `height` and `resolution`), which covtune does not build: RPP and Graceful take
-/// two numbers from it, as Nav2 kilted does. The default of their `max_robot_pose_search_dist`
-/// is half its x size (`getSizeInMetersX() / 2`, read at start-up by their parameter
-/// handlers), and their local plan ends at the first pose farther from the robot than half its
-/// larger side (`max(getSizeInMetersX(), getSizeInMetersY()) / 2`, their `PathHandler`s). The
+/// `width`, `height` and `resolution`), which covtune does not build as a rolling window (the
+/// run's costmap, [`crate::costmap`], covers the whole map): RPP, Graceful and MPPI take
+/// numbers from it, as Nav2 kilted does. The default of RPP's and Graceful's
+/// `max_robot_pose_search_dist` is half its x size (`getSizeInMetersX() / 2`, read at start-up
+/// by their parameter handlers), and their local plan ends at the first pose farther from the
+/// robot than half its larger side (`max(getSizeInMetersX(), getSizeInMetersY()) / 2`, their
+/// `PathHandler`s); MPPI's `max_robot_pose_search_dist` defaults to half its larger side in
+/// whole cells ([`LocalCostmapConfig::max_costmap_dist`]). The
 /// defaults are nav2_bringup's `nav2_params.yaml` (a 3 m x 3 m rolling window of 0.05 m
 /// cells; `Costmap2DROS` itself declares 5, 5 and 0.1).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -459,6 +462,15 @@ impl LocalCostmapConfig {
         set.unwrap_or_else(|| self.max_extent())
     }
 
+    /// Nav2's default `max_robot_pose_search_dist` of MPPI (its `PathHandler::getMaxCostmapDist`):
+    /// the larger side in cells times the resolution, halved, `max(size_x, size_y) *
+    /// resolution * 0.5` \[m\] (1.5 for the default costmap: whole cells, not
+    /// `getSizeInMetersX`'s half cell short).
+    pub fn max_costmap_dist(&self) -> f64 {
+        let cells = self.cells(self.width).max(self.cells(self.height));
+        f64::from(cells) * self.resolution * 0.5
+    }
+
     /// The local plan's extent of RPP and Graceful (`getCostmapMaxExtent`): half the larger
     /// side, `std::max(x, y) / 2` \[m\] (1.4875 for the default costmap).
     pub fn max_extent(&self) -> f64 {
@@ -482,8 +494,8 @@ pub struct TrackerConfig {
     pub goal: GoalConfig,
     /// `[progress_checker]`.
     pub progress: ProgressConfig,
-    /// `[local_costmap]`: the size RPP's and Graceful's search distance and local plan extent
-    /// derive from.
+    /// `[local_costmap]`: the size RPP's, Graceful's and MPPI's search distance and RPP's and
+    /// Graceful's local plan extent derive from.
     pub local_costmap: LocalCostmapConfig,
 }
 
@@ -499,6 +511,7 @@ impl TrackerConfig {
         self.mppi.goal_dist_tolerance = tol;
         self.rpp.costmap = self.local_costmap;
         self.graceful.costmap = self.local_costmap;
+        self.mppi.costmap = self.local_costmap;
         self
     }
 

@@ -51,8 +51,13 @@
 //!   `VelocityDeadbandCritic`, no `consider_footprint` (Nav2 refuses it for a radius
 //!   footprint: the circle check is the centre cell, inscribed counting as collision).
 //! - The costmap is the whole map's (a static costmap) rather than a rolling 3 m window: the
-//!   local path is cut by `prune_distance` and the map's edges only; `max_robot_pose_search_dist`
-//!   defaults to 1.5 m (half of Nav2's default 3 m window) instead of half the costmap.
+//!   local path is cut by `prune_distance` and the map's edges only, and a trajectory point
+//!   beyond the window is not the collision Nav2's CostCritic makes of it (the whole map
+//!   stands for a window large enough for the trajectories). The window's size is still
+//!   `[local_costmap]`: `max_robot_pose_search_dist` defaults, as in Nav2, to
+//!   `getMaxCostmapDist`, half its larger side in cells times the resolution (1.5 m for the
+//!   default 3 m at 0.05 m; RPP and Graceful derive 1.4875 m from the same window by
+//!   `getSizeInMetersX`).
 //! - covtune's own keys: `path_spacing` (the plan densified before MPPI sees it: Nav2's critics
 //!   count path points, `offset_from_furthest` assumes a planner's 0.05 m spacing, and a
 //!   coverage plan's lanes are single segments), `seed`, `goal_dist_tolerance` (the goal
@@ -81,7 +86,8 @@ use std::sync::Arc;
 use self::critics::{CRITICS, Critic, Critics, CriticsConfig, Rollout, Scene};
 use self::optimizer::{Optimizer, Settings, Start, integrate};
 use super::{
-    Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput, TrackerOutput,
+    LocalCostmapConfig, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
+    TrackerOutput,
 };
 use crate::costmap::Costmap;
 use crate::geom::{Pose2, normalize_angle};
@@ -143,9 +149,10 @@ pub struct MppiConfig {
     /// configure.
     pub regenerate_noises: bool,
     /// Integrated distance along the plan, from its first unpruned pose, within which the
-    /// closest pose is searched (`max_robot_pose_search_dist`) \[m\]. Nav2 default half the
-    /// costmap; covtune's 1.5 is half of Nav2's 3 m local costmap.
-    pub max_robot_pose_search_dist: f64,
+    /// closest pose is searched (`max_robot_pose_search_dist`) \[m\]. `None`: Nav2's
+    /// default, MPPI's `PathHandler::getMaxCostmapDist` of the local costmap
+    /// ([`LocalCostmapConfig::max_costmap_dist`]: 1.5 for nav2_params.yaml's 3 m at 0.05 m).
+    pub max_robot_pose_search_dist: Option<f64>,
     /// Length of plan ahead of the closest pose given to the critics (`prune_distance`)
     /// \[m\]. nav2_params.yaml 1.7 (code default 1.5).
     pub prune_distance: f64,
@@ -156,6 +163,9 @@ pub struct MppiConfig {
     pub seed: u64,
     /// The goal checker's `xy_goal_tolerance`, which TwirlingCritic reads \[m\]. Default 0.25.
     pub goal_dist_tolerance: f64,
+    /// `[local_costmap]`, the size the search distance derives from while unset (set by
+    /// [`TrackerConfig::wired`]).
+    pub costmap: LocalCostmapConfig,
     /// The critics' settings.
     pub critics: CriticsConfig,
 }
@@ -180,17 +190,25 @@ impl Default for MppiConfig {
             wz_std: 0.4,
             retry_attempt_limit: 1,
             regenerate_noises: true,
-            max_robot_pose_search_dist: 1.5,
+            max_robot_pose_search_dist: None,
             prune_distance: 1.7,
             path_spacing: 0.05,
             seed: 0,
             goal_dist_tolerance: 0.25,
+            costmap: LocalCostmapConfig::default(),
             critics: CriticsConfig::default(),
         }
     }
 }
 
 impl MppiConfig {
+    /// The search distance in force \[m\]: `max_robot_pose_search_dist`, or half the local
+    /// costmap's larger side in cells times the resolution where it is unset (Nav2's default).
+    pub fn search_dist(&self) -> f64 {
+        self.max_robot_pose_search_dist
+            .unwrap_or_else(|| self.costmap.max_costmap_dist())
+    }
+
     /// The optimizer's settings (Nav2's `getParams`: floats, `ax_max` made positive, a
     /// positive `ax_min` negated), sequence shift off until the first tick decides it.
     fn settings(&self, shift: bool) -> Settings {
@@ -366,9 +384,9 @@ impl Mppi {
             x: world_from_robot.x,
             y: world_from_robot.y,
         };
-        let Some(closest) =
-            self.handler
-                .prune(world_from_robot, self.cfg.max_robot_pose_search_dist, false)
+        let Some(closest) = self
+            .handler
+            .prune(world_from_robot, self.cfg.search_dist(), false)
         else {
             return Err(off);
         };
@@ -765,7 +783,7 @@ mod tests {
             .map(|i| Pose2::new(f64::from(i), 0.0, 0.0))
             .collect();
         let cfg = MppiConfig {
-            max_robot_pose_search_dist: 99999.9,
+            max_robot_pose_search_dist: Some(99999.9),
             path_spacing: 0.0,
             ..config(0, 10)
         };
