@@ -1005,6 +1005,11 @@ mod tests {
         ] {
             let mut scenario = straight(PlantModel::Ideal);
             scenario.run.controller.kind = kind;
+            // MPPI on 100 trajectories of 28 steps (Nav2's 2000 of 56 would make this the
+            // crate's longest test; what is checked here is the tracker's wiring, not its
+            // optimum).
+            scenario.run.trackers.mppi.batch_size = 100;
+            scenario.run.trackers.mppi.time_steps = 28;
             // Five metres, then a quarter turn in place at the end.
             scenario.path.push(Pose2::new(5.0, 0.0, FRAC_PI_2));
             let mut sim = Sim::new(scenario);
@@ -1049,7 +1054,10 @@ mod tests {
     fn mppi_straight() -> Scenario {
         let mut scenario = straight(PlantModel::Realistic);
         scenario.run.controller.kind = ControllerKind::Mppi;
-        scenario.run.trackers.mppi.batch_size = 300;
+        // 100 trajectories of 28 steps: the wiring and the recording, not the optimum, are
+        // checked on it.
+        scenario.run.trackers.mppi.batch_size = 100;
+        scenario.run.trackers.mppi.time_steps = 28;
         scenario
     }
 
@@ -1088,14 +1096,16 @@ mod tests {
     fn an_mppi_run_records_its_trajectories_and_critic_costs_on_every_tick() {
         use crate::trace::{MPPI_POINT_STEP, MPPI_ROLLOUTS, MPPI_ROLLOUTS_EVERY};
         use crate::track::mppi::critics::Critic;
-        let mut sim = Sim::new(mppi_straight());
+        let scenario = mppi_straight();
+        let steps = scenario.run.trackers.mppi.time_steps;
+        let mut sim = Sim::new(scenario);
         sim.run(&mut |_| {});
         let trace = sim.into_trace();
         assert_eq!(trace.mppi.len(), trace.ticks.len());
-        let points = 56usize.div_ceil(MPPI_POINT_STEP);
+        let points = steps.div_ceil(MPPI_POINT_STEP);
         for (k, (cycle, tick)) in trace.mppi.iter().zip(&trace.ticks).enumerate() {
             assert_eq!(cycle.t_s, tick.t_s);
-            // Every 4th of the 56 points and the last.
+            // Every 4th of the points and the last.
             assert_eq!(cycle.optimal.len(), points + 1, "{k}");
             let expected = if k.is_multiple_of(MPPI_ROLLOUTS_EVERY) {
                 MPPI_ROLLOUTS

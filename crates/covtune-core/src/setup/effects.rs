@@ -268,12 +268,24 @@ fn inactive_settings_leave_the_run_bit_identical() {
     use rayon::prelude::*;
     let map = room();
     // Every (configuration, inactive setting, other value) whose change leaves the setting
-    // inactive (a switch that is its own condition makes itself act), run on every core: the
-    // MPPI configurations make this the longest test of the crate.
+    // inactive (a switch that is its own condition makes itself act), run on every core. A
+    // setting of a section the configuration's controller does not read at all
+    // (`Param::applies_to`: the PID's on a path tracker, another tracker's, MPPI's on the
+    // others) is tried on the first configuration of each controller only: what is checked is
+    // that the controller does not read it, the same claim on each of its configurations, and
+    // on the MPPI ones each run is an MPPI run.
     let bases = bases();
     let mut changes = Vec::new();
+    let mut kinds_seen = Vec::new();
     for (i, base) in bases.iter().enumerate() {
-        for param in SCHEMA.iter().filter(|p| !p.acts.holds(&base.settings)) {
+        let kind = base.settings.run.controller.kind;
+        let first_of_kind = !kinds_seen.contains(&kind);
+        kinds_seen.push(kind);
+        for param in SCHEMA
+            .iter()
+            .filter(|p| !p.acts.holds(&base.settings))
+            .filter(|p| first_of_kind || p.applies_to(kind))
+        {
             for value in other_values(param, base) {
                 let changed = with(base, param, value.clone());
                 if !param.acts.holds(&changed.settings) {

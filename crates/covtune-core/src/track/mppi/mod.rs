@@ -673,8 +673,10 @@ mod tests {
 
     #[test]
     fn mppi_drives_the_u_turn_to_the_goal_without_touching_the_walls() {
+        // 250 trajectories (Nav2's 2000 would take minutes here): enough for the optimum to
+        // take the turn, on three noise streams.
         for seed in [0, 1, 2] {
-            let run = drive(config(seed, 500), 1200);
+            let run = drive(config(seed, 250), 1200);
             assert!(
                 run.reached,
                 "seed {seed}: goal not reached in 60 s, at {:?}, {} m to go",
