@@ -166,7 +166,7 @@ fn the_committed_comparison_is_what_covtune_compare_writes_from_presets_compare(
         .map(|p| p.display().to_string())
         .collect();
     presets.sort();
-    assert_eq!(presets.len(), 12, "3 scenarios x 4 controllers");
+    assert_eq!(presets.len(), 15, "3 scenarios x 5 controllers");
     let dir = tempfile::tempdir().unwrap();
     let md = dir.path().join("controllers.md");
     let mut args = vec!["compare", "--markdown", p(&md)];
@@ -178,7 +178,7 @@ fn the_committed_comparison_is_what_covtune_compare_writes_from_presets_compare(
         String::from_utf8_lossy(&out.stderr)
     );
     let table = std::fs::read_to_string(&md).unwrap();
-    assert_eq!(table.lines().count(), 2 + 12);
+    assert_eq!(table.lines().count(), 2 + 15);
     let committed = std::fs::read_to_string(root.join("docs/controllers.md")).unwrap();
     assert!(
         committed.contains(&table),
