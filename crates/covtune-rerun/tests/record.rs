@@ -10,6 +10,7 @@ use covtune_core::geom::{Point2, Pose2};
 use covtune_core::map::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use covtune_core::metrics::Metrics;
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord, Trace};
+use covtune_core::track::mppi::critics::CRITICS;
 use covtune_rerun::{
     ComparedRun, PinnedRun, PlotScales, PlotWindow, RecordError, Recorder, SceneInfo, entity_name,
     run_colour, tick_series_paths, write_compare_rrd, write_rrd,
@@ -75,9 +76,11 @@ fn trace() -> Trace {
                 scale_long: 1.0,
                 control_point_in_world: Point2::new(x + 0.1, 0.01),
                 goal_point_in_world: Point2::new(x + 0.12, 0.0),
-                // A tracking_pid run: the path trackers' values do not apply.
+                // A tracking_pid run: the path trackers' values and MPPI's critic costs do
+                // not apply (NaN, as the simulation records them on a PID tick).
                 curvature: f64::NAN,
                 regulated_v: f64::NAN,
+                critics: [f64::NAN; CRITICS],
                 ..TickRecord::default()
             }
         })
@@ -214,7 +217,12 @@ fn scalars(entity: &Entity) -> Vec<f64> {
 
 /// The series only a path tracker's ticks have values for.
 fn is_tracker_series(path: &str) -> bool {
-    path.ends_with("/regulated") || path.starts_with("plots/tracker/")
+    path.ends_with("/regulated") || path.starts_with("plots/tracker/") || is_critic_series(path)
+}
+
+/// MPPI's critic costs (NaN, so not logged, on another controller's run).
+fn is_critic_series(path: &str) -> bool {
+    path.starts_with("plots/mppi/")
 }
 
 fn written() -> (tempfile::TempDir, std::path::PathBuf) {
@@ -312,6 +320,56 @@ fn a_path_trackers_curvature_and_regulated_speed_are_plotted_and_its_pid_terms_a
     }
     // The look-ahead point is drawn where the carrot is.
     assert_eq!(entities["/world/carrot"].temporal_rows, TICKS);
+}
+
+#[test]
+fn an_mppi_runs_critic_costs_and_trajectories_are_recorded() {
+    use covtune_core::trace::MppiCycle;
+    use covtune_rerun::{MPPI_OPTIMAL, MPPI_ROLLOUTS};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mppi.rrd");
+    let map = map();
+    let plan = plan();
+    let mut trace = trace();
+    let mut cycles = Vec::new();
+    for (i, t) in trace.ticks.iter_mut().enumerate() {
+        let mut critics = [1.0 + i as f64; CRITICS];
+        // ObstaclesCritic off (NaN), as in nav2_params.yaml.
+        critics[2] = f64::NAN;
+        *t = TickRecord {
+            critics,
+            ..TickRecord::path_tracker(
+                t.t_s,
+                DT,
+                t.world_from_robot_true,
+                t.world_from_robot_true,
+                t.world_from_goal,
+            )
+        };
+        let x = t.world_from_robot_true.x as f32;
+        cycles.push(MppiCycle {
+            t_s: t.t_s,
+            optimal: vec![[x, 0.0], [x + 0.5, 0.0]],
+            // Every tenth cycle keeps two rollouts.
+            rollouts: if i % 10 == 0 {
+                vec![vec![[x, 0.0], [x + 0.4, 0.1]]; 2]
+            } else {
+                Vec::new()
+            },
+        });
+    }
+    trace.mppi = cycles;
+    write_rrd(&path, &scene(&map, &plan), &trace, &metrics()).unwrap();
+    let (entities, _) = decode(&path);
+    let follow = scalars(&entities["/plots/mppi/path_follow"]);
+    assert_eq!(follow.len(), TICKS);
+    assert_eq!(follow[7], 8.0);
+    assert_eq!(entities["/plots/mppi/obstacles"].temporal_rows, 0);
+    assert_eq!(entities[&format!("/{MPPI_OPTIMAL}")].temporal_rows, TICKS);
+    assert_eq!(
+        entities[&format!("/{MPPI_ROLLOUTS}")].temporal_rows,
+        TICKS / 10
+    );
 }
 
 #[test]
