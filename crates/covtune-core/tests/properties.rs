@@ -11,6 +11,7 @@ use covtune_core::metrics::METRICS;
 use covtune_core::pathfile::read_path;
 use covtune_core::preset::{Kind, Preset, SCHEMA, Value};
 use covtune_core::setup::Setup;
+use covtune_core::track::ControllerKind;
 use proptest::prelude::*;
 
 /// A value of `kind` from a selector and a fraction: the range's ends, or a point inside it
@@ -41,6 +42,8 @@ fn value_of(kind: &Kind, pick: u8, u: f64) -> Option<Value> {
 
 /// Simulated time of each random run \[s\]: enough for the first sections and turns.
 const MAX_TIME_S: f64 = 40.0;
+/// Simulated time of a random MPPI run \[s\].
+const MPPI_MAX_TIME_S: f64 = 8.0;
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
@@ -76,12 +79,19 @@ proptest! {
         preset.set_from_str(&format!("sim.max_time={MAX_TIME_S}")).unwrap();
         preset.set_from_str("mppi.batch_size=32").unwrap();
         preset.set_from_str("mppi.time_steps=20").unwrap();
+        // An MPPI run's cycles cost up to iteration_count x the batch, at up to 1000 cycles a
+        // second of loop_rate: its first seconds (the start, the first section and turn) are
+        // what is tried.
+        if preset.settings.run.controller.kind == ControllerKind::Mppi {
+            preset.set_from_str(&format!("sim.max_time={MPPI_MAX_TIME_S}")).unwrap();
+        }
         // Planning may refuse a start in a wall: a clear error, not a panic.
         let Ok(setup) = Setup::build(preset.clone(), None) else {
             return Ok(());
         };
         let trace = setup.run(&mut |_| {});
-        prop_assert!(trace.end_s <= MAX_TIME_S + 1e-6, "ran to {} s", trace.end_s);
+        let max_time = preset.settings.run.sim.max_time;
+        prop_assert!(trace.end_s <= max_time + 1e-6, "ran to {} s", trace.end_s);
         let metrics = setup.metrics(&trace);
         for info in METRICS {
             let v = info.of(&metrics).as_f64();
