@@ -421,8 +421,12 @@ pub struct CriticsConfig {
     /// covtune: the critics' near-goal tests (each `threshold_to_consider`, the
     /// `near_goal_distance`s, TwirlingCritic's goal tolerance) also require the plan left to
     /// the goal to be shorter than the threshold, not only the straight distance. A coverage
-    /// plan passes within 1.4 m of its own end on the lane beside it, where Nav2 (default
-    /// false) hands over from the path critics to the goal critics. Default false.
+    /// plan passes within 1.4 m of its own end on the lane beside it, where kilted (default
+    /// false) hands over from the path critics to the goal critics. This is Nav2's own rule
+    /// since 1.5.0 (navigation2 #5495, commit c0da22a1: the local path's length against each
+    /// threshold), to the boundary: the local path is at most `prune_distance` long, longer
+    /// than the thresholds, so the plan left is shorter than a threshold exactly when the local
+    /// path is. Default false (kilted).
     pub goal_distance_along_path: bool,
     /// `ConstraintCritic`.
     pub constraint: ConstraintCriticConfig,

@@ -69,6 +69,8 @@
 //!   plan left to be shorter than their thresholds. Nav2 measures only the straight distance
 //!   to the plan's end, and a coverage plan runs its lane beside the last one within 1.4 m of
 //!   the end: there GoalCritic takes over from the path critics and pulls the robot across.
+//!   It is the rule Nav2 itself has since 1.5.0 (navigation2 #5495), which the comparison's
+//!   presets use.
 //!
 //! Nav2's behaviours kept as they are, though they surprise: the Savitzky-Golay filter runs
 //! after the sequence is clamped, so the command can pass `vx_max` by a fraction of a percent;
