@@ -960,7 +960,7 @@ const LOOPS: [LoopRows; 3] = [
 use Apply::{Live, Restart};
 
 /// Every setting covtune knows, grouped by section in file order: the rows up to `[graceful]`,
-/// then `[mppi]`'s (its own and each critic's, written once per critic by [`critic!`]), then
+/// then `[mppi]`'s (its own and each critic's, written once per critic by `critic!`), then
 /// the rest.
 pub static SCHEMA: &[Param] = &join::<ROW_COUNT>(&[
     HEAD,
