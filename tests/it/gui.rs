@@ -184,7 +184,8 @@ fn another_value(p: &'static covtune_core::preset::Param, preset: &Preset) -> Op
             Value::Float(min),
         ],
         (Kind::Cutoff { .. }, _) => vec![Value::Float(2.0), Value::Float(-1.0)],
-        (Kind::Int { min, .. }, _) => vec![Value::Int(min + 1)],
+        // min + 1, or min where that is the default (MPPI's retry_attempt_limit).
+        (Kind::Int { min, .. }, _) => vec![Value::Int(min + 1), Value::Int(min)],
         (Kind::Bool, Value::Bool(b)) => vec![Value::Bool(!b)],
         (Kind::Choice(options), _) => options
             .iter()
@@ -957,7 +958,7 @@ fn a_shift_drag_on_a_slider_moves_its_value_by_the_fine_share_from_where_it_was(
 fn the_settings_columns_line_up_across_groups() {
     // Each group is its own grid; the name and value columns take the widest cell of any
     // group, so every row's slider, reset button and tag start at the same x.
-    for kind in ["tracking_pid", "regulated_pure_pursuit", "graceful"] {
+    for kind in ["tracking_pid", "regulated_pure_pursuit", "graceful", "mppi"] {
         let mut preset = default_preset();
         preset
             .set_from_str(&format!("controller.kind={kind}"))

@@ -406,6 +406,8 @@ pub fn logged_trace(
         completed,
         diverged: None,
         origin: Origin::Logged { target: has_target },
+        // A log has no MPPI cycles.
+        mppi: Vec::new(),
     };
     Ok((trace, report))
 }

@@ -140,6 +140,7 @@ pub fn write_compare_rrd(
             let recorder = Recorder::for_run(stream.clone(), &run.name, run_colour(index));
             recorder.log_scene(&run.scene)?;
             recorder.log_ticks(&run.trace.ticks, &run.trace.plant)?;
+            recorder.log_mppi(&run.trace.mppi)?;
             recorder.log_sections(&run.trace.sections)?;
             recorder.log_metrics(run.metrics, run.trace.end_s)?;
         }

@@ -33,6 +33,7 @@ pub fn write_rrd(
         recorder.log_layout(&scene.layout().covering(&trace.ticks))?;
         recorder.log_scene(scene)?;
         recorder.log_ticks(&trace.ticks, &trace.plant)?;
+        recorder.log_mppi(&trace.mppi)?;
         recorder.log_sections(&trace.sections)?;
         recorder.log_metrics(metrics, trace.end_s)
     })

@@ -47,9 +47,11 @@ use rerun::{Color, RecordingStream, RecordingStreamBuilder, RecordingStreamError
 
 mod layout;
 pub use layout::{
-    ERROR_HALF_SPAN, Layout, MAP_MARGIN, PLOT_MARGIN, Plot, PlotScales, PlotWindow, SPEED_HEADROOM,
-    Span,
+    CRITIC_COSTS_SPAN, ERROR_HALF_SPAN, Layout, MAP_MARGIN, PLOT_MARGIN, Plot, PlotScales,
+    PlotWindow, SPEED_HEADROOM, Span,
 };
+mod mppi;
+pub use mppi::{MPPI_OPTIMAL, MPPI_ROLLOUTS};
 mod simplify;
 pub use simplify::{TRAIL_TOLERANCE_M, simplify};
 mod swath;

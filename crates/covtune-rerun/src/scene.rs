@@ -175,6 +175,7 @@ impl Recorder {
                 .with_colors([SECTION])
                 .with_radii([-2.0]),
         )?;
+        self.log_mppi_styles()?;
 
         for &(path, name, color, _) in SERIES {
             // One of several runs: the series compared across runs take the run's colour.

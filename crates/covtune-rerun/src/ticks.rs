@@ -5,6 +5,7 @@ use std::sync::PoisonError;
 use covtune_core::geom::quaternion_from_yaw;
 use covtune_core::metrics::{METRICS, Metrics};
 use covtune_core::trace::{PlantSample, SectionRecord, TickRecord};
+use covtune_core::track::mppi::critics::CRITICS;
 use rerun::{
     Arrows2D, Color, LineStrips2D, Points2D, Scalars, SeriesPoints, TextDocument, TextLog,
     TimeColumn, Transform3D,
@@ -17,7 +18,11 @@ use crate::{RecordError, Recorder, TIMELINE, last_per_bucket, min_max_per_bucket
 pub(crate) type Series = (&'static str, &'static str, Color, fn(&TickRecord) -> f64);
 
 /// Every per-tick scalar series. Each plot is one subtree under `plots/`.
-pub(crate) const SERIES: &[Series] = &[
+pub(crate) const SERIES: &[Series] =
+    &crate::mppi::with_critic_series::<{ OWN_SERIES.len() + CRITICS }>(OWN_SERIES);
+
+/// The series of every controller but MPPI's critics ([`crate::mppi::with_critic_series`]).
+const OWN_SERIES: &[Series] = &[
     (
         "plots/linear_velocity/target",
         "goal_v [m/s]",

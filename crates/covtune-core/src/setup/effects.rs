@@ -62,6 +62,36 @@ fn bases() -> Vec<Preset> {
             "regulated_pure_pursuit.use_fixed_curvature_lookahead=true",
             "regulated_pure_pursuit.use_rotate_to_heading=false",
             "regulated_pure_pursuit.use_regulated_linear_velocity_scaling=false",
+            "regulated_pure_pursuit.use_cost_regulated_linear_velocity_scaling=false",
+            "regulated_pure_pursuit.use_collision_detection=false",
+            "robot.model=realistic",
+        ]),
+        // RPP near the walls: a costmap whose cost reaches the path and a slowdown that
+        // reaches the robot there, and a robot that drives off toward the wall behind it.
+        base(&[
+            "controller.kind=regulated_pure_pursuit",
+            "regulated_pure_pursuit.use_rotate_to_heading=false",
+            "planner.robot_radius=0.2",
+            "costmap.inflation_radius=2",
+            "regulated_pure_pursuit.cost_scaling_dist=2",
+        ]),
+        // MPPI, on few short trajectories (the tests run it many times): Nav2's critics, and
+        // the ones it leaves off with covtune's option and the other modes.
+        base(&[
+            "controller.kind=mppi",
+            "mppi.batch_size=24",
+            "mppi.time_steps=20",
+        ]),
+        base(&[
+            "controller.kind=mppi",
+            "mppi.batch_size=24",
+            "mppi.time_steps=20",
+            "mppi.obstacles_critic_enabled=true",
+            "mppi.twirling_critic_enabled=true",
+            "mppi.goal_distance_along_path=true",
+            "mppi.path_angle_critic_mode=no_directional_preference",
+            "mppi.path_align_critic_use_path_orientations=true",
+            "costmap.track_unknown_space=true",
             "robot.model=realistic",
         ]),
         base(&["controller.kind=pure_pursuit"]),
@@ -93,6 +123,7 @@ fn setup(preset: Preset, map: &OccupancyGrid) -> Setup {
         path: path.clone(),
         run: preset.settings.run,
         bounds: None,
+        costmap: super::costmap_for(&preset, map),
     };
     Setup {
         preset,
@@ -200,13 +231,15 @@ fn run_with_change(setup: &Setup, change: Option<(&Preset, i64)>) -> Trace {
 fn every_live_setting_reaches_a_running_simulation() {
     let map = room();
     let bases = bases();
+    // Each configuration's run without a change, made once.
+    let setups: Vec<Setup> = bases.iter().map(|b| setup(b.clone(), &map)).collect();
+    let befores: Vec<Trace> = setups.iter().map(|s| run_with_change(s, None)).collect();
     let mut missed = Vec::new();
     for param in SCHEMA.iter().filter(|p| p.apply == Apply::Live) {
         // Every configuration in which the setting acts at all; the change arrives half a
         // second into the run, after the first commands.
-        let acting: Vec<&Preset> = bases
-            .iter()
-            .filter(|b| param.acts.holds(&b.settings))
+        let acting: Vec<usize> = (0..bases.len())
+            .filter(|&i| param.acts.holds(&bases[i].settings))
             .collect();
         if acting.is_empty() {
             // A setting that never acts is said so (its condition starts with "never"), and
@@ -214,13 +247,13 @@ fn every_live_setting_reaches_a_running_simulation() {
             assert!(param.acts.when.starts_with("never"), "{}", param.name());
             continue;
         }
-        let reached = acting.iter().any(|base| {
-            let setup = setup((*base).clone(), &map);
-            let before = outcome(&setup, run_with_change(&setup, None));
+        let reached = acting.iter().any(|&i| {
+            let (base, setup) = (&bases[i], &setups[i]);
+            let before = outcome(setup, befores[i].clone());
             other_values(param, base).into_iter().any(|value| {
                 let changed = with(base, param, value);
-                let after = run_with_change(&setup, Some((&changed, 500_000)));
-                !outcome(&setup, after).same_as(&before)
+                let after = run_with_change(setup, Some((&changed, 500_000)));
+                !outcome(setup, after).same_as(&before)
             })
         });
         if !reached {
@@ -232,33 +265,59 @@ fn every_live_setting_reaches_a_running_simulation() {
 
 #[test]
 fn inactive_settings_leave_the_run_bit_identical() {
+    use rayon::prelude::*;
     let map = room();
-    let mut acted = Vec::new();
-    let mut checked = 0;
-    for base in bases() {
-        let reference_setup = setup(base.clone(), &map);
-        let reference = outcome(&reference_setup, reference_setup.run(&mut |_| {}));
-        for param in SCHEMA.iter().filter(|p| !p.acts.holds(&base.settings)) {
-            for value in other_values(param, &base) {
-                let changed = with(&base, param, value.clone());
-                if param.acts.holds(&changed.settings) {
-                    // Changing it made it act (a switch that is its own condition).
-                    continue;
-                }
-                let s = setup(changed, &map);
-                checked += 1;
-                if !outcome(&s, s.run(&mut |_| {})).same_as(&reference) {
-                    acted.push(format!(
-                        "{} = {value} changed the run although it acts only when {}",
-                        param.name(),
-                        param.acts.when
-                    ));
+    // Every (configuration, inactive setting, other value) whose change leaves the setting
+    // inactive (a switch that is its own condition makes itself act), run on every core. A
+    // setting of a section the configuration's controller does not read at all
+    // (`Param::applies_to`: the PID's on a path tracker, another tracker's, MPPI's on the
+    // others) is tried on the first configuration of each controller only: what is checked is
+    // that the controller does not read it, the same claim on each of its configurations, and
+    // on the MPPI ones each run is an MPPI run.
+    let bases = bases();
+    let mut changes = Vec::new();
+    let mut kinds_seen = Vec::new();
+    for (i, base) in bases.iter().enumerate() {
+        let kind = base.settings.run.controller.kind;
+        let first_of_kind = !kinds_seen.contains(&kind);
+        kinds_seen.push(kind);
+        for param in SCHEMA
+            .iter()
+            .filter(|p| !p.acts.holds(&base.settings))
+            .filter(|p| first_of_kind || p.applies_to(kind))
+        {
+            for value in other_values(param, base) {
+                let changed = with(base, param, value.clone());
+                if !param.acts.holds(&changed.settings) {
+                    changes.push((i, param, value, changed));
                 }
             }
         }
     }
+    let reference_setups: Vec<Setup> = bases.iter().map(|b| setup(b.clone(), &map)).collect();
+    let references: Vec<Outcome> = reference_setups
+        .par_iter()
+        .map(|s| outcome(s, s.run(&mut |_| {})))
+        .collect();
+    let acted: Vec<String> = changes
+        .par_iter()
+        .filter_map(|(i, param, value, changed)| {
+            let s = setup(changed.clone(), &map);
+            (!outcome(&s, s.run(&mut |_| {})).same_as(&references[*i])).then(|| {
+                format!(
+                    "{} = {value} changed the run although it acts only when {}",
+                    param.name(),
+                    param.acts.when
+                )
+            })
+        })
+        .collect();
     assert!(acted.is_empty(), "{}", acted.join("\n"));
-    assert!(checked > 100, "only {checked} changes checked");
+    assert!(
+        changes.len() > 100,
+        "only {} changes checked",
+        changes.len()
+    );
 }
 
 #[test]

@@ -51,8 +51,13 @@
 //!   `VelocityDeadbandCritic`, no `consider_footprint` (Nav2 refuses it for a radius
 //!   footprint: the circle check is the centre cell, inscribed counting as collision).
 //! - The costmap is the whole map's (a static costmap) rather than a rolling 3 m window: the
-//!   local path is cut by `prune_distance` and the map's edges only; `max_robot_pose_search_dist`
-//!   defaults to 1.5 m (half of Nav2's default 3 m window) instead of half the costmap.
+//!   local path is cut by `prune_distance` and the map's edges only, and a trajectory point
+//!   beyond the window is not the collision Nav2's CostCritic makes of it (the whole map
+//!   stands for a window large enough for the trajectories). The window's size is still
+//!   `[local_costmap]`: `max_robot_pose_search_dist` defaults, as in Nav2, to
+//!   `getMaxCostmapDist`, half its larger side in cells times the resolution (1.5 m for the
+//!   default 3 m at 0.05 m; RPP and Graceful derive 1.4875 m from the same window by
+//!   `getSizeInMetersX`).
 //! - covtune's own keys: `path_spacing` (the plan densified before MPPI sees it: Nav2's critics
 //!   count path points, `offset_from_furthest` assumes a planner's 0.05 m spacing, and a
 //!   coverage plan's lanes are single segments), `seed`, `goal_dist_tolerance` (the goal
@@ -64,6 +69,8 @@
 //!   plan left to be shorter than their thresholds. Nav2 measures only the straight distance
 //!   to the plan's end, and a coverage plan runs its lane beside the last one within 1.4 m of
 //!   the end: there GoalCritic takes over from the path critics and pulls the robot across.
+//!   It is the rule Nav2 itself has since 1.5.0 (navigation2 #5495), which the comparison's
+//!   presets use.
 //!
 //! Nav2's behaviours kept as they are, though they surprise: the Savitzky-Golay filter runs
 //! after the sequence is clamped, so the command can pass `vx_max` by a fraction of a percent;
@@ -81,7 +88,8 @@ use std::sync::Arc;
 use self::critics::{CRITICS, Critic, Critics, CriticsConfig, Rollout, Scene};
 use self::optimizer::{Optimizer, Settings, Start, integrate};
 use super::{
-    Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput, TrackerOutput,
+    LocalCostmapConfig, Mode, PathHandler, PathTracker, TrackerConfig, TrackerError, TrackerInput,
+    TrackerOutput,
 };
 use crate::costmap::Costmap;
 use crate::geom::{Pose2, normalize_angle};
@@ -99,6 +107,9 @@ pub struct MppiConfig {
     pub time_steps: usize,
     /// Time step of the trajectories (`model_dt`) \[s\]. Nav2 default 0.05. Should equal the
     /// controller period (then the sequence shifts each cycle); it may be longer, not shorter.
+    /// A run sets it to the controller period, `1 / controller.loop_rate`
+    /// ([`crate::track::build`]; not a preset key): Nav2's README asks for exactly that, and
+    /// one key derived from the other cannot disagree with it.
     pub model_dt: f64,
     /// Optimisation iterations per cycle (`iteration_count`) \[count\]. Nav2 default 1.
     pub iteration_count: usize,
@@ -140,9 +151,10 @@ pub struct MppiConfig {
     /// configure.
     pub regenerate_noises: bool,
     /// Integrated distance along the plan, from its first unpruned pose, within which the
-    /// closest pose is searched (`max_robot_pose_search_dist`) \[m\]. Nav2 default half the
-    /// costmap; covtune's 1.5 is half of Nav2's 3 m local costmap.
-    pub max_robot_pose_search_dist: f64,
+    /// closest pose is searched (`max_robot_pose_search_dist`) \[m\]. `None`: Nav2's
+    /// default, MPPI's `PathHandler::getMaxCostmapDist` of the local costmap
+    /// ([`LocalCostmapConfig::max_costmap_dist`]: 1.5 for nav2_params.yaml's 3 m at 0.05 m).
+    pub max_robot_pose_search_dist: Option<f64>,
     /// Length of plan ahead of the closest pose given to the critics (`prune_distance`)
     /// \[m\]. nav2_params.yaml 1.7 (code default 1.5).
     pub prune_distance: f64,
@@ -153,6 +165,9 @@ pub struct MppiConfig {
     pub seed: u64,
     /// The goal checker's `xy_goal_tolerance`, which TwirlingCritic reads \[m\]. Default 0.25.
     pub goal_dist_tolerance: f64,
+    /// `[local_costmap]`, the size the search distance derives from while unset (set by
+    /// [`TrackerConfig::wired`]).
+    pub costmap: LocalCostmapConfig,
     /// The critics' settings.
     pub critics: CriticsConfig,
 }
@@ -177,17 +192,25 @@ impl Default for MppiConfig {
             wz_std: 0.4,
             retry_attempt_limit: 1,
             regenerate_noises: true,
-            max_robot_pose_search_dist: 1.5,
+            max_robot_pose_search_dist: None,
             prune_distance: 1.7,
             path_spacing: 0.05,
             seed: 0,
             goal_dist_tolerance: 0.25,
+            costmap: LocalCostmapConfig::default(),
             critics: CriticsConfig::default(),
         }
     }
 }
 
 impl MppiConfig {
+    /// The search distance in force \[m\]: `max_robot_pose_search_dist`, or half the local
+    /// costmap's larger side in cells times the resolution where it is unset (Nav2's default).
+    pub fn search_dist(&self) -> f64 {
+        self.max_robot_pose_search_dist
+            .unwrap_or_else(|| self.costmap.max_costmap_dist())
+    }
+
     /// The optimizer's settings (Nav2's `getParams`: floats, `ax_max` made positive, a
     /// positive `ax_min` negated), sequence shift off until the first tick decides it.
     fn settings(&self, shift: bool) -> Settings {
@@ -363,9 +386,9 @@ impl Mppi {
             x: world_from_robot.x,
             y: world_from_robot.y,
         };
-        let Some(closest) =
-            self.handler
-                .prune(world_from_robot, self.cfg.max_robot_pose_search_dist, false)
+        let Some(closest) = self
+            .handler
+            .prune(world_from_robot, self.cfg.search_dist(), false)
         else {
             return Err(off);
         };
@@ -484,21 +507,34 @@ impl PathTracker for Mppi {
         })
     }
 
-    /// The goal checker's tolerance (TwirlingCritic's); the `[mppi]` settings come through
-    /// [`Mppi::set_config`] (`TrackerConfig` has no MPPI section yet).
+    /// The `[mppi]` settings through [`Mppi::set_config`] (Nav2's dynamic parameters and the
+    /// optimizer's reset), `model_dt` kept (the controller period, which restarts a run); a
+    /// change of the goal checker's tolerance alone (TwirlingCritic's, not a parameter of
+    /// Nav2's controller) without a reset.
     fn reconfigure(&mut self, cfg: &TrackerConfig) {
         let next = MppiConfig {
-            goal_dist_tolerance: cfg.goal.xy_goal_tolerance,
-            ..self.cfg
+            model_dt: self.cfg.model_dt,
+            ..cfg.mppi
         };
-        // Not a parameter of Nav2's controller: no reset.
-        self.cfg = next;
-        self.critics
-            .reconfigure(next.critics, next.goal_dist_tolerance);
+        let tolerance_only = MppiConfig {
+            goal_dist_tolerance: self.cfg.goal_dist_tolerance,
+            ..next
+        };
+        if tolerance_only == self.cfg {
+            self.cfg.goal_dist_tolerance = next.goal_dist_tolerance;
+            self.critics
+                .reconfigure(self.cfg.critics, next.goal_dist_tolerance);
+        } else {
+            self.set_config(next);
+        }
     }
 
     fn name(&self) -> &'static str {
         "mppi"
+    }
+
+    fn as_mppi(&self) -> Option<&Mppi> {
+        Some(self)
     }
 }
 
@@ -639,8 +675,10 @@ mod tests {
 
     #[test]
     fn mppi_drives_the_u_turn_to_the_goal_without_touching_the_walls() {
+        // 250 trajectories (Nav2's 2000 would take minutes here): enough for the optimum to
+        // take the turn, on three noise streams.
         for seed in [0, 1, 2] {
-            let run = drive(config(seed, 500), 1200);
+            let run = drive(config(seed, 250), 1200);
             assert!(
                 run.reached,
                 "seed {seed}: goal not reached in 60 s, at {:?}, {} m to go",
@@ -749,7 +787,7 @@ mod tests {
             .map(|i| Pose2::new(f64::from(i), 0.0, 0.0))
             .collect();
         let cfg = MppiConfig {
-            max_robot_pose_search_dist: 99999.9,
+            max_robot_pose_search_dist: Some(99999.9),
             path_spacing: 0.0,
             ..config(0, 10)
         };
