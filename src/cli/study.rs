@@ -22,6 +22,9 @@ use covtune_core::trace::{SectionRecord, TickRecord, Trace};
 use super::progress;
 use crate::plot::{Panel, Series, panels_png};
 
+mod mechanisms;
+use mechanisms::{Family, Mechanism, MechanismRuns, Searched};
+
 /// The set speeds of the overshoot study: 0.25 to 1.0 m/s in steps of 0.05 [m/s].
 fn set_speeds() -> Vec<f64> {
     (0..16).map(|i| f64::from(25 + 5 * i) / 100.0).collect()
@@ -231,8 +234,12 @@ struct Study {
 struct Overshoot {
     /// Every run of the overshoot study (set speeds by plants).
     runs: Vec<Metrics>,
-    /// Its verdict, in the report's words.
+    /// Its verdict, in the report's words (the grid's, then section 1's whole).
     verdict: String,
+    /// The grid's plants that show the seed's pattern.
+    reproducing: Vec<String>,
+    /// The carrot's acceleration of the seed presets [m/s²].
+    target_x_acc: f64,
     /// The shipped seed-0.85 run.
     trace085: Trace,
     m085: Metrics,
@@ -248,8 +255,10 @@ struct Reversing {
 
 /// What section 3 found.
 struct Turns {
-    /// Whether the turns are the same at both speeds.
+    /// Whether the turns are the same at both speeds, on the seed plant and the new ones.
     same: bool,
+    /// The new plants on which they differ.
+    new_differ: Vec<String>,
     /// The tuned presets' runs.
     mt025: Metrics,
     mt085: Metrics,
@@ -260,9 +269,12 @@ fn study(args: &Args) -> Result<()> {
     let study = Study::load(args)?;
     let mut md = String::new();
     study.intro(&mut md)?;
-    let overshoot = study.overshoot(&mut md)?;
+    let mut overshoot = study.overshoot(&mut md)?;
+    let candidates = study.mechanisms(&mut md)?;
+    let searched = study.search(&mut md)?;
+    overshoot.verdict = overshoot_verdict(&mut md, &overshoot, &candidates, &searched)?;
     let reversing = study.reversing(&mut md, &overshoot)?;
-    let turns = study.turns(&mut md, &overshoot, &reversing)?;
+    let turns = study.turns(&mut md, &overshoot, &reversing, &searched)?;
     study.verdict(&mut md, &overshoot, &reversing, &turns)?;
     write_text(&args.out, &md)?;
     eprintln!(
@@ -271,6 +283,145 @@ fn study(args: &Args) -> Result<()> {
         study.plots_dir.display()
     );
     Ok(())
+}
+
+/// Section 1's verdict on the seed's overshoot, from the grid, the mechanisms and the search;
+/// written as the section's last paragraph and returned for section 4.
+fn overshoot_verdict(
+    w: &mut String,
+    overshoot: &Overshoot,
+    candidates: &[(Mechanism, MechanismRuns)],
+    searched: &[(Family, Searched)],
+) -> Result<String> {
+    let mut found = Vec::new();
+    if !overshoot.reproducing.is_empty() {
+        found.push(format!("the grid's {}", overshoot.reproducing.join("; ")));
+    }
+    for (m, runs) in candidates {
+        let values = runs.reproducing(m);
+        if !values.is_empty() {
+            found.push(format!(
+                "{} (`{}` = {})",
+                m.name,
+                m.key,
+                values
+                    .iter()
+                    .map(|v| v.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+    }
+    for (family, s) in searched {
+        let (_, a, b) = &s.evals[s.best];
+        if !a.diverged && !b.diverged && shows_seed_overshoot(a.plant_pct, b.plant_pct) {
+            found.push(format!(
+                "the search's best {} plant ({:.2} % at 0.25 m/s, {:.2} % at 0.85 m/s)",
+                family.name, a.plant_pct, b.plant_pct
+            ));
+        }
+    }
+    // Over every short run of the mechanisms and the search that did not diverge: where the
+    // lanes overshoot more than 1 % at 0.85 m/s, and how often 0.25 m/s overshoots more.
+    let pairs: Vec<(f64, f64)> = candidates
+        .iter()
+        .flat_map(|(_, r)| r.runs.iter().map(|(a, b)| (*a, *b)))
+        .chain(
+            searched
+                .iter()
+                .flat_map(|(_, s)| s.evals.iter().map(|(_, a, b)| (*a, *b))),
+        )
+        .filter(|(a, b)| !a.diverged && !b.diverged)
+        .map(|(a, b)| (a.plant_pct, b.plant_pct))
+        .collect();
+    let over_1 = pairs.iter().filter(|p| p.1 > 1.0).count();
+    let larger_at_025 = pairs.iter().filter(|p| p.1 > 1.0 && p.0 >= p.1).count();
+    let top_085 = pairs.iter().map(|p| p.1).fold(0.0, f64::max);
+    // The mechanism's run closest to the pattern (the most overshoot at 0.85 m/s over that at
+    // 0.25 m/s), diverged or not: where the pattern would come from, if anywhere.
+    let closest = candidates
+        .iter()
+        .flat_map(|(m, r)| m.values.iter().zip(&r.runs).map(move |(v, run)| (m, *v, run)))
+        .max_by(|a, b| {
+            (a.2.1.plant_pct - a.2.0.plant_pct).total_cmp(&(b.2.1.plant_pct - b.2.0.plant_pct))
+        })
+        .map(|(m, v, (a, b))| {
+            format!(
+                " The mechanisms' run closest to it is {} at `{}` = {v}: {:.2} % at 0.25 m/s, \
+                 {:.2} % at 0.85 m/s{}.",
+                m.name,
+                m.key,
+                a.plant_pct,
+                b.plant_pct,
+                if a.diverged || b.diverged {
+                    format!(
+                        ", but the robot leaves the map (at {:.1} s at {} m/s) over-running a lane's end",
+                        if b.diverged { b.diverged_at_s } else { a.diverged_at_s },
+                        if b.diverged { "0.85" } else { "0.25" }
+                    )
+                } else {
+                    String::new()
+                }
+            )
+        })
+        .unwrap_or_default();
+    // The acceleration limit against the carrot's acceleration, where it shows the pattern.
+    let acc = candidates
+        .iter()
+        .find(|(m, _)| m.key == "robot.max_acc")
+        .map(|(m, r)| (r.reproducing(m), m, r));
+    let target_acc = overshoot.target_x_acc;
+    let acc_note = match acc {
+        Some((values, m, r)) if !values.is_empty() => {
+            let below = values.iter().all(|v| *v < target_acc);
+            let i = m.values.iter().position(|v| *v == values[0]).unwrap_or(0);
+            let (a, b) = r.runs[i];
+            format!(
+                " The base's acceleration limit shows it {} the carrot's `target_x_acc` ({target_acc} \
+                 m/s²): the base cannot follow the carrot's ramp, so it falls behind by an amount \
+                 that grows with the square of the set speed, and the P term's catch-up exceeds \
+                 the set speed by more, in percent, the faster the lane (at `max_acc` = {}: {:.4} \
+                 m/s over the set speed at 0.25 m/s, {:.4} m/s at 0.85 m/s; `v_cmd` {:.2} % and \
+                 {:.2} %). Real cleaning bases accelerate at {} m/s² or more{}.",
+                if below { "only below" } else { "at or above" },
+                values[0],
+                a.plant_pct / 100.0 * 0.25,
+                b.plant_pct / 100.0 * 0.85,
+                a.cmd_pct,
+                b.cmd_pct,
+                mechanisms::REAL_MAX_ACC.0,
+                match searched.iter().find(|(f, _)| f.name == "realistic") {
+                    Some((_, s)) if s.with_pattern() == 0 => {
+                        " (the realistic family's search), where none of its plants shows the pattern"
+                    }
+                    _ => "",
+                }
+            )
+        }
+        _ => String::new(),
+    };
+    let verdict = if found.is_empty() {
+        format!(
+            "**Not reproduced.** No plant of the grid, no mechanism at any value studied and no \
+             plant of the search shows the seed's pattern: of the {} plants run at both speeds \
+             for the mechanisms and the search, {over_1} overshoot more than 1 % at 0.85 m/s (at \
+             most {top_085:.2} %), and {larger_at_025} of those overshoot as much or more, in \
+             percent, at 0.25 m/s.{closest}",
+            pairs.len()
+        )
+    } else {
+        format!(
+            "**Reproduced** (over 1 % at 0.85 m/s and less at 0.25 m/s) by: {}. Of the {} plants \
+             run at both speeds for the mechanisms and the search, {over_1} overshoot more than \
+             1 % at 0.85 m/s (at most {top_085:.2} %), {larger_at_025} of them as much or more at \
+             0.25 m/s.{acc_note}{closest}",
+            found.join("; "),
+            pairs.len()
+        )
+    };
+    writeln!(w, "{verdict}")?;
+    writeln!(w)?;
+    Ok(verdict)
 }
 
 impl Study {
@@ -566,6 +717,8 @@ impl Study {
         Ok(Overshoot {
             runs,
             verdict: overshoot_verdict,
+            reproducing,
+            target_x_acc: seed085.settings.run.interp.target_x_acc,
             trace085,
             m085,
         })
@@ -884,7 +1037,13 @@ impl Study {
     }
 
     /// Section 3: the turns at 0.25 m/s against 0.85 m/s, and on the tuned presets.
-    fn turns(&self, w: &mut String, overshoot: &Overshoot, reversing: &Reversing) -> Result<Turns> {
+    fn turns(
+        &self,
+        w: &mut String,
+        overshoot: &Overshoot,
+        reversing: &Reversing,
+        searched: &[(Family, Searched)],
+    ) -> Result<Turns> {
         // 3. Turn smoothness at 0.25 against 0.85.
         writeln!(w, "## 3. The turns at 0.25 m/s against 0.85 m/s")?;
         writeln!(w)?;
@@ -997,8 +1156,8 @@ impl Study {
              the turn does not know the lane speed. The heading loop's own lag (`Kp_ang` = {}) makes \
              every turn settle {:.2} s (0.25 m/s) and {:.2} s (0.85 m/s) after the carrot on average. \
              Where the faster run differs is on the lanes (its jerk) and in how far behind the carrot \
-             it arrives at a lane's end; a heading that is less smooth at 0.85 m/s needs a plant this \
-             study does not have (wheels that share one speed budget, or slip).",
+             it arrives at a lane's end. The same turn on section 1's new plants (the tightest wheel \
+             budget, and the search's best plants) follows.",
             if same_turns {
                 "**Not reproduced: the turns are the same at both speeds.**"
             } else {
@@ -1011,8 +1170,81 @@ impl Study {
             m085.turn_settle_excess_mean_s
         )?;
         writeln!(w)?;
+        // The turns on section 1's new plants: the tightest wheel budget and the search's best.
+        let plants = mechanisms::turn_plants(searched);
+        let mut panels = Vec::new();
+        let mut lines = Vec::new();
+        let mut new_differ = Vec::new();
+        for plant in &plants {
+            let (a, b, ma, mb) = self.turn_of(plant)?;
+            let difference = largest_difference(&a.points, &b.points);
+            if difference >= 0.01 {
+                new_differ.push(plant.name.clone());
+            }
+            lines.push(format!(
+                "| {} | {difference:.4} rad/s | {:.3} / {:.3} s | {:.4} / {:.4} | {:.4} / {:.4} rad/s³ |",
+                plant.name,
+                ma.turn_settle_excess_mean_s,
+                mb.turn_settle_excess_mean_s,
+                ma.turn_rate_reversals_mean,
+                mb.turn_rate_reversals_mean,
+                ma.angular_jerk_rms_radps3,
+                mb.angular_jerk_rms_radps3
+            ));
+            panels.push(Panel {
+                y_label: format!("{} [rad/s]", plant.name),
+                series: vec![a, b],
+            });
+        }
+        let (file, link) = self.plot("turn-yaw-rate-new-plants.png");
+        panels_png(
+            &file,
+            &format!(
+                "The yaw rate through the first in-place turn on section 1's new plants ({} s runs, time 0 = its start)",
+                mechanisms::SHORT_RUN_S
+            ),
+            "time from the turn's start [s]",
+            &panels,
+        )?;
+        writeln!(w, "![the yaw rate in a turn on the new plants]({link})")?;
+        writeln!(w)?;
+        table_header(
+            w,
+            &[
+                "plant",
+                "yaw rate 0.25 vs 0.85, largest difference",
+                "`turn_settle_excess_mean_s` 0.25 / 0.85",
+                "`turn_rate_reversals_mean` 0.25 / 0.85",
+                "`angular_jerk_rms_radps3` 0.25 / 0.85",
+            ],
+        )?;
+        for line in &lines {
+            writeln!(w, "{line}")?;
+        }
+        writeln!(w)?;
+        writeln!(
+            w,
+            "{} (the first {} s of each run; the metrics over those runs). The turn starts when \
+             the carrot has stopped at the lane's end, so a plant makes the turn depend on the lane \
+             speed only through the state the robot arrives in.",
+            if new_differ.is_empty() {
+                "On section 1's new plants too the first turn is the same at both speeds, to 0.01 \
+                 rad/s: a heading less smooth at 0.85 m/s needs a turn that starts while the robot \
+                 still moves (a carrot that does not stop at the lane's end, or a path with arcs \
+                 instead of in-place turns), which covtune's lanes and interpolator do not have"
+                    .to_owned()
+            } else {
+                format!(
+                    "On {} the first turn differs between the speeds by 0.01 rad/s or more",
+                    new_differ.join(" and ")
+                )
+            },
+            mechanisms::SHORT_RUN_S
+        )?;
+        writeln!(w)?;
         Ok(Turns {
-            same: same_turns,
+            same: same_turns && new_differ.is_empty(),
+            new_differ,
             mt025,
             mt085,
         })
@@ -1048,9 +1280,16 @@ impl Study {
             w,
             "- *Turns less smooth at 0.85 m/s*: {}",
             if turns.same {
-                "not reproduced: the simulated turns are the same at both speeds (section 3)."
+                "not reproduced: the simulated turns are the same at both speeds, on the seed's \
+                 plant and on section 1's new ones (section 3)."
+                    .to_owned()
+            } else if turns.new_differ.is_empty() {
+                "the turns differ between the speeds (section 3).".to_owned()
             } else {
-                "the turns differ between the speeds (section 3)."
+                format!(
+                    "the turns differ between the speeds on {} (section 3).",
+                    turns.new_differ.join(", ")
+                )
             }
         )?;
         writeln!(

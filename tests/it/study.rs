@@ -35,7 +35,7 @@ fn the_committed_seed_study_and_its_plots_are_what_covtune_study_writes() {
         "docs/seed-study.md is not what `covtune study` writes now: run it and commit the result"
     );
     let plots = linked_plots(&written);
-    assert_eq!(plots.len(), 8, "{plots:?}");
+    assert_eq!(plots.len(), 18, "{plots:?}");
     for name in plots {
         let new = std::fs::read(dir.path().join("seed-study").join(&name)).unwrap();
         let old = std::fs::read(docs.join("seed-study").join(&name)).unwrap();
@@ -56,6 +56,30 @@ fn the_committed_seed_study_and_its_plots_are_what_covtune_study_writes() {
         assert!(written.contains(needle), "{needle}");
     }
     assert!(written.matches("eproduced").count() >= 3);
+    // Issue 28: every candidate mechanism of the overshoot has its plot and its sentence at both
+    // speeds, and the search its plot and table.
+    for slug in [
+        "wheel-budget",
+        "max-acc",
+        "ki-long",
+        "feedback-rate",
+        "feedback-latency",
+        "v-cmd",
+        "wheel-slip",
+        "odom-noise",
+    ] {
+        assert!(
+            written.contains(&format!("](seed-study/mechanism-{slug}.png)")),
+            "{slug}"
+        );
+    }
+    assert_eq!(
+        written.matches("At 0.25 m/s the lanes overshoot").count(),
+        8,
+        "a sentence per mechanism"
+    );
+    assert!(written.contains("### A search over the plants"));
+    assert!(written.contains("](seed-study/search.png)"));
 }
 
 #[test]

@@ -270,6 +270,35 @@ impl TunedKey {
         })
     }
 
+    /// This key searched over `lo..=hi` only (a narrower range than the schema's, such as the
+    /// documented range of real bases), on the same scale; an error naming the key if the
+    /// range is empty, not finite, outside the schema's, or reaches 0 on a logarithmic key.
+    pub fn within(self, lo: f64, hi: f64) -> Result<TunedKey, TuneError> {
+        let bad = |reason: String| TuneError::Param {
+            key: self.param.name(),
+            reason,
+        };
+        let Kind::Float { min, max, .. } = self.param.kind else {
+            return Err(bad("not a number key".to_owned()));
+        };
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(bad(format!(
+                "range {lo}..{hi}: expected lo < hi, both finite"
+            )));
+        }
+        if lo < min || hi > max {
+            return Err(bad(format!(
+                "range {lo}..{hi} is outside the key's range {min}..{max}"
+            )));
+        }
+        if self.log && lo <= 0.0 {
+            return Err(bad(format!(
+                "range {lo}..{hi}: a logarithmic key's range must start above 0"
+            )));
+        }
+        Ok(TunedKey { lo, hi, ..self })
+    }
+
     /// The value at coordinate `u` (clamped to [0, 1]).
     pub fn value(&self, u: f64) -> f64 {
         let u = u.clamp(0.0, 1.0);
@@ -926,5 +955,28 @@ mod tests {
             let e = TunedKey::parse(key).unwrap_err().to_string();
             assert!(e.contains(needle), "{key}: {e}");
         }
+    }
+
+    #[test]
+    fn a_key_within_a_narrower_range_maps_its_ends_to_0_and_1_and_refuses_a_wider_one() {
+        let key = TunedKey::parse("robot.max_wheel_speed")
+            .unwrap()
+            .within(0.85, 1.5)
+            .unwrap();
+        assert_eq!(key.value(0.0), 0.85);
+        assert_eq!(key.value(1.0), 1.5);
+        assert_eq!(key.value(2.0), 1.5, "clamped");
+        assert!((key.coordinate(1.175) - 0.5).abs() < 1e-12);
+        assert!((key.value(0.5) - 1.175).abs() < 1e-12);
+        let full = TunedKey::parse("robot.max_wheel_speed").unwrap();
+        assert!(full.within(0.0, 1.0).is_err(), "below the schema's 0.01");
+        assert!(full.within(1.0, 1.0).is_err(), "empty");
+        assert!(full.within(f64::NAN, 1.0).is_err());
+        // A logarithmic key keeps its scale: the middle of 0.1..10 is 1.
+        let gain = TunedKey::parse("controller.Kp_long").unwrap();
+        assert!(gain.log);
+        let g = gain.within(0.1, 4.9).unwrap();
+        assert!((g.value(0.5) - (0.1f64 * 4.9).sqrt()).abs() < 1e-12);
+        assert!(gain.within(0.0, 1.0).is_err());
     }
 }
