@@ -293,34 +293,54 @@ fn overshoot_verdict(
     candidates: &[(Mechanism, MechanismRuns)],
     searched: &[(Family, Searched)],
 ) -> Result<String> {
-    let mut found = Vec::new();
+    let target_acc = overshoot.target_x_acc;
+    // What shows the pattern, each with whether its base accelerates more slowly than the
+    // carrot (`max_acc` below `target_x_acc`).
+    let mut found: Vec<(String, bool)> = Vec::new();
     if !overshoot.reproducing.is_empty() {
-        found.push(format!("the grid's {}", overshoot.reproducing.join("; ")));
+        found.push((
+            format!("the grid's {}", overshoot.reproducing.join("; ")),
+            false,
+        ));
     }
     for (m, runs) in candidates {
         let values = runs.reproducing(m);
         if !values.is_empty() {
-            found.push(format!(
-                "{} (`{}` = {})",
-                m.name,
-                m.key,
-                values
-                    .iter()
-                    .map(|v| v.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+            let slow = m.key == "robot.max_acc" && values.iter().all(|v| *v < target_acc);
+            found.push((
+                format!(
+                    "{} (`{}` = {})",
+                    m.name,
+                    m.key,
+                    values
+                        .iter()
+                        .map(|v| v.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                slow,
             ));
         }
     }
     for (family, s) in searched {
-        let (_, a, b) = &s.evals[s.best];
+        let (values, a, b) = &s.evals[s.best];
         if !a.diverged && !b.diverged && shows_seed_overshoot(a.plant_pct, b.plant_pct) {
-            found.push(format!(
-                "the search's best {} plant ({:.2} % at 0.25 m/s, {:.2} % at 0.85 m/s)",
-                family.name, a.plant_pct, b.plant_pct
+            let slow = family
+                .keys
+                .iter()
+                .zip(values)
+                .any(|((k, _, _), v)| *k == "robot.max_acc" && *v < target_acc);
+            found.push((
+                format!(
+                    "the search's best {} plant ({:.2} % at 0.25 m/s, {:.2} % at 0.85 m/s)",
+                    family.name, a.plant_pct, b.plant_pct
+                ),
+                slow,
             ));
         }
     }
+    let slow_only = found.iter().all(|(_, slow)| *slow);
+    let found: Vec<String> = found.into_iter().map(|(what, _)| what).collect();
     // Over every short run of the mechanisms and the search that did not diverge: where the
     // lanes overshoot more than 1 % at 0.85 m/s, and how often 0.25 m/s overshoots more.
     let pairs: Vec<(f64, f64)> = candidates
@@ -370,7 +390,6 @@ fn overshoot_verdict(
         .iter()
         .find(|(m, _)| m.key == "robot.max_acc")
         .map(|(m, r)| (r.reproducing(m), m, r));
-    let target_acc = overshoot.target_x_acc;
     let acc_note = match acc {
         Some((values, m, r)) if !values.is_empty() => {
             let below = values.iter().all(|v| *v < target_acc);
@@ -382,7 +401,9 @@ fn overshoot_verdict(
                  that grows with the square of the set speed, and the P term's catch-up exceeds \
                  the set speed by more, in percent, the faster the lane (at `max_acc` = {}: {:.4} \
                  m/s over the set speed at 0.25 m/s, {:.4} m/s at 0.85 m/s; `v_cmd` {:.2} % and \
-                 {:.2} %). Real cleaning bases accelerate at {} m/s² or more{}.",
+                 {:.2} %). Real cleaning bases accelerate at {} m/s² or more{}. To see it in the \
+                 app: `robot.max_acc` below `interpolator.target_x_acc` on seed-0.85, and the \
+                 speed and `v_cmd` at the end of a lane's ramp.",
                 if below { "only below" } else { "at or above" },
                 values[0],
                 a.plant_pct / 100.0 * 0.25,
@@ -390,11 +411,17 @@ fn overshoot_verdict(
                 a.cmd_pct,
                 b.cmd_pct,
                 mechanisms::REAL_MAX_ACC.0,
-                match searched.iter().find(|(f, _)| f.name == "realistic") {
-                    Some((_, s)) if s.with_pattern() == 0 => {
-                        " (the realistic family's search), where none of its plants shows the pattern"
-                    }
-                    _ => "",
+                if searched
+                    .iter()
+                    .filter(|(f, _)| mechanisms::IN_REAL_RANGES.contains(&f.name))
+                    .all(|(_, s)| s.with_pattern() == 0)
+                {
+                    " (the searches within real bases' ranges), where none of their plants shows \
+                     the pattern: no plausible plant of these families shows it, and the study \
+                     ships no overshoot preset"
+                } else {
+                    ", yet the searches within real bases' ranges found plants that show it (the \
+                     table above)"
                 }
             )
         }
@@ -411,10 +438,15 @@ fn overshoot_verdict(
         )
     } else {
         format!(
-            "**Reproduced** (over 1 % at 0.85 m/s and less at 0.25 m/s) by: {}. Of the {} plants \
+            "{} (over 1 % at 0.85 m/s and less at 0.25 m/s) by: {}. Of the {} plants \
              run at both speeds for the mechanisms and the search, {over_1} overshoot more than \
              1 % at 0.85 m/s (at most {top_085:.2} %), {larger_at_025} of them as much or more at \
              0.25 m/s.{acc_note}{closest}",
+            if slow_only {
+                "**Reproduced, only by a base that accelerates more slowly than the carrot**"
+            } else {
+                "**Reproduced**"
+            },
             found.join("; "),
             pairs.len()
         )

@@ -228,6 +228,9 @@ pub struct Family {
     pub keys: &'static [(&'static str, f64, f64)],
 }
 
+/// The families whose keys stay within the ranges of real cleaning bases.
+pub const IN_REAL_RANGES: [&str; 2] = ["realistic", "diff_drive"];
+
 /// The forward acceleration limits of real cleaning bases (`RealisticParams::max_acc`'s
 /// typical range; `robot/wheels.rs`' table has 0.5 to 1.5 m/s² per wheel) [m/s²].
 pub const REAL_MAX_ACC: (f64, f64) = (0.5, 3.0);
