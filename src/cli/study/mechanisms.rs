@@ -837,6 +837,31 @@ mod tests {
     }
 
     #[test]
+    fn a_base_slower_to_accelerate_than_the_carrot_overshoots_more_in_percent_the_faster_the_lane()
+    {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets");
+        let seed = |name: &str| Preset::load(&dir.join(format!("{name}.toml"))).unwrap();
+        let (seed025, seed085) = (seed("seed-0.25"), seed("seed-0.85"));
+        let acc = seed085.settings.run.interp.target_x_acc;
+        let run = |base: &Preset, max_acc: f64| {
+            measure(&with(base, &[format!("robot.max_acc={max_acc}")]).unwrap()).unwrap()
+        };
+        // A base that follows the carrot's ramp: the overshoot is the ramp's transient, the
+        // same in m/s at both speeds, so larger in percent at the slower one.
+        let (a, b) = (run(&seed025, 5.0 * acc), run(&seed085, 5.0 * acc));
+        assert!(!a.diverged && !b.diverged);
+        assert!(a.plant_pct > b.plant_pct, "{a:?} {b:?}");
+        // A base slower than the ramp falls behind by more the faster the lane: the seed's
+        // pattern.
+        let (a, b) = (run(&seed025, 0.9 * acc), run(&seed085, 0.9 * acc));
+        assert!(!a.diverged && !b.diverged);
+        assert!(
+            shows_seed_overshoot(a.plant_pct, b.plant_pct),
+            "{a:?} {b:?}"
+        );
+    }
+
+    #[test]
     fn every_mechanism_and_family_key_acts_on_its_plant_from_both_seed_presets() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets");
         for name in ["seed-0.25", "seed-0.85"] {
