@@ -206,7 +206,7 @@ pub struct MechanismRuns {
 
 impl MechanismRuns {
     /// The values at which the seed's pattern shows.
-    pub fn reproducing<'a>(&self, mechanism: &'a Mechanism) -> Vec<f64> {
+    pub fn reproducing(&self, mechanism: &Mechanism) -> Vec<f64> {
         mechanism
             .values
             .iter()
