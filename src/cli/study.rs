@@ -361,7 +361,12 @@ fn overshoot_verdict(
     // 0.25 m/s), diverged or not: where the pattern would come from, if anywhere.
     let closest = candidates
         .iter()
-        .flat_map(|(m, r)| m.values.iter().zip(&r.runs).map(move |(v, run)| (m, *v, run)))
+        .flat_map(|(m, r)| {
+            m.values
+                .iter()
+                .zip(&r.runs)
+                .map(move |(v, run)| (m, *v, run))
+        })
         .max_by(|a, b| {
             (a.2.1.plant_pct - a.2.0.plant_pct).total_cmp(&(b.2.1.plant_pct - b.2.0.plant_pct))
         })
@@ -375,9 +380,18 @@ fn overshoot_verdict(
                 b.plant_pct,
                 if a.diverged || b.diverged {
                     format!(
-                        ", but the robot leaves the map (at {:.1} s at {} m/s) over-running a lane's end",
-                        if b.diverged { b.diverged_at_s } else { a.diverged_at_s },
-                        if b.diverged { "0.85" } else { "0.25" }
+                        ", but the run at {} m/s diverges ({} at {:.1} s)",
+                        if b.diverged { "0.85" } else { "0.25" },
+                        if if b.diverged { b.left_map } else { a.left_map } {
+                            "the robot leaves the map"
+                        } else {
+                            "its state stops being finite"
+                        },
+                        if b.diverged {
+                            b.diverged_at_s
+                        } else {
+                            a.diverged_at_s
+                        }
                     )
                 } else {
                     String::new()

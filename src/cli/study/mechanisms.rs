@@ -35,6 +35,8 @@ pub struct Measured {
     pub diverged: bool,
     /// When it did \[s\].
     pub diverged_at_s: f64,
+    /// Whether it diverged by leaving the map (rather than by a state that is not finite).
+    pub left_map: bool,
 }
 
 /// The largest commanded forward speed while the carrot is on a lane section (a straight one
@@ -75,6 +77,10 @@ fn measured(preset: &Preset, trace: &Trace, m: &Metrics) -> Measured {
         ),
         diverged: m.diverged,
         diverged_at_s: m.diverged_at_s,
+        left_map: trace
+            .diverged
+            .as_ref()
+            .is_some_and(|d| d.reason.contains("left the map")),
     }
 }
 
@@ -420,13 +426,21 @@ impl Study {
                     .iter()
                     .zip(&runs.runs)
                     .filter(|(_, r)| pick(r).diverged)
-                    .map(|(v, r)| format!("{v} (at {:.1} s)", pick(r).diverged_at_s))
+                    .map(|(v, r)| {
+                        let r = pick(r);
+                        let how = if r.left_map {
+                            "the robot left the map"
+                        } else {
+                            "its state stopped being finite"
+                        };
+                        format!("{v} ({how} at {:.1} s)", r.diverged_at_s)
+                    })
                     .collect();
                 let gone = if diverged.is_empty() {
                     String::new()
                 } else {
                     format!(
-                        "; the run diverged (the robot left the map) at {} = {}",
+                        "; the run diverged at {} = {}",
                         short(m.key),
                         diverged.join(", ")
                     )
@@ -807,6 +821,7 @@ mod tests {
             cmd_pct: 0.0,
             diverged: false,
             diverged_at_s: 0.0,
+            left_map: false,
         };
         assert!(seed_pattern_cost(&m(0.2), &m(3.0)) < seed_pattern_cost(&m(0.2), &m(1.5)));
         assert!(
