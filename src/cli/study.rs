@@ -403,12 +403,15 @@ fn overshoot_verdict(
     let acc = candidates
         .iter()
         .find(|(m, _)| m.key == "robot.max_acc")
-        .map(|(m, r)| (r.reproducing(m), m, r));
+        .and_then(|(m, r)| {
+            // The first value that shows the pattern, and its runs.
+            let values = r.reproducing(m);
+            let i = m.values.iter().position(|v| Some(v) == values.first())?;
+            Some((values, r.runs[i]))
+        });
     let acc_note = match acc {
-        Some((values, m, r)) if !values.is_empty() => {
+        Some((values, (a, b))) => {
             let below = values.iter().all(|v| *v < target_acc);
-            let i = m.values.iter().position(|v| *v == values[0]).unwrap_or(0);
-            let (a, b) = r.runs[i];
             format!(
                 " The base's acceleration limit shows it {} the carrot's `target_x_acc` ({target_acc} \
                  m/s²): the base cannot follow the carrot's ramp, so it falls behind by an amount \
