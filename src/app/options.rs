@@ -99,14 +99,7 @@ impl GuiOptions {
     /// The preset path as given or, if it does not exist there, in covtune's own folder (so the
     /// built-in default preset is found from any working directory).
     pub fn preset_path(&self) -> PathBuf {
-        let path = &self.preset;
-        if path.exists() || path.is_absolute() {
-            return path.clone();
-        }
-        covtune_core::preset::own_folder()
-            .map(|dir| dir.join(path))
-            .filter(|own| own.exists())
-            .unwrap_or_else(|| path.clone())
+        covtune_core::preset::locate(&self.preset)
     }
 }
 

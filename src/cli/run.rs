@@ -48,6 +48,14 @@ impl Args {
         );
         let trace = setup.run(&mut |t| bar.set_position(t as u64));
         bar.finish_and_clear();
+        if trace.ignored_commands > 0 {
+            eprintln!(
+                "note: {} controller cycles gave a command with a NaN or an infinity in it; as \
+                 Nav2's controller server does, they were not sent to the base, which kept its \
+                 last command",
+                trace.ignored_commands
+            );
+        }
         let metrics = setup.metrics(&trace);
         print!("{}", metrics.table());
         if let Some(path) = &self.metrics {

@@ -84,7 +84,8 @@ enum Which {
 impl Args {
     /// Reads the log, scores the run, prints the report and the metrics table.
     pub fn run(&self) -> Result<()> {
-        let preset = Preset::load_with(&self.preset, &self.overrides)?;
+        let preset =
+            Preset::load_with(&covtune_core::preset::locate(&self.preset), &self.overrides)?;
         let file = LogFile::open(&self.log)?;
         let (mut log, mut lines, topic_path) = match &file {
             LogFile::Bag(bag) => self.read_bag(bag)?,

@@ -406,8 +406,9 @@ pub fn logged_trace(
         completed,
         diverged: None,
         origin: Origin::Logged { target: has_target },
-        // A log has no MPPI cycles.
+        // A log has no MPPI cycles, and no command covtune's controller server refused.
         mppi: Vec::new(),
+        ignored_commands: 0,
     };
     Ok((trace, report))
 }

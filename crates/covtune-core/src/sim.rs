@@ -734,14 +734,22 @@ impl Sim {
                 return;
             }
         };
-        self.plant.command(
-            t,
-            Twist {
-                v: out.v,
-                vy: 0.0,
-                w: out.w,
-            },
-        );
+        // Nav2's controller server does not publish a command with a NaN or an infinity in it
+        // (`publishVelocity`: "Velocity message contains NaNs or Infs! Ignoring as invalid!"):
+        // the base keeps the last command it received, and the cycle goes on to the goal check.
+        let valid = out.v.is_finite() && out.w.is_finite();
+        if valid {
+            self.plant.command(
+                t,
+                Twist {
+                    v: out.v,
+                    vy: 0.0,
+                    w: out.w,
+                },
+            );
+        } else {
+            self.trace.ignored_commands += 1;
+        }
         reach_sections(
             &mut d.next_section,
             &self.scenario.path,
@@ -749,12 +757,14 @@ impl Sim {
             t,
             out.path_index,
         );
-        record_tracker_tick(&mut self.trace, &*self.plant, t, dt, world_from_robot, &out);
-        if let Some(mppi) = d.tracker.as_mppi() {
-            let tick = self.trace.ticks.len() - 1;
-            self.trace.ticks[tick].critics = critic_costs(mppi);
-            let cycle = mppi_cycle(mppi, t as f64 / 1e6, self.trace.mppi.len());
-            self.trace.mppi.push(cycle);
+        if valid {
+            record_tracker_tick(&mut self.trace, &*self.plant, t, dt, world_from_robot, &out);
+            if let Some(mppi) = d.tracker.as_mppi() {
+                let tick = self.trace.ticks.len() - 1;
+                self.trace.ticks[tick].critics = critic_costs(mppi);
+                let cycle = mppi_cycle(mppi, t as f64 / 1e6, self.trace.mppi.len());
+                self.trace.mppi.push(cycle);
+            }
         }
         let goal = self.scenario.path.last().copied().unwrap_or_default();
         if d.goal_checker.is_reached(
@@ -1035,7 +1045,7 @@ mod tests {
     use super::*;
 
     use crate::robot::PlantModel;
-    use crate::track::GoalConfig;
+    use crate::track::{GoalConfig, TrackerError};
 
     fn straight(model: PlantModel) -> Scenario {
         let mut run = RunConfig::default();
@@ -1102,6 +1112,112 @@ mod tests {
                     .iter()
                     .all(|t| t.e_long.is_nan() && t.mode.is_some())
             );
+        }
+    }
+
+    /// A path tracker that answers NaN on the cycles in `nan_cycles` (counted from 0) and is
+    /// `inner` on the others.
+    struct NanOn {
+        inner: Box<dyn PathTracker>,
+        nan_cycles: std::ops::Range<usize>,
+        cycle: usize,
+    }
+
+    impl PathTracker for NanOn {
+        fn update(&mut self, input: &TrackerInput) -> Result<TrackerOutput, TrackerError> {
+            let mut out = self.inner.update(input)?;
+            if self.nan_cycles.contains(&self.cycle) {
+                (out.v, out.w) = if self.cycle % 2 == 0 {
+                    (f64::NAN, out.w)
+                } else {
+                    (out.v, f64::INFINITY)
+                };
+            }
+            self.cycle += 1;
+            Ok(out)
+        }
+        fn reconfigure(&mut self, cfg: &crate::track::TrackerConfig) {
+            self.inner.reconfigure(cfg);
+        }
+        fn name(&self) -> &'static str {
+            "nan-on"
+        }
+    }
+
+    #[test]
+    fn a_command_that_is_not_finite_is_not_sent_and_the_base_keeps_the_last_one() {
+        for nan_cycles in [3..4, 10..17, 0..2] {
+            let mut scenario = straight(PlantModel::Ideal);
+            scenario.run.controller.kind = ControllerKind::RegulatedPurePursuit;
+            let mut sim = Sim::new(scenario.clone());
+            let Drive::Tracker(d) = &mut sim.drive else {
+                panic!("a path tracker's drive")
+            };
+            // The tracker Sim::new built, again, inside the wrapper.
+            let world = TrackerWorld {
+                costmap: None,
+                period_s: roscpp_to_sec(period_us(scenario.run.controller.node.loop_rate) * 1000),
+            };
+            let run = &scenario.run;
+            let inner =
+                crate::track::build(run.controller.kind, &scenario.path, &run.trackers, &world)
+                    .unwrap();
+            d.tracker = Box::new(NanOn {
+                inner,
+                nan_cycles: nan_cycles.clone(),
+                cycle: 0,
+            });
+            sim.run(&mut |_| {});
+            let trace = sim.into_trace();
+            // The run goes on to the goal: refused commands stop nothing.
+            assert!(
+                trace.completed && trace.diverged.is_none(),
+                "{nan_cycles:?}"
+            );
+            assert_eq!(trace.ignored_commands, nan_cycles.len());
+            // No tick record of a refused cycle: every recorded command is finite, and the
+            // ticks skip the refused cycles' times.
+            assert!(
+                trace
+                    .ticks
+                    .iter()
+                    .all(|t| t.v_cmd.is_finite() && t.w_cmd.is_finite())
+            );
+            let period = trace.ticks[1].t_s - trace.ticks[0].t_s;
+            let gaps: Vec<usize> = trace
+                .ticks
+                .windows(2)
+                .map(|w| ((w[1].t_s - w[0].t_s) / period).round() as usize)
+                .filter(|&n| n > 1)
+                .collect();
+            if nan_cycles.start == 0 {
+                // The first cycles refused: the base stands still until the first command.
+                assert!(gaps.is_empty(), "{gaps:?}");
+                let first = trace.ticks[0].t_s;
+                assert!(
+                    trace
+                        .plant
+                        .iter()
+                        .take_while(|p| p.t_s < first)
+                        .all(|p| p.v == 0.0)
+                );
+            } else {
+                assert_eq!(gaps, [nan_cycles.len() + 1], "{nan_cycles:?}");
+                // Meanwhile the ideal base drives the last command it was sent.
+                let (before, after) = trace
+                    .ticks
+                    .windows(2)
+                    .map(|w| (w[0], w[1]))
+                    .find(|(a, b)| b.t_s - a.t_s > 1.5 * period)
+                    .unwrap();
+                let held: Vec<_> = trace
+                    .plant
+                    .iter()
+                    .filter(|p| p.t_s > before.t_s + 0.01 && p.t_s < after.t_s - 1e-9)
+                    .collect();
+                assert!(!held.is_empty());
+                assert!(held.iter().all(|p| p.v == before.v_cmd), "{nan_cycles:?}");
+            }
         }
     }
 

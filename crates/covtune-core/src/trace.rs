@@ -247,6 +247,10 @@ pub struct Trace {
     pub completed: bool,
     /// Why the run was stopped early, if it diverged.
     pub diverged: Option<Divergence>,
+    /// Path-tracker cycles whose command had a NaN or an infinity in it: Nav2's controller
+    /// server does not publish such a command (the base keeps the last one), and the cycle
+    /// has no tick record.
+    pub ignored_commands: usize,
     /// Where the trace came from: the simulator, or a robot's log.
     pub origin: Origin,
 }

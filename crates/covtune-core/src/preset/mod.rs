@@ -474,11 +474,39 @@ pub fn own_folder() -> Option<&'static Path> {
         .and_then(Path::parent)
 }
 
+/// `path` as given or, when it is relative and does not exist there, in covtune's own folder
+/// (so that a default such as `presets/default.toml` is found from any working directory).
+pub fn locate(path: &Path) -> PathBuf {
+    if path.exists() || path.is_absolute() {
+        return path.to_owned();
+    }
+    own_folder()
+        .map(|dir| dir.join(path))
+        .filter(|own| own.exists())
+        .unwrap_or_else(|| path.to_owned())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::plan::{Algorithm, LaneAxis};
     use crate::robot::PlantModel;
+
+    #[test]
+    fn a_relative_preset_path_missing_here_is_found_in_covtunes_folder() {
+        // The tests run in the core's folder, where `presets/` does not exist.
+        let rel = Path::new("presets/default.toml");
+        assert!(!rel.exists());
+        let found = locate(rel);
+        assert_eq!(found, own_folder().unwrap().join(rel));
+        assert!(found.exists());
+        // A path that exists nowhere, or an absolute one, is left as given (its error names it).
+        for given in ["presets/no-such.toml", "/no/such/preset.toml"] {
+            assert_eq!(locate(Path::new(given)), Path::new(given));
+        }
+        // A relative path that exists here is taken here.
+        assert_eq!(locate(Path::new("Cargo.toml")), Path::new("Cargo.toml"));
+    }
 
     #[test]
     fn the_defaults_differ_from_nothing_and_round_trip() {
