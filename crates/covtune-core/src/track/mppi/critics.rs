@@ -1363,6 +1363,88 @@ mod tests {
     }
 
     #[test]
+    fn path_align_prefers_waiting_then_driving_to_driving_at_once_off_an_inside_corner() {
+        // The office MPPI preset's stall (presets/compare/office-mppi.toml, t = 7.7 s): the
+        // robot 0.09 m inside the spiral's first corner, the local path (nav2_params.yaml's
+        // 1.7 m, 0.05 m apart) north from (2.5, 3.2) to (2.5, 3.5), west to (1.5, 3.5)
+        // (the corners' poses doubled, as the densified plan has them), south to (1.5, 3.1);
+        // the furthest reached point 24 (what the cycle's batch gave). Three trajectories
+        // heading straight at (1.9, 3.5), 0.584 m away, over Nav2's 56 steps of 0.05 s:
+        // at once at 0.2086 m/s; standing for 28 steps, then at 0.4171 m/s (the same end);
+        // standing. PathFollow sees only the end; PathAlign matches each sample to the path
+        // point at its integrated distance, so the samples a standing start keeps by the
+        // robot match point 0, 0.09 m away, while moving ones match points round the corner
+        // 0.2-0.4 m away: with Nav2's weights driving at once costs more than standing, and
+        // the cheapest is to wait and go later, which the next cycle's sequence again puts
+        // off (the command stays near 0 while the optimal trajectory reaches ahead).
+        let c = Critics::new(
+            CriticsConfig::default(),
+            0.5,
+            -0.35,
+            0.5,
+            0.25,
+            dummy_costmap(),
+        );
+        let mut path: Vec<(f32, f32)> = (0..7).map(|i| (2.5, 3.2 + 0.05 * i as f32)).collect();
+        path.push((2.5, 3.5));
+        path.extend((1..=20).map(|i| (2.5 - 0.05 * i as f32, 3.5)));
+        path.push((1.5, 3.5));
+        path.extend((1..=8).map(|i| (1.5, 3.5 - 0.05 * i as f32)));
+        assert_eq!(path.len(), 37);
+        let (rx, ry) = (2.413f32, 3.221f32);
+        let (ex, ey) = (1.9f32, 3.5f32);
+        let d = (ex - rx).hypot(ey - ry);
+        let (ux, uy) = ((ex - rx) / d, (ey - ry) / d);
+        let heading = uy.atan2(ux);
+        let s = Scene {
+            robot: (f64::from(rx), f64::from(ry), f64::from(heading)),
+            // The plan's end far away: the goal critics off, the path critics on.
+            goal: (10.0, 10.0, 0.0),
+            path_x: path.iter().map(|p| p.0).collect(),
+            path_y: path.iter().map(|p| p.1).collect(),
+            path_yaw: vec![0.0; 37],
+            model_dt: 0.05,
+            remaining: -1.0,
+        };
+        let t = 56;
+        let drive = |v: &[f32]| {
+            let mut traj = Traj::zeros(t);
+            let (mut x, mut y) = (rx, ry);
+            for (i, &vi) in v.iter().enumerate() {
+                x += vi * ux * 0.05;
+                y += vi * uy * 0.05;
+                (traj.vx[i], traj.x[i], traj.y[i], traj.yaw[i]) = (vi, x, y, heading);
+            }
+            let p = c.prepare_from(&s, 24);
+            assert!(p.active[Critic::PathAlign as usize] && p.active[Critic::PathFollow as usize]);
+            let terms = c.score(&s, &p, &traj.rollout()).terms;
+            (
+                terms[Critic::PathAlign as usize],
+                terms[Critic::PathFollow as usize],
+            )
+        };
+        let v = d / 2.8;
+        let at_once = drive(&vec![v; t]);
+        let mut later = vec![0.0f32; 28];
+        later.resize(t, 2.0 * v);
+        let later = drive(&later);
+        let standing = drive(&vec![0.0; t]);
+        // Standing, by hand: 14 * |(2.5, 3.2) - robot| = 14 * 0.08950 = 1.2530, and
+        // 5 * |(1.5, 3.45) - robot| (point 24 + 5) = 5 * 0.94128 = 4.7064.
+        assert!((standing.0 - 1.2530).abs() < 1e-3, "{standing:?}");
+        assert!((standing.1 - 4.7064).abs() < 1e-3, "{standing:?}");
+        // The same end, so the same PathFollow, 5 * |(1.5, 3.45) - (1.9, 3.5)| = 2.0156.
+        assert!((at_once.1 - 2.0156).abs() < 1e-3, "{at_once:?}");
+        assert!((later.1 - 2.0156).abs() < 1e-3, "{later:?}");
+        // PathAlign (the samples' mean distance, computed apart in double precision): 4.1456
+        // at once, 2.6664 waiting first.
+        assert!((at_once.0 - 4.1456).abs() < 1e-3, "{at_once:?}");
+        assert!((later.0 - 2.6664).abs() < 1e-3, "{later:?}");
+        let total = |(a, f): (f32, f32)| a + f;
+        assert!(total(later) < total(standing) && total(standing) < total(at_once));
+    }
+
+    #[test]
     fn cost_critic_adds_the_costs_along_the_trajectory() {
         // A 5 m strip at 0.1 m: cost 100 at x in [1.0, 1.1), 253 (inscribed) at [3, 3.1).
         let mut costs = vec![0u8; 2500];
