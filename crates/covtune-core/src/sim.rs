@@ -1127,7 +1127,7 @@ mod tests {
         fn update(&mut self, input: &TrackerInput) -> Result<TrackerOutput, TrackerError> {
             let mut out = self.inner.update(input)?;
             if self.nan_cycles.contains(&self.cycle) {
-                (out.v, out.w) = if self.cycle % 2 == 0 {
+                (out.v, out.w) = if self.cycle.is_multiple_of(2) {
                     (f64::NAN, out.w)
                 } else {
                     (out.v, f64::INFINITY)
