@@ -316,7 +316,11 @@ fn file_name(path: &Path) -> String {
     )
 }
 
-/// A CSV log: its poses, speeds and target by their column names.
+/// A CSV log: its poses, speeds and target by their column names. A row gives a channel
+/// (the pose `x, y, yaw`; the speeds `v, w`; the target `goal_*`) where it has all of the
+/// channel's cells: PlotJuggler's CSV export leaves empty the cells of the topics that had no
+/// message at a row's time. The time is `t_s`, `t`, `time`, PlotJuggler's `__time` \[s\] or
+/// `%time` \[ns\]; a row without one is skipped.
 fn read_csv(path: &Path) -> Result<(LoggedRun, Vec<String>)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
@@ -343,9 +347,10 @@ fn read_csv(path: &Path) -> Result<(LoggedRun, Vec<String>)> {
             )
         })
     };
-    let t = need(&["t_s", "t", "time"])?;
-    let (x, y, yaw) = (need(&["x"])?, need(&["y"])?, need(&["yaw"])?);
-    let speeds = find(&["v"]).zip(find(&["w"]));
+    let t = need(&["t_s", "t", "time", "__time", "%time"])?;
+    let nanoseconds = names[t] == "%time";
+    let pose = [need(&["x"])?, need(&["y"])?, need(&["yaw"])?];
+    let speeds = find(&["v"]).zip(find(&["w"])).map(|(v, w)| [v, w]);
     let goal = ["goal_x", "goal_y", "goal_yaw", "goal_v", "goal_w"].map(|c| find(&[c]));
     let goal = goal
         .iter()
@@ -357,9 +362,12 @@ fn read_csv(path: &Path) -> Result<(LoggedRun, Vec<String>)> {
     };
     for (line, row) in rows {
         let cells: Vec<&str> = row.split(',').map(str::trim).collect();
-        let cell = |c: usize| -> Result<f64> {
+        let cell = |c: usize| -> Result<Option<f64>> {
             let text = cells.get(c).copied().unwrap_or("");
-            text.parse().with_context(|| {
+            if text.is_empty() {
+                return Ok(None);
+            }
+            text.parse().map(Some).with_context(|| {
                 format!(
                     "{}:{}: column {}: {text:?} is not a number",
                     path.display(),
@@ -368,39 +376,69 @@ fn read_csv(path: &Path) -> Result<(LoggedRun, Vec<String>)> {
                 )
             })
         };
-        let t_s = cell(t)?;
-        log.poses.push(LoggedPose {
-            t_s,
-            pose: Pose2::new(cell(x)?, cell(y)?, cell(yaw)?),
-        });
-        if let Some((v, w)) = speeds {
-            log.twists.push(LoggedTwist {
+        // A channel's cells: all of them, none (no sample of it in this row), or an error.
+        let channel = |columns: &[usize]| -> Result<Option<Vec<f64>>> {
+            let values = columns
+                .iter()
+                .map(|&c| cell(c))
+                .collect::<Result<Vec<_>>>()?;
+            if values.iter().all(Option::is_none) {
+                return Ok(None);
+            }
+            let all: Option<Vec<f64>> = values.iter().copied().collect();
+            all.map(Some).with_context(|| {
+                let names: Vec<&str> = columns.iter().map(|&c| names[c]).collect();
+                format!(
+                    "{}:{}: columns {}: some cells empty, expected all of them or none",
+                    path.display(),
+                    line + 1,
+                    names.join(", ")
+                )
+            })
+        };
+        let Some(t_s) = cell(t)? else {
+            continue;
+        };
+        // A division, so that whole tenths of a second come out as the decimal reads.
+        let t_s = if nanoseconds { t_s / 1e9 } else { t_s };
+        if let Some(p) = channel(&pose)? {
+            log.poses.push(LoggedPose {
                 t_s,
-                v: cell(v)?,
-                w: cell(w)?,
+                pose: Pose2::new(p[0], p[1], p[2]),
             });
         }
-        if let (Some(g), Some(target)) = (goal, &mut log.target) {
+        if let Some(columns) = speeds
+            && let Some(s) = channel(&columns)?
+        {
+            log.twists.push(LoggedTwist {
+                t_s,
+                v: s[0],
+                w: s[1],
+            });
+        }
+        if let (Some(columns), Some(target)) = (goal, &mut log.target)
+            && let Some(g) = channel(&columns)?
+        {
             target.push(LoggedTarget {
                 t_s,
-                pose: Pose2::new(cell(g[0])?, cell(g[1])?, cell(g[2])?),
-                v: cell(g[3])?,
-                w: cell(g[4])?,
+                pose: Pose2::new(g[0], g[1], g[2]),
+                v: g[3],
+                w: g[4],
             });
         }
     }
     let lines = vec![format!(
-        "CSV: {} rows; speeds {}; target {}",
+        "CSV: {} poses (time {}); speeds {}; target {}",
         log.poses.len(),
+        names[t],
         if speeds.is_some() {
-            "from v, w"
+            format!("from v, w ({} rows)", log.twists.len())
         } else {
-            "from the poses"
+            "from the poses".to_owned()
         },
-        if goal.is_some() {
-            "from goal_*"
-        } else {
-            "none"
+        match &log.target {
+            Some(target) => format!("from goal_* ({} rows)", target.len()),
+            None => "none".to_owned(),
         }
     )];
     Ok((log, lines))

@@ -259,6 +259,92 @@ fn score_on_the_turtlebot_bag_matches_its_odometry() {
     assert!(m["tracking_lag_mean_m"].is_null());
 }
 
+/// A PlotJuggler-style CSV of a 4 m lane driven OFFSET to the left of its line at SPEED: the
+/// robot's poses at 20 Hz and the target (AHEAD in front, on the line) at 10 Hz in rows of
+/// their own, each row's other cells empty; the time `__time` \[s\] or `%time` \[ns\].
+fn sparse_csv(time: &str) -> String {
+    let scale = if time == "%time" { 1e9 } else { 1.0 };
+    let stamp = |t: f64| format!("{}", (1.7e9 + t) * scale);
+    let mut csv = format!("{time},x,y,yaw,goal_x,goal_y,goal_yaw,goal_v,goal_w\n");
+    // 10 s: 200 pose rows, then the target's 100 rows between them (at 0.025 s past each
+    // tenth of a second, so that no row has both).
+    for k in 0..=200 {
+        let t = f64::from(k) * 0.05;
+        csv.push_str(&format!("{},{},{OFFSET},0,,,,,\n", stamp(t), SPEED * t));
+        if k % 2 == 0 && k < 200 {
+            let t = t + 0.025;
+            csv.push_str(&format!(
+                "{},,,,{},0,0,{SPEED},0\n",
+                stamp(t),
+                SPEED * t + AHEAD
+            ));
+        }
+    }
+    csv
+}
+
+#[test]
+fn score_of_a_sparse_csv_log_reads_each_channel_from_its_own_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("lane.csv");
+    std::fs::write(&path, "x,y,yaw\n0,0,0\n4,0,0\n").unwrap();
+    for time in ["__time", "%time"] {
+        let log = dir.path().join("plotjuggler.csv");
+        std::fs::write(&log, sparse_csv(time)).unwrap();
+        let out = dir.path().join("m.json");
+        let run = covtune(&[
+            "score",
+            "--log",
+            p(&log),
+            "--path",
+            p(&path),
+            // The steered point is base_link (the target is AHEAD of it).
+            "--set",
+            "controller.track_base_link=true",
+            "--metrics",
+            p(&out),
+        ]);
+        let report = String::from_utf8_lossy(&run.stderr).into_owned();
+        assert!(run.status.success(), "{time}: {report}");
+        let line = format!(
+            "CSV: 201 poses (time {time}); speeds from the poses; target from goal_* (100 rows)"
+        );
+        assert!(report.contains(&line), "{time}: no {line:?} in\n{report}");
+        let m = json(&out);
+        let near = |key: &str, want: f64, tol: f64| {
+            let got = num(&m, key);
+            assert!(
+                (got - want).abs() <= tol,
+                "{time}: {key}: {got}, expected {want}"
+            );
+        };
+        near("lane_deviation_max_m", OFFSET, 1e-9);
+        near("driven_length_m", 4.0, 1e-6);
+        near("path_progress_pct", 100.0, 1e-6);
+        near("speed_max_mps", SPEED, 1e-4);
+        // The target AHEAD on the line, the robot OFFSET beside it, at the same speed.
+        near("tracking_lag_mean_m", AHEAD, 1e-6);
+        near("tracking_cross_max_m", OFFSET, 1e-6);
+        near("target_speed_max_mps", SPEED, 0.0);
+    }
+}
+
+#[test]
+fn score_of_a_csv_row_with_part_of_a_channel_names_the_line_and_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("robot.csv");
+    std::fs::write(&log, "t,x,y,yaw\n0,0,0,0\n0.1,0.04,,0\n").unwrap();
+    let out = dir.path().join("m.json");
+    let run = covtune(&["score", "--log", p(&log), "--metrics", p(&out)]);
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("robot.csv:3") && err.contains("columns x, y, yaw: some cells empty"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
 #[test]
 fn score_of_a_csv_log_without_a_pose_column_names_the_file_and_column() {
     let dir = tempfile::tempdir().unwrap();

@@ -241,18 +241,23 @@ pub fn logged_trace(
     };
     let last = poses[poses.len() - 1].t_s;
     let count = ((last - origin) / SAMPLE_S).floor() as usize + 1;
-    let (mut k, mut j) = (0usize, 0usize);
+    // The robot at log time `t` (not before the previous call's): its pose between the two
+    // poses around `t`, its speeds between the two speed samples around it.
+    let robot_at = |t: f64, (k, j): &mut (usize, usize)| {
+        while *k + 2 < poses.len() && poses[*k + 1].t_s <= t {
+            *k += 1;
+        }
+        while *j + 1 < speeds.len() && speeds[*j + 1].t_s <= t {
+            *j += 1;
+        }
+        let (v, w) = lerp_twist(&speeds, *j, t);
+        (lerp_pose(poses[*k], poses[*k + 1], t), v, w)
+    };
+    let mut cursor = (0usize, 0usize);
     let plant: Vec<PlantSample> = (0..count)
         .map(|i| {
             let t = origin + i as f64 * SAMPLE_S;
-            while k + 2 < poses.len() && poses[k + 1].t_s <= t {
-                k += 1;
-            }
-            let pose = lerp_pose(poses[k], poses[k + 1], t);
-            while j + 1 < speeds.len() && speeds[j + 1].t_s <= t {
-                j += 1;
-            }
-            let (v, w) = lerp_twist(&speeds, j, t);
+            let (pose, v, w) = robot_at(t, &mut cursor);
             PlantSample {
                 t_s: i as f64 * SAMPLE_S,
                 world_from_robot: pose,
@@ -366,19 +371,16 @@ pub fn logged_trace(
                     set_speed,
                 })
                 .collect();
+            // Each target beside the robot at the target's own time (not the nearest of the
+            // 100 Hz samples, up to 5 ms away).
+            let mut cursor = (0usize, 0usize);
             let ticks = targets
                 .iter()
                 .map(|s| {
-                    let i = ((s.t_s - origin) / SAMPLE_S).round() as usize;
-                    let robot = plant[i.min(plant.len() - 1)];
-                    let mut tick = TickRecord::path_tracker(
-                        s.t_s - origin,
-                        f64::NAN,
-                        robot.world_from_robot,
-                        robot.world_from_robot,
-                        s.pose,
-                    );
-                    (tick.goal_v, tick.goal_w, tick.v, tick.w) = (s.v, s.w, robot.v, robot.w);
+                    let (robot, v, w) = robot_at(s.t_s, &mut cursor);
+                    let mut tick =
+                        TickRecord::path_tracker(s.t_s - origin, f64::NAN, robot, robot, s.pose);
+                    (tick.goal_v, tick.goal_w, tick.v, tick.w) = (s.v, s.w, v, w);
                     (tick.v_cmd, tick.vy_cmd, tick.w_cmd) = (f64::NAN, f64::NAN, f64::NAN);
                     tick
                 })
