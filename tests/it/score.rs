@@ -329,36 +329,34 @@ fn score_of_a_sparse_csv_log_reads_each_channel_from_its_own_rows() {
     }
 }
 
-#[test]
-fn score_of_a_csv_row_with_part_of_a_channel_names_the_line_and_columns() {
+/// `score` of a CSV log `robot.csv` holding `text`: it fails and writes nothing; its stderr.
+fn score_error_of_csv(text: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("robot.csv");
-    std::fs::write(&log, "t,x,y,yaw\n0,0,0,0\n0.1,0.04,,0\n").unwrap();
+    std::fs::write(&log, text).unwrap();
     let out = dir.path().join("m.json");
     let run = covtune(&["score", "--log", p(&log), "--metrics", p(&out)]);
     assert!(!run.status.success());
-    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!out.exists());
+    String::from_utf8_lossy(&run.stderr).into_owned()
+}
+
+#[test]
+fn score_of_a_csv_row_with_part_of_a_channel_names_the_line_and_columns() {
+    let err = score_error_of_csv("t,x,y,yaw\n0,0,0,0\n0.1,0.04,,0\n");
     assert!(
         err.contains("robot.csv:3") && err.contains("columns x, y, yaw: some cells empty"),
         "{err}"
     );
-    assert!(!out.exists());
 }
 
 #[test]
 fn score_of_a_csv_log_without_a_pose_column_names_the_file_and_column() {
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("robot.csv");
-    std::fs::write(&log, "t_s,x,heading\n0,0,0\n1,1,0\n").unwrap();
-    let out = dir.path().join("m.json");
-    let run = covtune(&["score", "--log", p(&log), "--metrics", p(&out)]);
-    assert!(!run.status.success());
-    let err = String::from_utf8_lossy(&run.stderr);
+    let err = score_error_of_csv("t_s,x,heading\n0,0,0\n1,1,0\n");
     assert!(
         err.contains("robot.csv") && err.contains("no column y"),
         "{err}"
     );
-    assert!(!out.exists());
 }
 
 #[test]
