@@ -348,7 +348,6 @@ fn read_csv(path: &Path) -> Result<(LoggedRun, Vec<String>)> {
         })
     };
     let t = need(&["t_s", "t", "time", "__time", "%time"])?;
-    let nanoseconds = names[t] == "%time";
     let pose = [need(&["x"])?, need(&["y"])?, need(&["yaw"])?];
     let speeds = find(&["v"]).zip(find(&["w"])).map(|(v, w)| [v, w]);
     let goal = ["goal_x", "goal_y", "goal_yaw", "goal_v", "goal_w"].map(|c| find(&[c]));
@@ -399,8 +398,7 @@ fn read_csv(path: &Path) -> Result<(LoggedRun, Vec<String>)> {
         let Some(t_s) = cell(t)? else {
             continue;
         };
-        // A division, so that whole tenths of a second come out as the decimal reads.
-        let t_s = if nanoseconds { t_s / 1e9 } else { t_s };
+        let t_s = covtune_core::fit::log_seconds(names[t], t_s);
         if let Some(p) = channel(&pose)? {
             log.poses.push(LoggedPose {
                 t_s,

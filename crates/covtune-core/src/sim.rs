@@ -734,11 +734,17 @@ impl Sim {
                 return;
             }
         };
+        reach_sections(
+            &mut d.next_section,
+            &self.scenario.path,
+            &mut self.trace,
+            t,
+            out.path_index,
+        );
         // Nav2's controller server does not publish a command with a NaN or an infinity in it
         // (`publishVelocity`: "Velocity message contains NaNs or Infs! Ignoring as invalid!"):
         // the base keeps the last command it received, and the cycle goes on to the goal check.
-        let valid = out.v.is_finite() && out.w.is_finite();
-        if valid {
+        if out.v.is_finite() && out.w.is_finite() {
             self.plant.command(
                 t,
                 Twist {
@@ -747,17 +753,6 @@ impl Sim {
                     w: out.w,
                 },
             );
-        } else {
-            self.trace.ignored_commands += 1;
-        }
-        reach_sections(
-            &mut d.next_section,
-            &self.scenario.path,
-            &mut self.trace,
-            t,
-            out.path_index,
-        );
-        if valid {
             record_tracker_tick(&mut self.trace, &*self.plant, t, dt, world_from_robot, &out);
             if let Some(mppi) = d.tracker.as_mppi() {
                 let tick = self.trace.ticks.len() - 1;
@@ -765,6 +760,8 @@ impl Sim {
                 let cycle = mppi_cycle(mppi, t as f64 / 1e6, self.trace.mppi.len());
                 self.trace.mppi.push(cycle);
             }
+        } else {
+            self.trace.ignored_commands += 1;
         }
         let goal = self.scenario.path.last().copied().unwrap_or_default();
         if d.goal_checker.is_reached(

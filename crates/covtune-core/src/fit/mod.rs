@@ -119,6 +119,17 @@ impl Columns {
     }
 }
 
+/// A CSV log's time cell in seconds: rostopic's `%time` (PlotJuggler's export of it) is in
+/// nanoseconds, every other time column in seconds. A division, so that whole tenths of a
+/// second come out as the decimal reads.
+pub fn log_seconds(column: &str, value: f64) -> f64 {
+    if column == "%time" {
+        value / 1e9
+    } else {
+        value
+    }
+}
+
 /// Reads a CSV log (a header line, then one row per sample; `#` lines and blank lines
 /// skipped) into its four channels: each column's cells that are not empty, at their row's
 /// time (PlotJuggler leaves a cell empty where a topic had no message).
@@ -173,7 +184,7 @@ pub fn parse_csv(text: &str, path: &Path, columns: &Columns) -> Result<RawLog, F
         find("v", &columns.v, "--v")?,
         find("w", &columns.w, "--w")?,
     ];
-    let nanoseconds = names[index[0]] == "%time";
+    let time_name = names[index[0]];
     let mut out: [Samples; 4] = Default::default();
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -198,8 +209,7 @@ pub fn parse_csv(text: &str, path: &Path, columns: &Columns) -> Result<RawLog, F
         let Some(t) = cell(index[0])? else {
             continue;
         };
-        // A division, so that whole tenths of a second come out as the decimal reads.
-        let t = if nanoseconds { t / 1e9 } else { t };
+        let t = log_seconds(time_name, t);
         for (channel, &i) in out.iter_mut().zip(&index[1..]) {
             if let Some(x) = cell(i)? {
                 channel.push((t, x));

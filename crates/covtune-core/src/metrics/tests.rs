@@ -48,7 +48,7 @@ fn metrics(trace: &Trace, path: &[Pose2]) -> Metrics {
 
 /// What the metrics of `trace` on `path` are computed from: no map, no tiles, tool radius 0.1 m
 /// (lanes from 0.4 m), carrot mode with l = 0.
-fn input_without_map<'a>(trace: &'a Trace, path: &'a [Pose2]) -> MetricsInput<'a> {
+pub(crate) fn input_without_map<'a>(trace: &'a Trace, path: &'a [Pose2]) -> MetricsInput<'a> {
     MetricsInput {
         trace,
         path,

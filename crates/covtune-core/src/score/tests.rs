@@ -29,16 +29,8 @@ fn pose(t_s: f64, x: f64, y: f64, yaw: f64) -> LoggedPose {
 /// base_link steered (l = 0).
 fn metrics(trace: &Trace, path: &[Pose2]) -> Metrics {
     compute(&MetricsInput {
-        trace,
-        path,
-        map: None,
-        grid: None,
-        robot_radius: 0.0,
-        tool_radius: 0.1,
-        unknown_is_free: true,
-        l: 0.0,
         track_base_link: true,
-        preset: "log".to_owned(),
+        ..crate::metrics::tests::input_without_map(trace, path)
     })
 }
 
