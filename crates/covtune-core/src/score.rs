@@ -26,7 +26,7 @@
 //!   [`ARRIVAL_M`] of its end.
 //! - **The target** (tracking_pid's `traj_point`, or any pose topic), where given, is the
 //!   carrot: the tracking metrics compare the robot's pose at each target message's time (the
-//!   resampled pose nearest to it) with it, and the speed metrics compare the robot's speed with its speed.
+//!   log's poses and speeds interpolated there) with it, and the speed metrics compare the robot's speed with its speed.
 //!   Without it those metrics are not applicable ([`crate::metrics::not_observed`]).
 
 use crate::geom::{Pose2, normalize_angle};
