@@ -22,6 +22,10 @@ pub const STAMP_SPACING_M: f64 = 0.05;
 /// sample at 0.25 m/s, twenty of them are the 5 cm spacing; cell centres lie exactly one tool
 /// radius from a lane), so without it the last bit of the track's rounding would decide.
 pub const ROUNDING_TOLERANCE_M: f64 = 1e-9;
+/// How far beyond the tool's reach of its ends' y a piece's rows are looked at \[m\]: rows
+/// farther than the reach cannot be reached, and this keeps the last bits of the rounding out
+/// of that bound.
+const ROW_MARGIN_M: f64 = 1e-6;
 /// A cell counts as passed over again when the tool returns after at least this long \[s\].
 pub const OVERLAP_GAP_S: f64 = 1.0;
 
@@ -215,13 +219,22 @@ impl<'a> Swept<'a> {
         let res = map.resolution;
         let r_cells = (reach / res).ceil() as i64 + 1;
         let cell = |v: f64, origin: f64| ((v - origin) / res).floor() as i64;
+        // Rows: those whose centres lie within reach of the ends' y (every point within reach
+        // of the segment does), to a margin far above rounding.
+        let (y_lo, y_hi) = (
+            a.1.min(b.1) - reach - ROW_MARGIN_M,
+            a.1.max(b.1) + reach + ROW_MARGIN_M,
+        );
+        let row = |y: f64| (y - map.origin_y) / res - 0.5;
         Self {
             map,
             capsule: Capsule::new(a, b, reach),
             rows: (
-                (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0),
-                (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1),
+                (row(y_lo).ceil() as i64).max(0),
+                (row(y_hi).floor() as i64).min(map.height as i64 - 1),
             ),
+            // Columns: one beyond those within reach on either side, so that the ends of a
+            // row's reached columns are tested against the columns beyond them.
             cols: (
                 (cell(a.0.min(b.0), map.origin_x) - r_cells).max(0),
                 (cell(a.0.max(b.0), map.origin_x) + r_cells).min(map.width as i64 - 1),
@@ -237,14 +250,16 @@ impl<'a> Swept<'a> {
             .contains(map.origin_x + (i as f64 + 0.5) * map.resolution, cy)
     }
 
-    /// The columns reached on row `j` (first, last), from the row's extent, each end tested.
-    fn row(&self, j: i64) -> Option<(i64, i64)> {
+    /// The columns reached on row `j`, from the row's extent, each end tested.
+    fn row(&self, j: i64) -> Span {
         if j < self.rows.0 || j > self.rows.1 {
-            return None;
+            return Span::NONE;
         }
         let map = self.map;
         let (_, cy) = map.cell_center(0, j as usize);
-        let (x_lo, x_hi) = self.capsule.row(cy)?;
+        let Some((x_lo, x_hi)) = self.capsule.row(cy) else {
+            return Span::NONE;
+        };
         // The columns whose centres lie in the extent, then each end moved by the exact test
         // (rounding can put an end cell on the other side of the extent's edge).
         let column = |x: f64| (x - map.origin_x) / map.resolution - 0.5;
@@ -255,24 +270,32 @@ impl<'a> Swept<'a> {
         )
     }
 
-    /// The columns reached on row `j`, as [`Swept::row`] finds them, found from `near` (the
-    /// columns the previous piece reached on the row, moved by `shift` columns, as far as the
-    /// track moved along x from the previous piece) instead of the row's extent, on a row an
-    /// end's disc reaches (where the extent exists: [`Capsule::row`] is never `None` there).
+    /// The columns reached on row `j`, as [`Swept::row`] finds them, found from `near` (a
+    /// first guess: the columns the previous piece reached on the row as far from its end as
+    /// this row is from this piece's, moved by `shift` columns, as far as the track moved
+    /// along x from the previous piece) instead of the row's extent, on a row an end's disc
+    /// reaches (where the extent exists: [`Capsule::row`] is never `None` there).
     /// The reached columns are contiguous, so the exact test moves any first guess that
     /// overlaps or touches them onto them, as it moves the extent's; a guess that does not
     /// gives none, and the extent is used.
-    fn row_near(&self, j: i64, near: (i64, i64), shift: i64) -> Option<(i64, i64)> {
+    fn row_near(&self, j: i64, near: Span, shift: i64) -> Span {
         if j < self.rows.0 || j > self.rows.1 {
-            return None;
+            return Span::NONE;
         }
         let (_, cy) = self.map.cell_center(0, j as usize);
         if !self.capsule.an_end_reaches(cy) {
             return self.row(j);
         }
-        let (first, last) = (near.0.saturating_add(shift), near.1.saturating_add(shift));
-        self.settle(first.max(self.cols.0), last.min(self.cols.1), cy)
-            .or_else(|| self.row(j))
+        let (first, last) = (
+            near.first.saturating_add(shift),
+            near.last.saturating_add(shift),
+        );
+        let settled = self.settle(first.max(self.cols.0), last.min(self.cols.1), cy);
+        if settled.is_empty() {
+            self.row(j)
+        } else {
+            settled
+        }
     }
 
     /// The reached columns of the row whose centres' y is `cy` \[m\], from a first guess
@@ -282,21 +305,23 @@ impl<'a> Swept<'a> {
     /// Nearly always the guess is the answer (its ends reached, the columns beyond them not):
     /// those four tests, which do not depend on one another, come first, together (the
     /// loops would make them one after the other), and the loops run only where they fail.
-    fn settle(&self, first: i64, last: i64, cy: f64) -> Option<(i64, i64)> {
+    #[inline]
+    fn settle(&self, first: i64, last: i64, cy: f64) -> Span {
         if first > self.cols.0 && first <= last && last < self.cols.1 {
-            let beyond_first = self.reaches(first - 1, cy);
-            let at_first = self.reaches(first, cy);
-            let at_last = self.reaches(last, cy);
-            let beyond_last = self.reaches(last + 1, cy);
-            if !beyond_first & at_first & at_last & !beyond_last {
-                return Some((first, last));
+            let map = self.map;
+            let x = |i: i64| map.origin_x + (i as f64 + 0.5) * map.resolution;
+            let reached = self
+                .capsule
+                .contains4([x(first - 1), x(first), x(last), x(last + 1)], cy);
+            if reached == [false, true, true, false] {
+                return Span { first, last };
             }
         }
         self.settle_step_by_step(first, last, cy)
     }
 
     /// [`Swept::settle`], one test after the other.
-    fn settle_step_by_step(&self, mut first: i64, mut last: i64, cy: f64) -> Option<(i64, i64)> {
+    fn settle_step_by_step(&self, mut first: i64, mut last: i64, cy: f64) -> Span {
         while first > self.cols.0 && self.reaches(first - 1, cy) {
             first -= 1;
         }
@@ -309,24 +334,49 @@ impl<'a> Swept<'a> {
         while last >= first && !self.reaches(last, cy) {
             last -= 1;
         }
-        (first <= last).then_some((first, last))
+        if first <= last {
+            Span { first, last }
+        } else {
+            Span::NONE
+        }
     }
 }
 
-/// The columns of `a` that are not in `b` (at most two ranges).
-fn minus(a: Option<(i64, i64)>, b: Option<(i64, i64)>) -> [Option<(i64, i64)>; 2] {
-    let Some((a0, a1)) = a else {
-        return [None, None];
-    };
-    let Some((b0, b1)) = b else {
-        return [Some((a0, a1)), None];
-    };
-    let left = (a0, (b0 - 1).min(a1));
-    let right = ((b1 + 1).max(a0), a1);
-    [
-        (left.0 <= left.1).then_some(left),
-        (right.0 <= right.1).then_some(right),
-    ]
+/// The columns a piece reaches on a row, first to last; none when `first > last`. (Two
+/// integers, returned in registers: an `Option` of them is returned through memory, and
+/// reading it back whole stalls the processor.)
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Span {
+    first: i64,
+    last: i64,
+}
+
+impl Span {
+    const NONE: Span = Span { first: 0, last: -1 };
+
+    fn is_empty(self) -> bool {
+        self.first > self.last
+    }
+
+    /// The columns of this span that are not in `other` (at most two spans, maybe empty).
+    fn minus(self, other: Span) -> [Span; 2] {
+        if self.is_empty() {
+            return [Span::NONE; 2];
+        }
+        if other.is_empty() {
+            return [self, Span::NONE];
+        }
+        [
+            Span {
+                first: self.first,
+                last: (other.first - 1).min(self.last),
+            },
+            Span {
+                first: (other.last + 1).max(self.first),
+                last: self.last,
+            },
+        ]
+    }
 }
 
 /// How many separate passes of the tool reached each map cell (saturating at 255).
@@ -350,16 +400,26 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
     // A cell centre at the tool's edge counts whichever way the last bit of the track rounded.
     let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
     // Row by row, the columns the previous piece reached; its rows and time.
-    let mut previous: Vec<Option<(i64, i64)>> = vec![None; map.height];
+    let mut previous = vec![Span::NONE; map.height];
     let mut previous_rows = (0i64, -1i64);
     let mut previous_t = f64::NEG_INFINITY;
-    let mut previous_end_x = f64::NAN;
+    let mut previous_end = (f64::NAN, f64::NAN);
+    // The previous piece's rows as it left them, while this piece's replace them.
+    let mut previous_piece: Vec<Span> = Vec::new();
     for &(a, b, t_s) in pieces {
         let swept = Swept::new(map, a, b, reach);
-        // How many columns the track moved along x since the previous piece: a row's
-        // columns move about as much (a first guess only: 0 if it is not a number).
-        let shift = ((b.0 - previous_end_x) / map.resolution).round() as i64;
-        previous_end_x = b.0;
+        // How many columns and rows the track moved since the previous piece: the cells a
+        // piece reaches are about the previous piece's, moved by as much (a first guess
+        // only: 0 where it is not a number). Row `j`'s guess is the previous piece's row
+        // `j - rows`, moved by `columns`.
+        let cells = |d: f64| (d / map.resolution).round() as i64;
+        let (columns, rows_moved) = (cells(b.0 - previous_end.0), cells(b.1 - previous_end.1));
+        previous_end = b;
+        previous_piece.clear();
+        if previous_rows.0 <= previous_rows.1 {
+            previous_piece
+                .extend_from_slice(&previous[previous_rows.0 as usize..=previous_rows.1 as usize]);
+        }
         let long_gap = t_s - previous_t >= OVERLAP_GAP_S;
         let rows = if previous_rows.0 <= previous_rows.1 {
             (
@@ -371,18 +431,22 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
         };
         for j in rows.0..=rows.1 {
             let before = previous[j as usize];
-            let now = match before {
-                Some(near) => swept.row_near(j, near, shift),
+            let guess = usize::try_from(j - rows_moved - previous_rows.0)
+                .ok()
+                .and_then(|k| previous_piece.get(k).copied())
+                .filter(|near| !near.is_empty());
+            let now = match guess {
+                Some(near) => swept.row_near(j, near, columns),
                 None => swept.row(j),
             };
             let index = |i: i64| j as usize * map.width + i as usize;
-            for (first, last) in minus(before, now).into_iter().flatten() {
-                for i in first..=last {
+            for leaving in before.minus(now) {
+                for i in leaving.first..=leaving.last {
                     last_seen[index(i)] = previous_t;
                 }
             }
-            for (first, last) in minus(now, before).into_iter().flatten() {
-                for i in first..=last {
+            for entering in now.minus(before) {
+                for i in entering.first..=entering.last {
                     let k = index(i);
                     if t_s - last_seen[k] >= OVERLAP_GAP_S {
                         passes[k] = passes[k].saturating_add(1);
@@ -390,8 +454,8 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
                     last_seen[k] = t_s;
                 }
             }
-            if long_gap && let (Some((n0, n1)), Some((b0, b1))) = (now, before) {
-                for i in n0.max(b0)..=n1.min(b1) {
+            if long_gap {
+                for i in now.first.max(before.first)..=now.last.min(before.last) {
                     passes[index(i)] = passes[index(i)].saturating_add(1);
                 }
             }
@@ -431,16 +495,50 @@ impl Capsule {
         }
     }
 
-    /// Whether the point (`x`, `y`) \[m\] is within `r` of the segment.
+    /// Whether the point (`x`, `y`) \[m\] is within `r` of the segment: of `a` where it
+    /// projects before the segment, of `b` where beyond it, of the line between (compared
+    /// squared and without a division: `cross^2 <= r^2 len^2`).
+    #[inline]
     fn contains(&self, x: f64, y: f64) -> bool {
-        let (a, (dx, dy), len2) = (self.a, self.d, self.len2);
-        let along = if len2 > 0.0 {
-            (((x - a.0) * dx + (y - a.1) * dy) / len2).clamp(0.0, 1.0)
+        let (a, b, (dx, dy), len2) = (self.a, self.b, self.d, self.len2);
+        let r2 = self.r * self.r;
+        let (ax, ay) = (x - a.0, y - a.1);
+        let dot = ax * dx + ay * dy;
+        if dot <= 0.0 {
+            ax * ax + ay * ay <= r2
+        } else if dot >= len2 {
+            let (bx, by) = (x - b.0, y - b.1);
+            bx * bx + by * by <= r2
         } else {
-            0.0
-        };
-        let (px, py) = (a.0 + along * dx, a.1 + along * dy);
-        (x - px).powi(2) + (y - py).powi(2) <= self.r * self.r
+            let cross = ax * dy - ay * dx;
+            cross * cross <= r2 * len2
+        }
+    }
+
+    /// [`Capsule::contains`] of four points on the line y = `y`, the same arithmetic side by
+    /// side (two or four at a time where the processor can).
+    #[inline]
+    fn contains4(&self, xs: [f64; 4], y: f64) -> [bool; 4] {
+        let (a, b, (dx, dy), len2) = (self.a, self.b, self.d, self.len2);
+        let r2 = self.r * self.r;
+        let (ay, by) = (y - a.1, y - b.1);
+        let mut inside = [false; 4];
+        for (inside, x) in inside.iter_mut().zip(xs) {
+            let (ax, bx) = (x - a.0, x - b.0);
+            let dot = ax * dx + ay * dy;
+            let cross = ax * dy - ay * dx;
+            let to_a = ax * ax + ay * ay <= r2;
+            let to_b = bx * bx + by * by <= r2;
+            let to_line = cross * cross <= r2 * len2;
+            *inside = if dot <= 0.0 {
+                to_a
+            } else if dot >= len2 {
+                to_b
+            } else {
+                to_line
+            };
+        }
+        inside
     }
 
     /// Whether the disc at either end reaches the line y = `y` \[m\] (then [`Capsule::row`]
@@ -621,8 +719,22 @@ mod tests {
         let reach = input.tool_radius + ROUNDING_TOLERANCE_M;
         for (a, b, t_s) in track(input.plant).0 {
             let swept = Swept::new(map, a, b, reach);
-            for j in swept.rows.0..=swept.rows.1 {
-                for i in swept.cols.0..=swept.cols.1 {
+            // Every cell within two radii of the piece's box, beyond the rows and columns
+            // `Swept` looks at.
+            let cell = |v: f64, origin: f64| ((v - origin) / map.resolution).floor() as i64;
+            let r_cells = (2.0 * reach / map.resolution).ceil() as i64;
+            let (rows, cols) = (
+                (
+                    (cell(a.1.min(b.1), map.origin_y) - r_cells).max(0),
+                    (cell(a.1.max(b.1), map.origin_y) + r_cells).min(map.height as i64 - 1),
+                ),
+                (
+                    (cell(a.0.min(b.0), map.origin_x) - r_cells).max(0),
+                    (cell(a.0.max(b.0), map.origin_x) + r_cells).min(map.width as i64 - 1),
+                ),
+            );
+            for j in rows.0..=rows.1 {
+                for i in cols.0..=cols.1 {
                     if swept.reaches(i, map.cell_center(0, j as usize).1) {
                         let k = j as usize * map.width + i as usize;
                         if t_s - last_seen[k] >= OVERLAP_GAP_S {
@@ -641,7 +753,7 @@ mod tests {
         use rand::{Rng, SeedableRng};
         // Random drives on a 4 x 3 m map of 5 cm cells: straight runs, turns on the spot,
         // waits of up to 3 s, slow creeping (pieces more than 1 s apart), returns over the
-        // same ground, and leaving the map; three tool sizes.
+        // same ground, jumps (a log's gaps), and leaving the map; three tool sizes.
         let map = OccupancyGrid {
             width: 80,
             height: 60,
@@ -656,6 +768,11 @@ mod tests {
             let (mut x, mut y, mut yaw, mut t) = (2.0, 1.5, 0.0f64, 0.0);
             let mut plant = Vec::new();
             for _ in 0..60 {
+                if rng.random_range(0..10) == 0 {
+                    // A gap in a robot's log: the next sample up to a metre away.
+                    x += rng.random_range(-1.0..1.0);
+                    y += rng.random_range(-1.0..1.0);
+                }
                 let (speed, turn, steps) = match rng.random_range(0..4) {
                     0 => (rng.random_range(0.1..1.0), 0.0, rng.random_range(10..200)),
                     1 => (0.0, rng.random_range(-1.5..1.5), rng.random_range(10..100)),

@@ -251,11 +251,15 @@ pub struct Spread {
 }
 
 impl Spread {
-    fn of(values: Vec<f64>) -> Self {
+    fn of(mut values: Vec<f64>) -> Self {
+        // The absolute values in place: their squares are the values' own, to the bit.
+        for v in &mut values {
+            *v = v.abs();
+        }
         Self {
             rms: rms(values.iter().copied()),
-            max: max_of(values.iter().map(|v| v.abs())),
-            p95: percentile(values.into_iter().map(f64::abs).collect(), 95.0),
+            max: max_of(values.iter().copied()),
+            p95: percentile(values, 95.0),
         }
     }
 }
@@ -286,7 +290,12 @@ pub fn path_metrics(
     plant: &[PlantSample],
     l: f64,
 ) -> PathMetrics {
-    let (mut all, mut lanes, mut transits) = (Vec::new(), Vec::new(), Vec::new());
+    let n = along.len();
+    let (mut all, mut lanes, mut transits) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     let mut heading = super::motion::Streamed::default();
     let flip = if l < 0.0 { std::f64::consts::PI } else { 0.0 };
     // Each segment's tangent, once.
