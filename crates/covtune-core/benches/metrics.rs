@@ -72,6 +72,9 @@ fn metrics_of(c: &mut Criterion, name: &str) {
     group.bench_function("path: progress along the path", |b| {
         b.iter(|| black_box(path::follow(&line, &trace.plant, path::look_ahead(input.l))));
     });
+    group.bench_function("motion: jerk", |b| {
+        b.iter(|| black_box(metrics::motion::jerk(&trace.plant)));
+    });
     group.finish();
 }
 

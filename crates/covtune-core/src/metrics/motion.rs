@@ -226,71 +226,31 @@ pub fn jerk(plant: &[PlantSample]) -> Jerk {
     let (mut linear, mut angular) = (Streamed::default(), Streamed::default());
     if plant.len() >= n + 2 {
         let h = (plant[plant.len() - 1].t_s - plant[0].t_s) / (plant.len() - 1) as f64;
-        // The last three averages of each channel, kept for the difference.
+        // One pass over the samples (a run's trace is larger than the cache: each pass costs
+        // its reading), the last three averages of each channel kept for the difference.
         let (mut v, mut w) = ([0.0; 3], [0.0; 3]);
-        let mut k = 0usize;
-        for_each_window_average(plant, n, |v_avg, w_avg| {
-            v = [v[1], v[2], v_avg];
-            w = [w[1], w[2], w_avg];
+        for (k, window) in plant.windows(n).enumerate() {
+            v = [
+                v[1],
+                v[2],
+                window.iter().map(|s| s.v).sum::<f64>() / n as f64,
+            ];
+            w = [
+                w[1],
+                w[2],
+                window.iter().map(|s| s.w).sum::<f64>() / n as f64,
+            ];
             if k >= 2 {
                 linear.add((v[2] - 2.0 * v[1] + v[0]) / (h * h));
                 angular.add((w[2] - 2.0 * w[1] + w[0]) / (h * h));
             }
-            k += 1;
-        });
+        }
     }
     Jerk {
         linear_rms: linear.rms(),
         linear_max: linear.max,
         angular_rms: angular.rms(),
         angular_max: angular.max,
-    }
-}
-
-/// Calls `each` with the averages of the speed and of the yaw rate over every `n` consecutive
-/// plant samples, in order: each the sum of its samples, first to last (`Iterator::sum`'s
-/// order, to the bit), over `n`.
-///
-/// One pass over the samples (a run's trace is larger than the cache: each pass costs its
-/// reading). They are copied a block at a time into two arrays, and four windows are summed
-/// side by side (each its own sum in its own order), which the processor does two or four at
-/// a time.
-fn for_each_window_average(plant: &[PlantSample], n: usize, mut each: impl FnMut(f64, f64)) {
-    /// Windows per block.
-    const BLOCK: usize = 256;
-    let windows = plant.len() + 1 - n;
-    let (mut v, mut w) = (Vec::with_capacity(BLOCK + n), Vec::with_capacity(BLOCK + n));
-    let mut start = 0;
-    while start < windows {
-        let count = BLOCK.min(windows - start);
-        let samples = &plant[start..start + count + n - 1];
-        v.clear();
-        w.clear();
-        v.extend(samples.iter().map(|s| s.v));
-        w.extend(samples.iter().map(|s| s.w));
-        let mut first = 0;
-        while first + 4 <= count {
-            // `Iterator::sum` of f64 starts at -0.0.
-            let (mut sv, mut sw) = ([-0.0f64; 4], [-0.0f64; 4]);
-            for i in first..first + n {
-                for lane in 0..4 {
-                    sv[lane] += v[i + lane];
-                    sw[lane] += w[i + lane];
-                }
-            }
-            for lane in 0..4 {
-                each(sv[lane] / n as f64, sw[lane] / n as f64);
-            }
-            first += 4;
-        }
-        for first in first..count {
-            let window = first..first + n;
-            each(
-                v[window.clone()].iter().sum::<f64>() / n as f64,
-                w[window].iter().sum::<f64>() / n as f64,
-            );
-        }
-        start += count;
     }
 }
 
@@ -316,48 +276,6 @@ impl Streamed {
             0.0
         } else {
             (self.squares / self.count as f64).sqrt()
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn window_averages_side_by_side_are_each_windows_own_sum_to_the_bit() {
-        use rand::{Rng, SeedableRng};
-        // Lengths around the blocks and the groups of four (the rest summed one by one),
-        // speeds over many magnitudes (where the order of the sum shows in the last bits).
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for len in [
-            21, 22, 23, 24, 25, 26, 276, 277, 278, 279, 280, 533, 1000, 2917,
-        ] {
-            let plant: Vec<PlantSample> = (0..len)
-                .map(|k| PlantSample {
-                    t_s: k as f64 * 0.01,
-                    v: rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-8..3)),
-                    w: rng.random_range(-3.0..3.0),
-                    ..PlantSample::default()
-                })
-                .collect();
-            for n in [1, 4, JERK_SMOOTHING_SAMPLES] {
-                let mut got = Vec::new();
-                for_each_window_average(&plant, n, |v, w| got.push((v, w)));
-                let want: Vec<(f64, f64)> = plant
-                    .windows(n)
-                    .map(|window| {
-                        (
-                            window.iter().map(|s| s.v).sum::<f64>() / n as f64,
-                            window.iter().map(|s| s.w).sum::<f64>() / n as f64,
-                        )
-                    })
-                    .collect();
-                let bits = |p: &[(f64, f64)]| -> Vec<(u64, u64)> {
-                    p.iter().map(|(v, w)| (v.to_bits(), w.to_bits())).collect()
-                };
-                assert_eq!(bits(&got), bits(&want), "{len} samples, windows of {n}");
-            }
         }
     }
 }
