@@ -42,6 +42,9 @@ impl Args {
     fn runs(&self, threads: &Threads) -> Result<()> {
         let (mut setup_times, mut run_times, mut metric_times, mut shared_times) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        // The metrics' cost where every core runs a point of a sweep: on one thread.
+        let mut one_thread_times = Vec::new();
+        let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
         let mut simulated = 0.0;
         // Controller ticks that computed a command (MPPI's cycles: its cost).
         let mut ticks = 0;
@@ -62,6 +65,10 @@ impl Args {
             let metrics = setup.metrics_shared(&trace, &shared);
             shared_times.push(start.elapsed().as_secs_f64());
             std::hint::black_box(metrics);
+            let start = std::time::Instant::now();
+            let metrics = one_thread.install(|| setup.metrics_shared(&trace, &shared));
+            one_thread_times.push(start.elapsed().as_secs_f64());
+            std::hint::black_box(metrics);
             simulated = trace.end_s;
             ticks = trace.ticks.len();
             name = setup.preset.name();
@@ -74,15 +81,17 @@ impl Args {
         let run_median = median(&mut run_times);
         let metrics_median = median(&mut metric_times);
         let shared_median = median(&mut shared_times);
+        let one_thread_median = median(&mut one_thread_times);
         println!(
-            "{name}: {} runs on {threads}; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time; {ticks} controller ticks, {:.3} ms of simulation each); metrics: median {metrics_median:.4} s ({:.0} % of the simulation), in a sweep (what its runs share worked out once) {shared_median:.4} s ({:.0} %)",
+            "{name}: {} runs on {threads}; map + plan: median {setup_median:.4} s; simulation of {simulated:.1} s: min {:.4} s, median {run_median:.4} s, max {:.4} s wall time ({:.0}x real time; {ticks} controller ticks, {:.3} ms of simulation each); metrics: median {metrics_median:.4} s ({:.0} % of the simulation), in a sweep (what its runs share worked out once) {shared_median:.4} s ({:.0} %), and so on one thread (a sweep's runs use every core) {one_thread_median:.4} s ({:.0} %)",
             run_times.len(),
             run_times[0],
             run_times[run_times.len() - 1],
             simulated / run_median,
             1e3 * run_median / ticks.max(1) as f64,
             100.0 * metrics_median / run_median,
-            100.0 * shared_median / run_median
+            100.0 * shared_median / run_median,
+            100.0 * one_thread_median / run_median
         );
         Ok(())
     }

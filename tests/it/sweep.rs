@@ -279,6 +279,18 @@ fn bench_sweep_reports_the_throughput_of_that_many_runs() {
         String::from_utf8_lossy(&out.stderr)
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
+    // The runs' line gives the metrics' cost on one thread too, as a share of the simulation.
+    let runs = stdout
+        .lines()
+        .find(|l| l.starts_with("default: "))
+        .unwrap_or_else(|| panic!("no runs line in\n{stdout}"));
+    let one_thread = runs
+        .split("on one thread (a sweep's runs use every core) ")
+        .nth(1)
+        .and_then(|rest| rest.split(" s (").next())
+        .and_then(|s| s.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("no one-thread metrics in {runs}"));
+    assert!(one_thread.is_finite() && one_thread > 0.0, "{runs}");
     let line = stdout
         .lines()
         .find(|l| l.starts_with("sweep of "))
