@@ -316,8 +316,51 @@ impl<'a> Swept<'a> {
             if reached == [false, true, true, false] {
                 return Span { first, last };
             }
+            return self.settle_from(first, last, cy, reached);
         }
         self.settle_step_by_step(first, last, cy)
+    }
+
+    /// [`Swept::settle_step_by_step`] from `first` and `last` with the four tests around them
+    /// done (whether `first - 1`, `first`, `last` and `last + 1` are reached): the same
+    /// steps, without those tests again.
+    fn settle_from(
+        &self,
+        mut first: i64,
+        mut last: i64,
+        cy: f64,
+        [beyond_first, at_first, at_last, beyond_last]: [bool; 4],
+    ) -> Span {
+        let guessed_last = last;
+        if beyond_first {
+            first -= 1;
+            while first > self.cols.0 && self.reaches(first - 1, cy) {
+                first -= 1;
+            }
+        } else if !at_first {
+            first += 1;
+            while first <= last && !self.reaches(first, cy) {
+                first += 1;
+            }
+        }
+        if beyond_last {
+            last += 1;
+            while last < self.cols.1 && self.reaches(last + 1, cy) {
+                last += 1;
+            }
+        } else if last >= first && !at_last {
+            // `at_last` is the test of `last` (unmoved, and not before `first`).
+            debug_assert_eq!(last, guessed_last);
+            last -= 1;
+            while last >= first && !self.reaches(last, cy) {
+                last -= 1;
+            }
+        }
+        if first <= last {
+            Span { first, last }
+        } else {
+            Span::NONE
+        }
     }
 
     /// [`Swept::settle`], one test after the other.
