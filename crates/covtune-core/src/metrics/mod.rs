@@ -853,8 +853,7 @@ pub fn compute_shared(input: &MetricsInput, shared: &Shared) -> Metrics {
 
 fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
     let trace = input.trace;
-    // Coverage works on the map, the rest on the trace: on two threads when there are two (and
-    // the path's progress beside the schedule's phases, which need nothing of each other).
+    // Coverage works on the map, the rest on the trace: on two threads when there are two.
     let coverage = || match input.map {
         Some(map) => coverage::coverage_with(
             &coverage_input(input, map),
@@ -871,10 +870,8 @@ fn compute_with(input: &MetricsInput, shared: Option<&Shared>) -> Metrics {
             )),
         };
         let line = &*line;
-        let (along, phases) = rayon::join(
-            || path::follow(line, &trace.plant, path::look_ahead(input.l)),
-            || path::phases(trace),
-        );
+        let along = path::follow(line, &trace.plant, path::look_ahead(input.l));
+        let phases = path::phases(trace);
         let p = path::path_metrics(line, &along, &phases, &trace.plant, input.l);
         let speed = motion::speed(trace, line, &along, &phases);
         let reversing = motion::reversing(&trace.plant, line, &along, &phases);

@@ -290,12 +290,7 @@ pub fn path_metrics(
     plant: &[PlantSample],
     l: f64,
 ) -> PathMetrics {
-    let n = along.len();
-    let (mut all, mut lanes, mut transits) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
+    let (mut all, mut lanes, mut transits) = (Vec::new(), Vec::new(), Vec::new());
     let mut heading = super::motion::Streamed::default();
     let flip = if l < 0.0 { std::f64::consts::PI } else { 0.0 };
     // Each segment's tangent, once.
