@@ -251,15 +251,11 @@ pub struct Spread {
 }
 
 impl Spread {
-    fn of(mut values: Vec<f64>) -> Self {
-        // The absolute values in place: their squares are the values' own, to the bit.
-        for v in &mut values {
-            *v = v.abs();
-        }
+    fn of(values: Vec<f64>) -> Self {
         Self {
             rms: rms(values.iter().copied()),
-            max: max_of(values.iter().copied()),
-            p95: percentile(values, 95.0),
+            max: max_of(values.iter().map(|v| v.abs())),
+            p95: percentile(values.into_iter().map(f64::abs).collect(), 95.0),
         }
     }
 }
