@@ -448,7 +448,7 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
     let mut previous_t = f64::NEG_INFINITY;
     let mut previous_end = (f64::NAN, f64::NAN);
     // The previous piece's rows as it left them, while this piece's replace them.
-    let mut previous_piece: Vec<Span> = Vec::new();
+    let mut previous_piece: Vec<Span> = Vec::with_capacity(map.height);
     for &(a, b, t_s) in pieces {
         let swept = Swept::new(map, a, b, reach);
         // How many columns and rows the track moved since the previous piece: the cells a
