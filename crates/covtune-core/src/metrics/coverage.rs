@@ -447,22 +447,16 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
     let mut previous_rows = (0i64, -1i64);
     let mut previous_t = f64::NEG_INFINITY;
     let mut previous_end = (f64::NAN, f64::NAN);
-    // The previous piece's rows as it left them, while this piece's replace them.
-    let mut previous_piece: Vec<Span> = Vec::with_capacity(map.height);
     for &(a, b, t_s) in pieces {
         let swept = Swept::new(map, a, b, reach);
         // How many columns and rows the track moved since the previous piece: the cells a
         // piece reaches are about the previous piece's, moved by as much (a first guess
         // only: 0 where it is not a number). Row `j`'s guess is the previous piece's row
-        // `j - rows`, moved by `columns`.
+        // `j - rows_moved`, moved by `columns`: the rows are visited against the move, so
+        // that row is still the previous piece's when row `j` reads it.
         let cells = |d: f64| (d / map.resolution).round() as i64;
         let (columns, rows_moved) = (cells(b.0 - previous_end.0), cells(b.1 - previous_end.1));
         previous_end = b;
-        previous_piece.clear();
-        if previous_rows.0 <= previous_rows.1 {
-            previous_piece
-                .extend_from_slice(&previous[previous_rows.0 as usize..=previous_rows.1 as usize]);
-        }
         let long_gap = t_s - previous_t >= OVERLAP_GAP_S;
         let rows = if previous_rows.0 <= previous_rows.1 {
             (
@@ -472,11 +466,11 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
         } else {
             swept.rows
         };
-        for j in rows.0..=rows.1 {
+        let mut visit = |j: i64| {
             let before = previous[j as usize];
-            let guess = usize::try_from(j - rows_moved - previous_rows.0)
+            let guess = usize::try_from(j - rows_moved)
                 .ok()
-                .and_then(|k| previous_piece.get(k).copied())
+                .and_then(|g| previous.get(g).copied())
                 .filter(|near| !near.is_empty());
             let now = match guess {
                 Some(near) => swept.row_near(j, near, columns),
@@ -503,6 +497,11 @@ fn passes_along(input: &CoverageInput, pieces: &[Piece]) -> Vec<u8> {
                 }
             }
             previous[j as usize] = now;
+        };
+        if rows_moved > 0 {
+            (rows.0..=rows.1).rev().for_each(&mut visit);
+        } else {
+            (rows.0..=rows.1).for_each(&mut visit);
         }
         previous_rows = swept.rows;
         previous_t = t_s;
