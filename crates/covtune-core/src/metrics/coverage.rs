@@ -356,11 +356,7 @@ impl<'a> Swept<'a> {
                 last -= 1;
             }
         }
-        if first <= last {
-            Span { first, last }
-        } else {
-            Span::NONE
-        }
+        Span::between(first, last)
     }
 
     /// [`Swept::settle`], one test after the other.
@@ -377,11 +373,7 @@ impl<'a> Swept<'a> {
         while last >= first && !self.reaches(last, cy) {
             last -= 1;
         }
-        if first <= last {
-            Span { first, last }
-        } else {
-            Span::NONE
-        }
+        Span::between(first, last)
     }
 }
 
@@ -396,6 +388,15 @@ struct Span {
 
 impl Span {
     const NONE: Span = Span { first: 0, last: -1 };
+
+    /// The columns `first` to `last`; none when `first > last`.
+    fn between(first: i64, last: i64) -> Span {
+        if first <= last {
+            Span { first, last }
+        } else {
+            Span::NONE
+        }
+    }
 
     fn is_empty(self) -> bool {
         self.first > self.last
