@@ -2,7 +2,8 @@
 //! spiral, 1160 s simulated) and on the seed's 0.25 m/s run (realistic plant, 6266 s): every
 //! metric of a run as `covtune run` computes them, the same with what a sweep's points share
 //! (`metrics::Shared`, built once per sweep), and the passes they are made of: the tool's
-//! passes over the map, the reachable floor and the plan's area, the progress along the path.
+//! passes over the map, the reachable floor and the plan's area, the progress along the path,
+//! jerk.
 //! `cargo bench -p covtune-core --bench metrics`; `docs/numbers.md` states the numbers.
 
 use std::hint::black_box;

@@ -316,47 +316,8 @@ impl<'a> Swept<'a> {
             if reached == [false, true, true, false] {
                 return Span { first, last };
             }
-            return self.settle_from(first, last, cy, reached);
         }
         self.settle_step_by_step(first, last, cy)
-    }
-
-    /// [`Swept::settle_step_by_step`] from `first` and `last` with the four tests around them
-    /// done (whether `first - 1`, `first`, `last` and `last + 1` are reached): the same
-    /// steps, without those tests again.
-    fn settle_from(
-        &self,
-        mut first: i64,
-        mut last: i64,
-        cy: f64,
-        [beyond_first, at_first, at_last, beyond_last]: [bool; 4],
-    ) -> Span {
-        let guessed_last = last;
-        if beyond_first {
-            first -= 1;
-            while first > self.cols.0 && self.reaches(first - 1, cy) {
-                first -= 1;
-            }
-        } else if !at_first {
-            first += 1;
-            while first <= last && !self.reaches(first, cy) {
-                first += 1;
-            }
-        }
-        if beyond_last {
-            last += 1;
-            while last < self.cols.1 && self.reaches(last + 1, cy) {
-                last += 1;
-            }
-        } else if last >= first && !at_last {
-            // `at_last` is the test of `last` (unmoved, and not before `first`).
-            debug_assert_eq!(last, guessed_last);
-            last -= 1;
-            while last >= first && !self.reaches(last, cy) {
-                last -= 1;
-            }
-        }
-        Span::between(first, last)
     }
 
     /// [`Swept::settle`], one test after the other.
@@ -559,7 +520,9 @@ impl Capsule {
     }
 
     /// [`Capsule::contains`] of four points on the line y = `y`, the same arithmetic side by
-    /// side (two or four at a time where the processor can).
+    /// side (two or four at a time where the processor can): all three tests of each worked
+    /// out, then the one its projection calls for taken. (One form for both was measured
+    /// slower: the one-by-one walks then pay for all three tests.)
     #[inline]
     fn contains4(&self, xs: [f64; 4], y: f64) -> [bool; 4] {
         let (a, b, (dx, dy), len2) = (self.a, self.b, self.d, self.len2);
